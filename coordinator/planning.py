@@ -1,0 +1,352 @@
+"""Exact shortest paths over the explored cells (SPEC §4.4–4.5).
+
+The graph is directed: an arc u → v joins 4-adjacent explored free cells and weighs what
+it costs to *enter* v — for observers 0.3 into a frontier cell and 1 into an interior one,
+for the actor 1 everywhere. Weights are kept in integer tenths (3 and 10), so costs add
+up exactly and every method agrees to the last bit; `Path.cost` is reported in cells.
+
+Methods: the paper's four versions (`scan`, `heap`, `bidir-scan`, `bidir-heap`), `astar`,
+`csgraph` (scipy.sparse.csgraph for large maps) and `auto`. All are exact. The backward
+half of a bidirectional search runs on reversed arcs and stops only when the two queue
+heads together cannot beat the best meeting found (the paper stopped at the first
+meeting, which can miss the optimum).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.sparse import csr_array
+from scipy.sparse.csgraph import dijkstra
+
+from seeingeye.grid import FREE, Cell, frontier_mask, inside
+
+Role = Literal["observer", "actor"]
+
+FRONTIER_ARC = 3  # 0.3 cells, in tenths
+INTERIOR_ARC = 10  # 1 cell, in tenths
+TENTHS = 10.0
+
+#: Below this many cells `auto` uses bidirectional heap search, from it up scipy's Dijkstra.
+#: Measured with `seeingeye bench planning` (see README, "Planner crossover").
+AUTO_CSGRAPH_FROM = 20_000
+
+
+@dataclass(frozen=True)
+class Path:
+    """A shortest path: `cells` from start to goal inclusive, 4-adjacent; `cost` in cells."""
+
+    cells: list[Cell]
+    cost: float
+
+    @property
+    def next_cell(self) -> Cell:
+        """The first move (the start itself for a path of one cell)."""
+        return self.cells[1] if len(self.cells) > 1 else self.cells[0]
+
+
+def arc_costs(known: np.ndarray, role: Role) -> np.ndarray:
+    """Cost in tenths of entering each cell; 0 where the cell is not a node (not explored free)."""
+    free = known == FREE
+    costs = np.where(free, INTERIOR_ARC, 0).astype(np.int32)
+    if role == "observer":
+        costs[frontier_mask(known)] = FRONTIER_ARC
+    elif role != "actor":
+        raise ValueError(f"role must be 'observer' or 'actor', not {role!r}")
+    return costs
+
+
+def shortest_path(
+    known: np.ndarray,
+    start: Cell,
+    goal: Cell,
+    *,
+    role: Role = "observer",
+    method: str = "auto",
+) -> Path | None:
+    """The cheapest path from start to goal over explored free cells, or None if there is none.
+
+    `known` is an int8 grid of −1 / 0 / 1; cells are 0-based (row, col).
+    """
+    return search(arc_costs(known, role), start, goal, method=method)
+
+
+def search(costs: np.ndarray, start: Cell, goal: Cell, *, method: str = "auto") -> Path | None:
+    """Shortest path on a grid of entry costs in tenths (0 = not a node)."""
+    for name, cell in (("start", start), ("goal", goal)):
+        if not inside(costs.shape, cell):
+            raise ValueError(f"{name} {cell} is outside the {costs.shape} map")
+    if method == "auto":
+        method = choose_method(costs.size)
+    try:
+        planner = PLANNERS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}") from None
+    if costs[start] == 0 or costs[goal] == 0:
+        return None
+    if start == goal:
+        return Path([start], 0.0)
+    return planner(costs, start, goal)
+
+
+def choose_method(cells: int) -> str:
+    """`auto`: the method measured fastest for a map of this many cells."""
+    return "csgraph" if cells >= AUTO_CSGRAPH_FROM else "bidir-heap"
+
+
+# --- the pure-Python searches work on a padded, flattened copy of the costs --------------
+#
+# A border of zero-cost (absent) cells means the four neighbours of node p are always
+# p ± 1 and p ± width, with no bounds checks in the inner loops.
+
+
+class _Flat:
+    __slots__ = ("cost", "width")
+
+    def __init__(self, costs: np.ndarray) -> None:
+        self.width = costs.shape[1] + 2
+        self.cost: list[int] = np.pad(costs, 1).ravel().tolist()
+
+    def index(self, cell: Cell) -> int:
+        return (cell[0] + 1) * self.width + cell[1] + 1
+
+    def cell(self, index: int) -> Cell:
+        row, col = divmod(index, self.width)
+        return row - 1, col - 1
+
+    def path(self, nodes: list[int], cost: int) -> Path:
+        return Path([self.cell(p) for p in nodes], cost / TENTHS)
+
+
+def _chain(pred: dict[int, int], end: int) -> list[int]:
+    nodes = [end]
+    while (end := pred[end]) >= 0:
+        nodes.append(end)
+    nodes.reverse()
+    return nodes
+
+
+def _heap(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+    """Version 2: one cloud, binary heap, ties broken oldest entry first."""
+    g = _Flat(costs)
+    cost, w = g.cost, g.width
+    s, t = g.index(start), g.index(goal)
+    dist = {s: 0}
+    pred = {s: -1}
+    tick = itertools.count()
+    queue = [(0, 0, s)]
+    pop, push = heapq.heappop, heapq.heappush
+    while queue:
+        d, _, u = pop(queue)
+        if d > dist[u]:
+            continue
+        if u == t:
+            return g.path(_chain(pred, t), d)
+        for v in (u - w, u + w, u - 1, u + 1):
+            c = cost[v]
+            if c and d + c < dist.get(v, 1 << 60):
+                dist[v] = d + c
+                pred[v] = u
+                push(queue, (d + c, next(tick), v))
+    return None
+
+
+def _scan(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+    """Version 1: one cloud, the next node found by a linear scan of the open nodes."""
+    g = _Flat(costs)
+    cost, w = g.cost, g.width
+    s, t = g.index(start), g.index(goal)
+    dist = {s: 0}
+    pred = {s: -1}
+    open_ = {s: 0}
+    while open_:
+        u = min(open_, key=open_.__getitem__)
+        d = open_.pop(u)
+        if u == t:
+            return g.path(_chain(pred, t), d)
+        for v in (u - w, u + w, u - 1, u + 1):
+            c = cost[v]
+            if c and d + c < dist.get(v, 1 << 60):
+                dist[v] = open_[v] = d + c
+                pred[v] = u
+    return None
+
+
+class _Cloud:
+    """One side of a bidirectional search: labels, predecessors, and a queue policy."""
+
+    __slots__ = ("dist", "heap", "open", "pred", "tick", "use_heap")
+
+    def __init__(self, source: int, use_heap: bool) -> None:
+        self.dist = {source: 0}
+        self.pred = {source: -1}
+        self.use_heap = use_heap
+        self.heap = [(0, 0, source)]
+        self.open = {source: 0}
+        self.tick = itertools.count(1)
+
+    def head(self) -> int | None:
+        """A lower bound on every open label (None when the cloud is exhausted)."""
+        if self.use_heap:
+            return self.heap[0][0] if self.heap else None
+        return min(self.open.values()) if self.open else None
+
+    def pop(self) -> tuple[int, int] | None:
+        if self.use_heap:
+            while self.heap:
+                d, _, u = heapq.heappop(self.heap)
+                if d == self.dist[u]:
+                    return d, u
+            return None
+        if not self.open:
+            return None
+        u = min(self.open, key=self.open.__getitem__)
+        return self.open.pop(u), u
+
+    def offer(self, v: int, d: int, via: int) -> bool:
+        if d < self.dist.get(v, 1 << 60):
+            self.dist[v] = d
+            self.pred[v] = via
+            if self.use_heap:
+                heapq.heappush(self.heap, (d, next(self.tick), v))
+            else:
+                self.open[v] = d
+            return True
+        return False
+
+
+def _bidirectional(costs: np.ndarray, start: Cell, goal: Cell, use_heap: bool) -> Path | None:
+    """Versions 3 and 4: clouds from start (forward arcs) and goal (reversed arcs), exact stop."""
+    g = _Flat(costs)
+    cost, w = g.cost, g.width
+    s, t = g.index(start), g.index(goal)
+    fwd, bwd = _Cloud(s, use_heap), _Cloud(t, use_heap)
+    best = 1 << 60
+    meet: tuple[int, int] | None = None  # the arc u → v where the clouds join
+    forward = True
+    while True:
+        hf, hb = fwd.head(), bwd.head()
+        if hf is None or hb is None or hf + hb >= best:
+            break
+        if forward:
+            item = fwd.pop()
+            if item is not None:
+                d, u = item
+                for v in (u - w, u + w, u - 1, u + 1):
+                    c = cost[v]
+                    if not c:
+                        continue
+                    fwd.offer(v, d + c, u)
+                    db = bwd.dist.get(v)
+                    if db is not None and d + c + db < best:
+                        best, meet = d + c + db, (u, v)
+        else:
+            item = bwd.pop()
+            if item is not None:
+                d, v = item
+                c = cost[v]  # every reversed arc out of v is a forward arc into v
+                for u in (v - w, v + w, v - 1, v + 1):
+                    if not cost[u]:
+                        continue
+                    bwd.offer(u, d + c, v)
+                    df = fwd.dist.get(u)
+                    if df is not None and df + c + d < best:
+                        best, meet = df + c + d, (u, v)
+        forward = not forward
+    if meet is None:
+        return None
+    u, v = meet
+    nodes = _chain(fwd.pred, u)
+    while v >= 0:
+        nodes.append(v)
+        v = bwd.pred[v]
+    return g.path(nodes, best)
+
+
+def _astar(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+    """A*: the cheapest arc of the map times the Manhattan distance never overestimates."""
+    g = _Flat(costs)
+    cost, w = g.cost, g.width
+    s, t = g.index(start), g.index(goal)
+    cheapest = int(costs[costs > 0].min())
+    tr, tc = divmod(t, w)
+    dist = {s: 0}
+    pred = {s: -1}
+    tick = itertools.count()
+    queue = [(0, 0, 0, s)]
+    pop, push = heapq.heappop, heapq.heappush
+    while queue:
+        _, _, _, u = pop(queue)
+        d = dist[u]
+        if u == t:
+            return g.path(_chain(pred, t), d)
+        for v in (u - w, u + w, u - 1, u + 1):
+            c = cost[v]
+            if c and d + c < dist.get(v, 1 << 60):
+                dist[v] = d + c
+                pred[v] = u
+                vr, vc = divmod(v, w)
+                h = cheapest * (abs(vr - tr) + abs(vc - tc))
+                push(queue, (d + c + h, h, next(tick), v))
+    return None
+
+
+# --- scipy ------------------------------------------------------------------------------
+
+
+def csgraph_matrix(costs: np.ndarray) -> csr_array:
+    """The directed graph as a CSR matrix over all cells (absent cells have no arcs)."""
+    rows, cols = costs.shape
+    n = rows * cols
+    flat = costs.ravel()
+    index = np.arange(n).reshape(rows, cols)
+    padded = np.pad(index, 1, constant_values=-1)
+    # neighbours of every cell, in ADJACENT order, -1 outside the map
+    neighbours = np.stack(
+        [
+            padded[:-2, 1:-1].ravel(),
+            padded[2:, 1:-1].ravel(),
+            padded[1:-1, :-2].ravel(),
+            padded[1:-1, 2:].ravel(),
+        ],
+        axis=1,
+    )
+    exists = (neighbours >= 0) & (flat[:, None] > 0)
+    exists &= flat[np.where(neighbours >= 0, neighbours, 0)] > 0
+    targets = neighbours[exists]
+    indptr = np.concatenate(([0], np.cumsum(exists.sum(axis=1))))
+    return csr_array((flat[targets].astype(np.float64), targets, indptr), shape=(n, n))
+
+
+def _csgraph(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+    """scipy.sparse.csgraph.dijkstra from the start, the path read back from predecessors."""
+    cols = costs.shape[1]
+    s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
+    dist, pred = dijkstra(
+        csgraph_matrix(costs), directed=True, indices=s, return_predecessors=True
+    )
+    if not np.isfinite(dist[t]):
+        return None
+    nodes = [t]
+    while nodes[-1] != s:
+        nodes.append(int(pred[nodes[-1]]))
+    nodes.reverse()
+    return Path([divmod(p, cols) for p in nodes], round(float(dist[t])) / TENTHS)
+
+
+Planner = Callable[[np.ndarray, Cell, Cell], "Path | None"]
+
+PLANNERS: dict[str, Planner] = {
+    "scan": _scan,
+    "heap": _heap,
+    "bidir-scan": lambda c, s, t: _bidirectional(c, s, t, use_heap=False),
+    "bidir-heap": lambda c, s, t: _bidirectional(c, s, t, use_heap=True),
+    "astar": _astar,
+    "csgraph": _csgraph,
+}
+METHODS: tuple[str, ...] = (*PLANNERS, "auto")

@@ -1,0 +1,1 @@
+"""What every seeing-eye process shares: the grid model, map files, cell labels."""
