@@ -49,7 +49,8 @@ def read_map(path: str | Path) -> np.ndarray:
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
-        raise MapError(str(path), None, f"cannot read: {err}") from err
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise MapError(str(path), None, f"cannot read: {reason}") from err
     return parse_map(text, str(path))
 
 

@@ -1,0 +1,73 @@
+"""The blind actor's policies of SPEC §4.6: NMA waits for a route, MA heads for the goal's cloud."""
+
+from __future__ import annotations
+
+from collections import deque
+from functools import lru_cache
+
+import numpy as np
+from scipy.ndimage import label
+
+from coordinator.planning import Path, search
+from seeingeye.grid import ADJACENT, Cell
+
+POLICIES = ("MA", "NMA")
+
+_FOUR_CONNECTED = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+
+
+@lru_cache(maxsize=64)
+def cloud_rank(shape: tuple[int, int], goal: Cell) -> np.ndarray:
+    """Each cell's place in the FIFO cloud grown around the goal (the goal is 0).
+
+    The cloud grows through every cell, obstacles and unknown ones too; a dequeued cell
+    enqueues its adjacent cells (ADJACENT order) that were never in the queue.
+    """
+    rows, cols = shape
+    rank = np.full(shape, -1, dtype=np.int64)
+    rank[goal] = 0
+    queue = deque([goal])
+    order = 1
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in ADJACENT:
+            n = (r + dr, c + dc)
+            if 0 <= n[0] < rows and 0 <= n[1] < cols and rank[n] < 0:
+                rank[n] = order
+                order += 1
+                queue.append(n)
+    rank.setflags(write=False)
+    return rank
+
+
+def actor_move(
+    costs: np.ndarray,
+    actor: Cell,
+    goal: Cell,
+    *,
+    policy: str,
+    method: str,
+) -> tuple[Cell | None, Path | None]:
+    """The actor's destination and path this step (both None: it waits).
+
+    `costs` are actor arc costs with every other robot's current and next cell removed.
+    NMA goes only for the goal. MA goes for the goal when a route exists, else for the first
+    cell of the goal's cloud that is explored, free and reachable from the actor (reading:
+    an explored cell behind a wall would leave the actor waiting for nothing).
+    """
+    if policy not in POLICIES:
+        raise ValueError(f"actor policy must be one of {POLICIES}, not {policy!r}")
+    passable = costs > 0
+    if not passable[actor]:
+        return None, None
+    components, _ = label(passable, structure=_FOUR_CONNECTED)
+    mine = components == components[actor]
+    if mine[goal]:
+        destination = goal
+    elif policy == "NMA":
+        return None, None
+    else:
+        rank = np.where(mine, cloud_rank(costs.shape, goal), np.iinfo(np.int64).max)
+        destination = divmod(int(rank.argmin()), costs.shape[1])
+    path = search(costs, actor, destination, method=method)
+    return destination, path

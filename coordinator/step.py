@@ -1,0 +1,108 @@
+"""One exploration step (the paper's outer loop): every robot's next cell from the known map."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coordinator.actor import POLICIES, actor_move
+from coordinator.exploration import brute_moves, frontier_targets, observer_moves
+from coordinator.planning import METHODS, Path, arc_costs
+from seeingeye.grid import OBSTACLE, Cell, frontier_mask, unknown_neighbours
+
+ALGORITHMS = ("C", "NC", "EB")
+
+
+@dataclass(frozen=True)
+class Policy:
+    """How the team decides: exploration algorithm and its parameters, actor policy, planner."""
+
+    algorithm: str = "C"
+    alpha: float = 30.0
+    penalty: float = 1.0
+    actor: str = "MA"
+    method: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {self.algorithm!r}")
+        if self.actor not in POLICIES:
+            raise ValueError(f"actor policy must be one of {POLICIES}, not {self.actor!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        if not self.alpha >= 0 or not self.penalty >= 0:
+            raise ValueError("alpha and penalty must be non-negative numbers")
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """What the coordinator decides for one step."""
+
+    observers_next: list[Cell]
+    targets: list[Cell | None]
+    paths: list[Path | None]
+    actor_next: Cell | None
+    actor_destination: Cell | None
+    actor_path: Path | None
+    frontier: int
+    potential: np.ndarray | None
+
+    @property
+    def explored(self) -> bool:
+        """No frontier is left: exploration is complete."""
+        return self.frontier == 0
+
+
+def plan_step(
+    known: np.ndarray,
+    observers: list[Cell],
+    policy: Policy,
+    *,
+    actor: Cell | None = None,
+    goal: Cell | None = None,
+    potential: np.ndarray | None = None,
+) -> StepPlan:
+    """Plan one step: observers first (C / NC / EB), the actor last (MA / NMA)."""
+    forbidden = [c for c in (actor, goal) if c is not None]
+    observer_map = known.copy()
+    for cell in (*observers, *forbidden):
+        observer_map[cell] = OBSTACLE
+    frontier = frontier_mask(observer_map)
+    count = int(np.count_nonzero(frontier))
+    targets: list[Cell | None] = [None] * len(observers)
+    paths: list[Path | None] = [None] * len(observers)
+    moves = list(observers)
+    if policy.algorithm == "EB":
+        if potential is None:
+            potential = np.zeros(known.shape)
+        if count:
+            moves, potential = brute_moves(
+                potential, known, observers, forbidden, penalty=policy.penalty
+            )
+    elif count:
+        cells = np.argwhere(frontier)
+        unknown = unknown_neighbours(observer_map)[frontier]
+        targets = frontier_targets(
+            cells,
+            unknown,
+            observers,
+            known.shape,
+            alpha=policy.alpha,
+            collaborative=policy.algorithm == "C",
+        )
+        costs = arc_costs(known, "observer")
+        for cell in forbidden:
+            costs[cell] = 0
+        moves, paths = observer_moves(costs, observers, targets, method=policy.method)
+
+    actor_next = destination = actor_path = None
+    if actor is not None and goal is not None:
+        costs = arc_costs(known, "actor")
+        for cell in (*observers, *moves):
+            costs[cell] = 0
+        destination, actor_path = actor_move(
+            costs, actor, goal, policy=policy.actor, method=policy.method
+        )
+        actor_next = actor if actor_path is None else actor_path.next_cell
+    return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)

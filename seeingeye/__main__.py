@@ -1,0 +1,3 @@
+from seeingeye.cli import main
+
+raise SystemExit(main())

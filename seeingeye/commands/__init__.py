@@ -1,0 +1,1 @@
+"""One module per `seeingeye` command: the thin shell around the pure core."""

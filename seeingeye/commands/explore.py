@@ -1,0 +1,90 @@
+"""`seeingeye explore`: one run of the step simulator, summarised, optionally as JSON."""
+
+from __future__ import annotations
+
+import argparse
+
+from coordinator.step import Policy
+from seeingeye.commands.output import draw, write_json
+from seeingeye.errors import InputError
+from seeingeye.grid import cell_label, parse_cell, parse_cells
+from seeingeye.mapfile import format_map, read_map
+from sim.scenario import Scenario
+from sim.stepsim import REACHED, Run, run
+
+
+def scenario_from(args: argparse.Namespace) -> Scenario:
+    truth = read_map(args.map)
+    if args.starts:
+        observers = tuple(parse_cells(args.starts))
+        if args.observers not in (3, len(observers)):  # 3 is the default: --starts decides
+            raise InputError(
+                f"--observers {args.observers} but --starts gives {len(observers)} cells"
+            )
+    else:
+        if args.observers < 1:
+            raise InputError("--observers must be at least 1")
+        observers = tuple((1 + 2 * i, 1) for i in range(1, args.observers + 1))
+    actor = goal = None
+    if args.actor:
+        if not args.goal or not args.actor_start:
+            raise InputError("--actor needs --goal K,J and --actor-start K,J")
+        goal, actor = parse_cell(args.goal), parse_cell(args.actor_start)
+    elif args.goal or args.actor_start:
+        raise InputError("--goal and --actor-start need --actor MA|NMA")
+    if args.max_steps < 1:
+        raise InputError("--max-steps must be at least 1")
+    return Scenario(truth, observers, actor, goal, name=args.map).check()
+
+
+def run_json(result: Run, with_actor: bool) -> dict[str, object]:
+    data: dict[str, object] = {
+        "status": result.status,
+        "N": result.steps,
+        "eta": result.eta,
+        "gamma": result.gamma,
+        "steps": [
+            {"robots": {rid: [r + 1, c + 1] for rid, (r, c) in robots.items()}}
+            for robots in result.positions
+        ],
+        "known": format_map(result.known),
+    }
+    if with_actor:
+        data["NA"] = result.steps if result.status == REACHED else None
+        data["PA"] = result.actor_moves
+    return data
+
+
+def explore(args: argparse.Namespace) -> int:
+    scenario = scenario_from(args)
+    policy = Policy(
+        algorithm=args.algorithm,
+        alpha=args.alpha,
+        penalty=args.penalty,
+        actor=args.actor or "MA",
+        method=args.method,
+    )
+    result = run(scenario, policy, max_steps=args.max_steps)
+    marks = {cell: str(i % 10) for i, cell in enumerate(result.positions[-1].values(), 1)}
+    if scenario.actor is not None:
+        marks[result.positions[-1]["actor"]] = "A"
+        assert scenario.goal is not None
+        marks.setdefault(scenario.goal, "G")
+    print(draw(result.known, marks))
+    line = (
+        f"{args.algorithm} with {len(scenario.observers)} observer(s) on {args.map}: "
+        f"{result.status} after {result.steps} steps, η = {result.eta[-1]:.1f} %, "
+        f"η(50) = {result.eta_at(50):.1f} %"
+    )
+    if scenario.actor is not None:
+        assert scenario.goal is not None
+        line += (
+            f"; actor ({args.actor}) {cell_label(scenario.actor)} → {cell_label(scenario.goal)}:"
+            f" NA = {result.steps if result.status == REACHED else '–'}, "
+            f"PA = {result.actor_moves}"
+        )
+    print(line)
+    if args.json:
+        write_json(args.json, run_json(result, scenario.actor is not None))
+    ok = result.status == REACHED if scenario.actor is not None else result.status == "explored"
+    return 0 if ok else 1

@@ -1,0 +1,1 @@
+"""The embedded world: for now the in-process step simulator and the paper's experiments."""

@@ -1,0 +1,159 @@
+"""The paper's two experiments (SPEC §5): trial protocols, its published tables, our summaries."""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass
+
+import numpy as np
+
+from coordinator.step import Policy
+from seeingeye.grid import Cell
+from sim.scenario import Scenario
+from sim.stepsim import REACHED, Run, run
+
+GOAL: Cell = (8, 14)  # ⟨9, 15⟩
+ALPHAS = (1, 10, 20, 30, 40, 50)
+ACTOR_ALPHA = 30.0  # the paper does not say which C drove the observers in §5.2
+ETA_STEP = 50
+
+#: SPEC §5.1: (observers, algorithm, α or None) → (µN, σN, Eη(50)).
+PAPER_EXPLORATION: dict[tuple[int, str, float | None], tuple[float, float, float]] = {}
+_rows = """
+1 342 23 21 307 17 25 272 14 26 273 15 26 273 13 26 273 13 26 293 5 22 433 23 28
+2 182 14 46 151 18 51 151 14 51 145 13 50 148 12 50 149 14 51 162 18 50 349 85 39
+3 110 12 67 109 13 71 107 15 72 110 11 73 108 12 69 103 15 69 114 10 54 195 49 64
+4 84 14 79 86 18 83 78 10 84 78 10 84 85 17 86 83 14 85 86 5 74 160 58 72
+"""
+for _line in _rows.split("\n"):
+    if not _line.strip():
+        continue
+    _n, *_v = (int(x) for x in _line.split())
+    _keys = [("C", float(a)) for a in ALPHAS] + [("NC", None), ("EB", None)]
+    for _i, (_alg, _alpha) in enumerate(_keys):
+        PAPER_EXPLORATION[(_n, _alg, _alpha)] = (_v[3 * _i], _v[3 * _i + 1], _v[3 * _i + 2])
+
+#: SPEC §5.2: (observers, actor policy) → (µNA, σNA, µPA, σPA).
+PAPER_ACTOR: dict[tuple[int, str], tuple[float, float, float, float]] = {
+    (1, "NMA"): (145, 33, 41, 22),
+    (1, "MA"): (116, 42, 55, 12),
+    (2, "NMA"): (109, 34, 28, 13),
+    (2, "MA"): (91, 29, 59, 19),
+    (3, "NMA"): (92, 26, 27, 11),
+    (3, "MA"): (80, 21, 58, 18),
+    (4, "NMA"): (86, 19, 28, 11),
+    (4, "MA"): (75, 16, 56, 13),
+}
+
+
+def exploration_starts(observers: int) -> list[tuple[Cell, ...]]:
+    """The 20 trials of §5.1: observer i at ⟨1 + 2i + j1, j2⟩, j1 = 1..10, j2 ∈ {2, 26}."""
+    return [
+        tuple((2 * i + j1, j2 - 1) for i in range(1, observers + 1))
+        for j2 in (2, 26)
+        for j1 in range(1, 11)
+    ]
+
+
+def actor_starts(observers: int) -> list[tuple[tuple[Cell, ...], Cell]]:
+    """The 20 trials of §5.2: observers at ⟨1 + 2i + j1, j2⟩, j2 ∈ {3, 25}; actor beside."""
+    trials = []
+    for j2, actor_col in ((3, 2), (25, 26)):
+        for j1 in range(1, 11):
+            starts = tuple((2 * i + j1, j2 - 1) for i in range(1, observers + 1))
+            trials.append((starts, (j1, actor_col - 1)))
+    return trials
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of a results table: a setting and the runs it needs."""
+
+    observers: int
+    algorithm: str
+    alpha: float | None = None
+    actor: str | None = None
+
+    def policy(self) -> Policy:
+        if self.actor is not None:
+            return Policy(algorithm="C", alpha=ACTOR_ALPHA, actor=self.actor)
+        return Policy(algorithm=self.algorithm, alpha=self.alpha or 0.0)
+
+    def scenarios(self, truth: np.ndarray, name: str) -> list[Scenario]:
+        if self.actor is None:
+            return [Scenario(truth, s, name=name) for s in exploration_starts(self.observers)]
+        return [
+            Scenario(truth, s, actor=a, goal=GOAL, name=name)
+            for s, a in actor_starts(self.observers)
+        ]
+
+
+def exploration_rows(max_observers: int = 4) -> list[Row]:
+    rows = []
+    for n in range(1, max_observers + 1):
+        rows += [Row(n, "C", float(a)) for a in ALPHAS]
+        rows += [Row(n, "NC"), Row(n, "EB")]
+    return rows
+
+
+def actor_rows(max_observers: int = 4) -> list[Row]:
+    return [Row(n, "C", actor=a) for n in range(1, max_observers + 1) for a in ("NMA", "MA")]
+
+
+@dataclass(frozen=True)
+class Trial:
+    """What one run contributes to a table (small, so it crosses process boundaries cheaply)."""
+
+    status: str
+    steps: int
+    eta50: float
+    actor_moves: int
+    eta: tuple[float, ...]
+    gamma: tuple[float, ...]
+
+
+def run_trial(scenario: Scenario, policy: Policy, max_steps: int) -> Trial:
+    r: Run = run(scenario, policy, max_steps=max_steps)
+    return Trial(
+        r.status, r.steps, r.eta_at(ETA_STEP), r.actor_moves, tuple(r.eta), tuple(r.gamma)
+    )
+
+
+def _mean_std(values: list[float]) -> tuple[float, float]:
+    if not values:
+        return float("nan"), float("nan")
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    return statistics.fmean(values), std
+
+
+def summarise_exploration(row: Row, trials: list[Trial]) -> dict[str, object]:
+    """The JSON row of §5.1; trials that did not finish are counted, not averaged in."""
+    done = [t for t in trials if t.status == "explored"]
+    mean_n, std_n = _mean_std([t.steps for t in done])
+    return {
+        "observers": row.observers,
+        "algorithm": row.algorithm,
+        "alpha": row.alpha,
+        "mean_N": mean_n,
+        "std_N": std_n,
+        "mean_eta50": statistics.fmean(t.eta50 for t in trials),
+        "trials": len(trials),
+        "unfinished": len(trials) - len(done),
+    }
+
+
+def summarise_actor(row: Row, trials: list[Trial]) -> dict[str, object]:
+    """The JSON row of §5.2; NA and PA over the trials where the actor reached the goal."""
+    done = [t for t in trials if t.status == REACHED]
+    mean_na, std_na = _mean_std([t.steps for t in done])
+    mean_pa, std_pa = _mean_std([t.actor_moves for t in done])
+    return {
+        "observers": row.observers,
+        "algorithm": row.actor,
+        "mean_NA": mean_na,
+        "std_NA": std_na,
+        "mean_PA": mean_pa,
+        "std_PA": std_pa,
+        "trials": len(trials),
+        "unfinished": len(trials) - len(done),
+    }
