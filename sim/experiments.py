@@ -47,19 +47,22 @@ PAPER_ACTOR: dict[tuple[int, str], tuple[float, float, float, float]] = {
 
 
 def exploration_starts(observers: int) -> list[tuple[Cell, ...]]:
-    """The 20 trials of §5.1: observer i at ⟨1 + 2i + j1, j2⟩, j1 = 1..10, j2 ∈ {2, 26}."""
+    """The 20 trials of §5.1: observer i at ⟨1 + 2i + j1, j2⟩, j1 = 1..10, j2 ∈ {2, 26}.
+
+    Ordered j1 first, alternating sides, so the first K trials stay balanced.
+    """
     return [
         tuple((2 * i + j1, j2 - 1) for i in range(1, observers + 1))
-        for j2 in (2, 26)
         for j1 in range(1, 11)
+        for j2 in (2, 26)
     ]
 
 
 def actor_starts(observers: int) -> list[tuple[tuple[Cell, ...], Cell]]:
     """The 20 trials of §5.2: observers at ⟨1 + 2i + j1, j2⟩, j2 ∈ {3, 25}; actor beside."""
     trials = []
-    for j2, actor_col in ((3, 2), (25, 26)):
-        for j1 in range(1, 11):
+    for j1 in range(1, 11):
+        for j2, actor_col in ((3, 2), (25, 26)):
             starts = tuple((2 * i + j1, j2 - 1) for i in range(1, observers + 1))
             trials.append((starts, (j1, actor_col - 1)))
     return trials
@@ -79,13 +82,26 @@ class Row:
             return Policy(algorithm="C", alpha=ACTOR_ALPHA, actor=self.actor)
         return Policy(algorithm=self.algorithm, alpha=self.alpha or 0.0)
 
-    def scenarios(self, truth: np.ndarray, name: str) -> list[Scenario]:
+    def label(self) -> str:
+        if self.actor is not None:
+            return f"{self.observers} obs, {self.actor}"
+        alpha = "" if self.alpha is None else f" α={self.alpha:g}"
+        return f"{self.observers} obs, {self.algorithm}{alpha}"
+
+    def scenarios(self, truth: np.ndarray, name: str, trials: int = 20) -> list[Scenario]:
         if self.actor is None:
-            return [Scenario(truth, s, name=name) for s in exploration_starts(self.observers)]
+            starts = exploration_starts(self.observers)[:trials]
+            return [Scenario(truth, s, name=name) for s in starts]
         return [
             Scenario(truth, s, actor=a, goal=GOAL, name=name)
-            for s, a in actor_starts(self.observers)
+            for s, a in actor_starts(self.observers)[:trials]
         ]
+
+    def paper(self) -> tuple[float, ...] | None:
+        """The paper's figures for this row, if it published any."""
+        if self.actor is not None:
+            return PAPER_ACTOR.get((self.observers, self.actor))
+        return PAPER_EXPLORATION.get((self.observers, self.algorithm, self.alpha))
 
 
 def exploration_rows(max_observers: int = 4) -> list[Row]:

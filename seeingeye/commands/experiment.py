@@ -1,0 +1,116 @@
+"""`seeingeye experiment exploration|actor`: the paper's tables, run over the cores, beside its own."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+from rich.table import Table
+
+from seeingeye.commands.output import write_json
+from seeingeye.errors import InputError
+from seeingeye.mapfile import read_map
+from sim.experiments import (
+    Row,
+    Trial,
+    actor_rows,
+    exploration_rows,
+    run_trial,
+    summarise_actor,
+    summarise_exploration,
+)
+from sim.scenario import Scenario
+
+
+def _work(job: tuple[int, Scenario, object, int]) -> tuple[int, Trial]:
+    index, scenario, policy, max_steps = job
+    return index, run_trial(scenario, policy, max_steps)  # type: ignore[arg-type]
+
+
+def run_rows(
+    rows: list[Row], truth, name: str, trials: int, max_steps: int, jobs: int, console: Console
+) -> list[list[Trial]]:
+    """Every trial of every row, over `jobs` processes, with a progress bar."""
+    for row in rows:  # a start that does not fit the map is one clear line, before any work
+        for scenario in row.scenarios(truth, name, trials):
+            scenario.check()
+    work = [
+        (i, scenario, row.policy(), max_steps)
+        for i, row in enumerate(rows)
+        for scenario in row.scenarios(truth, name, trials)
+    ]
+    results: list[list[Trial]] = [[] for _ in rows]
+    columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=True) as progress:
+        task = progress.add_task("trials", total=len(work))
+        if jobs == 1:
+            for job in work:
+                i, trial = _work(job)
+                results[i].append(trial)
+                progress.advance(task)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                futures = [pool.submit(_work, job) for job in work]
+                for future in as_completed(futures):
+                    i, trial = future.result()
+                    results[i].append(trial)
+                    progress.advance(task)
+    for trials_of_row in results:  # completion order is arbitrary; keep runs comparable
+        trials_of_row.sort(key=lambda t: (t.steps, t.eta))
+    return results
+
+
+def _fmt(value: object, digits: int = 0) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        return "–" if value != value else f"{value:.{digits}f}"
+    return str(value)
+
+
+def experiment(args: argparse.Namespace) -> int:
+    if not 1 <= args.trials <= 20:
+        raise InputError("--trials must be 1–20 (the paper's protocol has 20 start positions)")
+    if not 1 <= args.max_observers <= 7:
+        raise InputError("--max-observers must be 1–7")
+    truth = read_map(args.map)
+    jobs = args.jobs or os.cpu_count() or 1
+    console = Console()
+    rows = (exploration_rows if args.which == "exploration" else actor_rows)(args.max_observers)
+    results = run_rows(rows, truth, args.map, args.trials, args.max_steps, jobs, console)
+    if args.which == "exploration":
+        summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]
+        table = Table(title=f"Exploration on {args.map} ({args.trials} trials per row)")
+        for head in ("obs", "alg", "α", "µN", "σN", "Eη(50)", "stalled",
+                     "paper µN", "paper σN", "paper Eη(50)"):
+            table.add_column(head, justify="right")
+        for row, s in zip(rows, summaries, strict=True):
+            paper = row.paper() or (None, None, None)
+            table.add_row(str(row.observers), row.algorithm, _fmt(row.alpha),
+                          _fmt(s["mean_N"]), _fmt(s["std_N"]), _fmt(s["mean_eta50"]),
+                          _fmt(s["unfinished"]), *(_fmt(p) for p in paper))
+    else:
+        summaries = [summarise_actor(r, t) for r, t in zip(rows, results, strict=True)]
+        table = Table(title=f"Actor on {args.map}, goal ⟨9, 15⟩ ({args.trials} trials per row)")
+        for head in ("obs", "actor", "µNA", "σNA", "µPA", "σPA", "unfinished",
+                     "paper µNA", "paper σNA", "paper µPA", "paper σPA"):
+            table.add_column(head, justify="right")
+        for row, s in zip(rows, summaries, strict=True):
+            paper = row.paper() or (None,) * 4
+            table.add_row(str(row.observers), str(row.actor), _fmt(s["mean_NA"]),
+                          _fmt(s["std_NA"]), _fmt(s["mean_PA"]), _fmt(s["std_PA"]),
+                          _fmt(s["unfinished"]), *(_fmt(p) for p in paper))
+    console.print(table)
+    if args.json:
+        write_json(args.json, summaries)
+    if args.plot:
+        if args.which != "exploration":
+            raise InputError("--plot draws the exploration figures; use it with 'exploration'")
+        from seeingeye.commands.figures import plot_exploration
+
+        for path in plot_exploration(rows, results, args.plot):
+            console.print(f"wrote {path}")
+    return 0
