@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.ndimage import label
 
-from coordinator.planning import Path, search
+from coordinator.planning import Graph, Path, search
 from seeingeye.grid import ADJACENT, Cell
 
 POLICIES = ("MA", "NMA")
@@ -41,7 +41,7 @@ def cloud_rank(shape: tuple[int, int], goal: Cell) -> np.ndarray:
 
 
 def actor_move(
-    costs: np.ndarray,
+    graph: Graph,
     actor: Cell,
     goal: Cell,
     *,
@@ -50,14 +50,14 @@ def actor_move(
 ) -> tuple[Cell | None, Path | None]:
     """The actor's destination and path this step (both None: it waits).
 
-    `costs` are actor arc costs with every other robot's current and next cell removed.
+    `graph` holds the actor arc costs with every other robot's current and next cell blocked.
     NMA goes only for the goal. MA goes for the goal when a route exists, else for the first
     cell of the goal's cloud that is explored, free and reachable from the actor (reading:
     an explored cell behind a wall would leave the actor waiting for nothing).
     """
     if policy not in POLICIES:
         raise ValueError(f"actor policy must be one of {POLICIES}, not {policy!r}")
-    passable = costs > 0
+    passable = graph.costs > 0
     if not passable[actor]:
         return None, None
     components, _ = label(passable, structure=_FOUR_CONNECTED)
@@ -67,7 +67,7 @@ def actor_move(
     elif policy == "NMA":
         return None, None
     else:
-        rank = np.where(mine, cloud_rank(costs.shape, goal), np.iinfo(np.int64).max)
-        destination = divmod(int(rank.argmin()), costs.shape[1])
-    path = search(costs, actor, destination, method=method)
+        rank = np.where(mine, cloud_rank(passable.shape, goal), np.iinfo(np.int64).max)
+        destination = divmod(int(rank.argmin()), passable.shape[1])
+    path = search(graph, actor, destination, method=method)
     return destination, path

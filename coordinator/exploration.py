@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from coordinator.planning import Path, search
+from coordinator.planning import Graph, Path, search
 from seeingeye.grid import ADJACENT, OBSTACLE, UNKNOWN, Cell, inside
 
 #: A frontier cell has at most this many unknown cells in its SV (SPEC §4.2), so U ≤ 1.
@@ -27,7 +27,8 @@ def frontier_targets(
 ) -> list[Cell | None]:
     """Assign every observer a frontier cell by the greedy rule of C (or NC).
 
-    V is the squared distance in cells over r² + c² of the map `shape`. `frontier` is an (F, 2) array of frontier cells, `unknown_count` their unknown SV cells.
+    V is the squared distance in cells over r² + c² of the map `shape`. `frontier` is an
+    (F, 2) array of frontier cells, `unknown_count` their unknown SV cells.
     C repeatedly gives the (frontier cell, unassigned observer) pair of largest U − αV its
     target and shrinks U around it; NC is C with U ≡ 0, so each observer takes the cell of
     least V. Ties go to the lower observer, then to the frontier cell first in row order.
@@ -57,7 +58,7 @@ def frontier_targets(
 
 
 def observer_moves(
-    costs: np.ndarray,
+    graph: Graph,
     observers: list[Cell],
     targets: list[Cell | None],
     *,
@@ -65,20 +66,20 @@ def observer_moves(
 ) -> tuple[list[Cell], list[Path | None]]:
     """Step 5 of C: each observer in turn takes the first cell of its path, or stays.
 
-    `costs` are the observer arc costs with the actor's cell and the goal removed; observers'
-    own cells stay passable while planning. A next cell held by a robot or reserved by an
-    earlier observer makes the observer stay; a move reserves its next cell.
+    `graph` holds the observer arc costs with the actor's cell and the goal blocked; the
+    observers' own cells stay passable while planning. A next cell held by a robot or
+    reserved by an earlier observer makes the observer stay; a move reserves (blocks, in
+    `graph` itself) its next cell.
     """
     occupied = set(observers)
-    costs = costs.copy()
     moves: list[Cell] = []
     paths: list[Path | None] = []
     for cell, target in zip(observers, targets, strict=True):
-        path = None if target is None else search(costs, cell, target, method=method)
+        path = None if target is None else search(graph, cell, target, method=method)
         paths.append(path)
         step = cell if path is None else path.next_cell
         if step != cell and step not in occupied:
-            costs[step] = 0
+            graph.block(step)
             occupied.add(step)
             moves.append(step)
         else:

@@ -50,12 +50,16 @@ class Path:
         return self.cells[1] if len(self.cells) > 1 else self.cells[0]
 
 
-def arc_costs(known: np.ndarray, role: Role) -> np.ndarray:
-    """Cost in tenths of entering each cell; 0 where the cell is not a node (not explored free)."""
+def arc_costs(known: np.ndarray, role: Role, unknown: np.ndarray | None = None) -> np.ndarray:
+    """Cost in tenths of entering each cell; 0 where the cell is not a node (not explored free).
+
+    `unknown` may pass `unknown_neighbours(known)` when the caller has it already.
+    """
     free = known == FREE
     costs = np.where(free, INTERIOR_ARC, 0).astype(np.int32)
     if role == "observer":
-        costs[frontier_mask(known)] = FRONTIER_ARC
+        frontier = frontier_mask(known) if unknown is None else free & (unknown > 0)
+        costs[frontier] = FRONTIER_ARC
     elif role != "actor":
         raise ValueError(f"role must be 'observer' or 'actor', not {role!r}")
     return costs
@@ -76,22 +80,26 @@ def shortest_path(
     return search(arc_costs(known, role), start, goal, method=method)
 
 
-def search(costs: np.ndarray, start: Cell, goal: Cell, *, method: str = "auto") -> Path | None:
-    """Shortest path on a grid of entry costs in tenths (0 = not a node)."""
+def search(
+    graph: Graph | np.ndarray, start: Cell, goal: Cell, *, method: str = "auto"
+) -> Path | None:
+    """Shortest path on a Graph (or a grid of entry costs in tenths, 0 = not a node)."""
+    if not isinstance(graph, Graph):
+        graph = Graph(graph)
     for name, cell in (("start", start), ("goal", goal)):
-        if not inside(costs.shape, cell):
-            raise ValueError(f"{name} {cell} is outside the {costs.shape} map")
+        if not inside(graph.costs.shape, cell):
+            raise ValueError(f"{name} {cell} is outside the {graph.costs.shape} map")
     if method == "auto":
-        method = choose_method(costs.size)
+        method = choose_method(graph.costs.size)
     try:
         planner = PLANNERS[method]
     except KeyError:
         raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}") from None
-    if costs[start] == 0 or costs[goal] == 0:
+    if graph.costs[start] == 0 or graph.costs[goal] == 0:
         return None
     if start == goal:
         return Path([start], 0.0)
-    return planner(costs, start, goal)
+    return planner(graph, start, goal)
 
 
 def choose_method(cells: int) -> str:
@@ -99,18 +107,43 @@ def choose_method(cells: int) -> str:
     return "csgraph" if cells >= AUTO_CSGRAPH_FROM else "bidir-heap"
 
 
-# --- the pure-Python searches work on a padded, flattened copy of the costs --------------
+# --- the graph, in the forms the searches need ------------------------------------------
 #
-# A border of zero-cost (absent) cells means the four neighbours of node p are always
-# p ± 1 and p ± width, with no bounds checks in the inner loops.
+# The pure-Python searches read a padded, flattened list of costs: a border of absent cells
+# means the four neighbours of node p are always p ± 1 and p ± width, with no bounds checks
+# in the inner loops. scipy reads a CSR matrix. Both are built on first use and kept in step
+# with `block`, so a step can plan every robot on one graph.
 
 
-class _Flat:
-    __slots__ = ("cost", "width")
+class Graph:
+    """Entry costs in tenths over a grid (0 = not a node), built once, cells blockable."""
+
+    __slots__ = ("_flat", "_matrix", "costs", "width")
 
     def __init__(self, costs: np.ndarray) -> None:
-        self.width = costs.shape[1] + 2
-        self.cost: list[int] = np.pad(costs, 1).ravel().tolist()
+        self.costs = np.array(costs, dtype=np.int32)
+        self.width = self.costs.shape[1] + 2
+        self._flat: list[int] | None = None
+        self._matrix: csr_array | None = None
+
+    @property
+    def flat(self) -> list[int]:
+        if self._flat is None:
+            self._flat = np.pad(self.costs, 1).ravel().tolist()
+        return self._flat
+
+    @property
+    def matrix(self) -> csr_array:
+        if self._matrix is None:
+            self._matrix = csgraph_matrix(self.costs)
+        return self._matrix
+
+    def block(self, cell: Cell) -> None:
+        """Remove a cell from the graph (a reservation, a robot in the way)."""
+        self.costs[cell] = 0
+        if self._flat is not None:
+            self._flat[self.index(cell)] = 0
+        self._matrix = None
 
     def index(self, cell: Cell) -> int:
         return (cell[0] + 1) * self.width + cell[1] + 1
@@ -131,10 +164,9 @@ def _chain(pred: dict[int, int], end: int) -> list[int]:
     return nodes
 
 
-def _heap(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+def _heap(g: Graph, start: Cell, goal: Cell) -> Path | None:
     """Version 2: one cloud, binary heap, ties broken oldest entry first."""
-    g = _Flat(costs)
-    cost, w = g.cost, g.width
+    cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
     dist = {s: 0}
     pred = {s: -1}
@@ -156,10 +188,9 @@ def _heap(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
     return None
 
 
-def _scan(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+def _scan(g: Graph, start: Cell, goal: Cell) -> Path | None:
     """Version 1: one cloud, the next node found by a linear scan of the open nodes."""
-    g = _Flat(costs)
-    cost, w = g.cost, g.width
+    cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
     dist = {s: 0}
     pred = {s: -1}
@@ -220,10 +251,9 @@ class _Cloud:
         return False
 
 
-def _bidirectional(costs: np.ndarray, start: Cell, goal: Cell, use_heap: bool) -> Path | None:
+def _bidirectional(g: Graph, start: Cell, goal: Cell, use_heap: bool) -> Path | None:
     """Versions 3 and 4: clouds from start (forward arcs) and goal (reversed arcs), exact stop."""
-    g = _Flat(costs)
-    cost, w = g.cost, g.width
+    cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
     fwd, bwd = _Cloud(s, use_heap), _Cloud(t, use_heap)
     best = 1 << 60
@@ -268,12 +298,11 @@ def _bidirectional(costs: np.ndarray, start: Cell, goal: Cell, use_heap: bool) -
     return g.path(nodes, best)
 
 
-def _astar(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
     """A*: the cheapest arc of the map times the Manhattan distance never overestimates."""
-    g = _Flat(costs)
-    cost, w = g.cost, g.width
+    cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
-    cheapest = int(costs[costs > 0].min())
+    cheapest = int(g.costs[g.costs > 0].min())
     tr, tc = divmod(t, w)
     dist = {s: 0}
     pred = {s: -1}
@@ -323,13 +352,11 @@ def csgraph_matrix(costs: np.ndarray) -> csr_array:
     return csr_array((flat[targets].astype(np.float64), targets, indptr), shape=(n, n))
 
 
-def _csgraph(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
+def _csgraph(g: Graph, start: Cell, goal: Cell) -> Path | None:
     """scipy.sparse.csgraph.dijkstra from the start, the path read back from predecessors."""
-    cols = costs.shape[1]
+    cols = g.costs.shape[1]
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
-    dist, pred = dijkstra(
-        csgraph_matrix(costs), directed=True, indices=s, return_predecessors=True
-    )
+    dist, pred = dijkstra(g.matrix, directed=True, indices=s, return_predecessors=True)
     if not np.isfinite(dist[t]):
         return None
     nodes = [t]
@@ -339,7 +366,7 @@ def _csgraph(costs: np.ndarray, start: Cell, goal: Cell) -> Path | None:
     return Path([divmod(p, cols) for p in nodes], round(float(dist[t])) / TENTHS)
 
 
-Planner = Callable[[np.ndarray, Cell, Cell], "Path | None"]
+Planner = Callable[[Graph, Cell, Cell], "Path | None"]
 
 PLANNERS: dict[str, Planner] = {
     "scan": _scan,

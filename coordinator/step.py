@@ -8,8 +8,8 @@ import numpy as np
 
 from coordinator.actor import POLICIES, actor_move
 from coordinator.exploration import brute_moves, frontier_targets, observer_moves
-from coordinator.planning import METHODS, Path, arc_costs
-from seeingeye.grid import OBSTACLE, Cell, frontier_mask, unknown_neighbours
+from coordinator.planning import METHODS, Graph, Path, arc_costs
+from seeingeye.grid import FREE, OBSTACLE, Cell, unknown_neighbours
 
 ALGORITHMS = ("C", "NC", "EB")
 
@@ -68,7 +68,8 @@ def plan_step(
     observer_map = known.copy()
     for cell in (*observers, *forbidden):
         observer_map[cell] = OBSTACLE
-    frontier = frontier_mask(observer_map)
+    unknown = unknown_neighbours(observer_map)  # the robots' marks do not change it
+    frontier = (observer_map == FREE) & (unknown > 0)
     count = int(np.count_nonzero(frontier))
     targets: list[Cell | None] = [None] * len(observers)
     paths: list[Path | None] = [None] * len(observers)
@@ -81,28 +82,26 @@ def plan_step(
                 potential, known, observers, forbidden, penalty=policy.penalty
             )
     elif count:
-        cells = np.argwhere(frontier)
-        unknown = unknown_neighbours(observer_map)[frontier]
         targets = frontier_targets(
-            cells,
-            unknown,
+            np.argwhere(frontier),
+            unknown[frontier],
             observers,
             known.shape,
             alpha=policy.alpha,
             collaborative=policy.algorithm == "C",
         )
-        costs = arc_costs(known, "observer")
+        graph = Graph(arc_costs(known, "observer", unknown))
         for cell in forbidden:
-            costs[cell] = 0
-        moves, paths = observer_moves(costs, observers, targets, method=policy.method)
+            graph.block(cell)
+        moves, paths = observer_moves(graph, observers, targets, method=policy.method)
 
     actor_next = destination = actor_path = None
     if actor is not None and goal is not None:
-        costs = arc_costs(known, "actor")
+        graph = Graph(arc_costs(known, "actor"))
         for cell in (*observers, *moves):
-            costs[cell] = 0
+            graph.block(cell)
         destination, actor_path = actor_move(
-            costs, actor, goal, policy=policy.actor, method=policy.method
+            graph, actor, goal, policy=policy.actor, method=policy.method
         )
         actor_next = actor if actor_path is None else actor_path.next_cell
     return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)

@@ -1,4 +1,4 @@
-"""The `seeingeye` command line: parses arguments, runs a command, turns user mistakes into one line."""
+"""The `seeingeye` command line: parse, run one command, turn user mistakes into one line."""
 
 from __future__ import annotations
 
@@ -59,9 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument("which", choices=("planning",))
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
-    be.add_argument(
-        "--quick", action="store_true", help="fewer repeats and sizes (a smoke run)"
-    )
+    be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
     return top
 
 

@@ -130,9 +130,7 @@ class Trial:
 
 def run_trial(scenario: Scenario, policy: Policy, max_steps: int) -> Trial:
     r: Run = run(scenario, policy, max_steps=max_steps)
-    return Trial(
-        r.status, r.steps, r.eta_at(ETA_STEP), r.actor_moves, tuple(r.eta), tuple(r.gamma)
-    )
+    return Trial(r.status, r.steps, r.eta_at(ETA_STEP), r.actor_moves, tuple(r.eta), tuple(r.gamma))
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:

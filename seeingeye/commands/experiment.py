@@ -1,4 +1,4 @@
-"""`seeingeye experiment exploration|actor`: the paper's tables, run over the cores, beside its own."""
+"""`seeingeye experiment exploration|actor`: the paper's tables over the cores, beside its own."""
 
 from __future__ import annotations
 
@@ -84,25 +84,60 @@ def experiment(args: argparse.Namespace) -> int:
     if args.which == "exploration":
         summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]
         table = Table(title=f"Exploration on {args.map} ({args.trials} trials per row)")
-        for head in ("obs", "alg", "α", "µN", "σN", "Eη(50)", "stalled",
-                     "paper µN", "paper σN", "paper Eη(50)"):
+        for head in (
+            "obs",
+            "alg",
+            "α",
+            "µN",
+            "σN",
+            "Eη(50)",
+            "stalled",
+            "paper µN",
+            "paper σN",
+            "paper Eη(50)",
+        ):
             table.add_column(head, justify="right")
         for row, s in zip(rows, summaries, strict=True):
             paper = row.paper() or (None, None, None)
-            table.add_row(str(row.observers), row.algorithm, _fmt(row.alpha),
-                          _fmt(s["mean_N"]), _fmt(s["std_N"]), _fmt(s["mean_eta50"]),
-                          _fmt(s["unfinished"]), *(_fmt(p) for p in paper))
+            table.add_row(
+                str(row.observers),
+                row.algorithm,
+                _fmt(row.alpha),
+                _fmt(s["mean_N"]),
+                _fmt(s["std_N"]),
+                _fmt(s["mean_eta50"]),
+                _fmt(s["unfinished"]),
+                *(_fmt(p) for p in paper),
+            )
     else:
         summaries = [summarise_actor(r, t) for r, t in zip(rows, results, strict=True)]
         table = Table(title=f"Actor on {args.map}, goal ⟨9, 15⟩ ({args.trials} trials per row)")
-        for head in ("obs", "actor", "µNA", "σNA", "µPA", "σPA", "unfinished",
-                     "paper µNA", "paper σNA", "paper µPA", "paper σPA"):
+        for head in (
+            "obs",
+            "actor",
+            "µNA",
+            "σNA",
+            "µPA",
+            "σPA",
+            "unfinished",
+            "paper µNA",
+            "paper σNA",
+            "paper µPA",
+            "paper σPA",
+        ):
             table.add_column(head, justify="right")
         for row, s in zip(rows, summaries, strict=True):
             paper = row.paper() or (None,) * 4
-            table.add_row(str(row.observers), str(row.actor), _fmt(s["mean_NA"]),
-                          _fmt(s["std_NA"]), _fmt(s["mean_PA"]), _fmt(s["std_PA"]),
-                          _fmt(s["unfinished"]), *(_fmt(p) for p in paper))
+            table.add_row(
+                str(row.observers),
+                str(row.actor),
+                _fmt(s["mean_NA"]),
+                _fmt(s["std_NA"]),
+                _fmt(s["mean_PA"]),
+                _fmt(s["std_PA"]),
+                _fmt(s["unfinished"]),
+                *(_fmt(p) for p in paper),
+            )
     console.print(table)
     if args.json:
         write_json(args.json, summaries)
