@@ -47,6 +47,7 @@ def actor_move(
     *,
     policy: str,
     method: str,
+    avoid: np.ndarray | None = None,
 ) -> tuple[Cell | None, Path | None]:
     """The actor's destination and path this step (both None: it waits).
 
@@ -54,6 +55,9 @@ def actor_move(
     NMA goes only for the goal. MA goes for the goal when a route exists, else for the first
     cell of the goal's cloud that is explored, free and reachable from the actor (reading:
     an explored cell behind a wall would leave the actor waiting for nothing).
+
+    `avoid` marks cells the actor should keep off while it has no route (the observers'
+    paths): it never waits on one, and one standing on such a cell steps aside, NMA too.
     """
     if policy not in POLICIES:
         raise ValueError(f"actor policy must be one of {POLICIES}, not {policy!r}")
@@ -64,9 +68,14 @@ def actor_move(
     mine = components == components[actor]
     if mine[goal]:
         destination = goal
-    elif policy == "NMA":
-        return None, None
     else:
+        in_the_way = avoid is not None and bool(avoid[actor])
+        if policy == "NMA" and not in_the_way:
+            return None, None
+        if avoid is not None:
+            mine &= ~avoid
+        if not mine.any():
+            return None, None
         rank = np.where(mine, cloud_rank(passable.shape, goal), np.iinfo(np.int64).max)
         destination = divmod(int(rank.argmin()), passable.shape[1])
     path = search(graph, actor, destination, method=method)

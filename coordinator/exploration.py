@@ -61,6 +61,7 @@ def observer_moves(
     graph: Graph,
     observers: list[Cell],
     targets: list[Cell | None],
+    others: list[Cell],
     *,
     method: str,
 ) -> tuple[list[Cell], list[Path | None]]:
@@ -119,3 +120,36 @@ def brute_moves(
     for cell in observers:
         lasting[cell] += penalty
     return moves, lasting
+
+
+def give_way(
+    known: np.ndarray,
+    observers: list[Cell],
+    moves: list[Cell],
+    route: list[Cell],
+    held: list[Cell],
+) -> list[Cell]:
+    """Beyond the paper: an observer that stays on the actor's route steps out of it.
+
+    It takes the first explored free adjacent cell off the route that no robot holds or has
+    reserved; failing that, the next cell of the route towards the goal (never the goal), so
+    it leads the actor out of a corridor. `held` are the actor's cell and the goal.
+    """
+    on_route = set(route)
+    later = {cell: route[i + 1] for i, cell in enumerate(route[:-2])}
+    taken = {*observers, *moves, *held}
+    result = list(moves)
+    for i, (cell, move) in enumerate(zip(observers, moves, strict=True)):
+        if move != cell or cell not in on_route:
+            continue
+        for dr, dc in ADJACENT:
+            n = (cell[0] + dr, cell[1] + dc)
+            if inside(known.shape, n) and known[n] == 0 and n not in on_route | taken:
+                break
+        else:
+            n = later.get(cell, cell)
+            if n in taken:
+                n = cell
+        result[i] = n
+        taken.add(n)
+    return result

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coordinator.actor import POLICIES, actor_move
-from coordinator.exploration import brute_moves, frontier_targets, observer_moves
-from coordinator.planning import METHODS, Graph, Path, arc_costs
+from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
+from coordinator.planning import METHODS, Graph, Path, arc_costs, search
 from seeingeye.grid import FREE, OBSTACLE, Cell, unknown_neighbours
 
 ALGORITHMS = ("C", "NC", "EB")
@@ -23,6 +23,9 @@ class Policy:
     penalty: float = 1.0
     actor: str = "MA"
     method: str = "auto"
+    #: Beyond the paper: observers may plan through the actor's cell, and the actor steps off
+    #: the observers' paths while it has no route, so it never corks the way it waits on.
+    give_way: bool = True
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
@@ -65,8 +68,10 @@ def plan_step(
 ) -> StepPlan:
     """Plan one step: observers first (C / NC / EB), the actor last (MA / NMA)."""
     forbidden = [c for c in (actor, goal) if c is not None]
+    # cells no observer may target or cross; with give-way the actor's cell is only occupied
+    closed = [goal] if policy.give_way and goal is not None else forbidden
     observer_map = known.copy()
-    for cell in (*observers, *forbidden):
+    for cell in (*observers, *closed):
         observer_map[cell] = OBSTACLE
     unknown = unknown_neighbours(observer_map)  # the robots' marks do not change it
     frontier = (observer_map == FREE) & (unknown > 0)
@@ -91,17 +96,29 @@ def plan_step(
             collaborative=policy.algorithm == "C",
         )
         graph = Graph(arc_costs(known, "observer", unknown))
-        for cell in forbidden:
+        for cell in closed:
             graph.block(cell)
-        moves, paths = observer_moves(graph, observers, targets, method=policy.method)
+        others = [actor] if actor is not None else []
+        moves, paths = observer_moves(graph, observers, targets, others, method=policy.method)
 
     actor_next = destination = actor_path = None
     if actor is not None and goal is not None:
-        graph = Graph(arc_costs(known, "actor"))
+        actor_costs = arc_costs(known, "actor")
+        if policy.give_way and any(m == o for m, o in zip(moves, observers, strict=True)):
+            route = search(actor_costs, actor, goal, method=policy.method)
+            if route is not None:
+                moves = give_way(known, observers, moves, route.cells, [actor, goal])
+        graph = Graph(actor_costs)
         for cell in (*observers, *moves):
             graph.block(cell)
+        avoid = None
+        if policy.give_way:
+            avoid = np.zeros(known.shape, dtype=bool)
+            for path in paths:
+                if path is not None:
+                    avoid[tuple(np.transpose(path.cells))] = True
         destination, actor_path = actor_move(
-            graph, actor, goal, policy=policy.actor, method=policy.method
+            graph, actor, goal, policy=policy.actor, method=policy.method, avoid=avoid
         )
         actor_next = actor if actor_path is None else actor_path.next_cell
     return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)

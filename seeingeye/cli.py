@@ -11,6 +11,7 @@ from seeingeye.errors import InputError
 
 MAPS = Path(__file__).resolve().parent.parent / "maps"
 DEFAULT_MAP = MAPS / "navlab.txt"
+_NO_GIVE_WAY = "the paper's rules only: the actor never steps aside, nor observers for it"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -35,6 +36,7 @@ def _parser() -> argparse.ArgumentParser:
         "--starts", help='observers\' starts "K,J;K,J;..." (default: ⟨2+2i, 2⟩, i = 1..N)'
     )
     ex.add_argument("--method", choices=METHODS, default="auto", help="path planner (auto)")
+    ex.add_argument("--no-give-way", action="store_true", help=_NO_GIVE_WAY)
     ex.add_argument("--max-steps", type=int, default=5000, help="stop after this many steps")
     ex.add_argument("--json", metavar="OUT", help="write the run as JSON")
 
@@ -52,6 +54,7 @@ def _parser() -> argparse.ArgumentParser:
     xp.add_argument("--trials", type=int, default=20, help="trials per row, 1–20 (20)")
     xp.add_argument("--max-observers", type=int, default=4, help="rows for 1..N observers (4)")
     xp.add_argument("--max-steps", type=int, default=3000, help="per-run step guard (3000)")
+    xp.add_argument("--no-give-way", action="store_true", help=_NO_GIVE_WAY)
     xp.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
     xp.add_argument("--json", metavar="OUT", help="write the rows as JSON")
     xp.add_argument("--plot", metavar="DIR", help="write η(n) and γ(n) PNGs (exploration)")

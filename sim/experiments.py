@@ -76,11 +76,14 @@ class Row:
     algorithm: str
     alpha: float | None = None
     actor: str | None = None
+    give_way: bool = True
 
     def policy(self) -> Policy:
         if self.actor is not None:
-            return Policy(algorithm="C", alpha=ACTOR_ALPHA, actor=self.actor)
-        return Policy(algorithm=self.algorithm, alpha=self.alpha or 0.0)
+            return Policy(
+                algorithm="C", alpha=ACTOR_ALPHA, actor=self.actor, give_way=self.give_way
+            )
+        return Policy(algorithm=self.algorithm, alpha=self.alpha or 0.0, give_way=self.give_way)
 
     def label(self) -> str:
         if self.actor is not None:
@@ -104,16 +107,20 @@ class Row:
         return PAPER_EXPLORATION.get((self.observers, self.algorithm, self.alpha))
 
 
-def exploration_rows(max_observers: int = 4) -> list[Row]:
+def exploration_rows(max_observers: int = 4, give_way: bool = True) -> list[Row]:
     rows = []
     for n in range(1, max_observers + 1):
-        rows += [Row(n, "C", float(a)) for a in ALPHAS]
-        rows += [Row(n, "NC"), Row(n, "EB")]
+        rows += [Row(n, "C", float(a), give_way=give_way) for a in ALPHAS]
+        rows += [Row(n, "NC", give_way=give_way), Row(n, "EB", give_way=give_way)]
     return rows
 
 
-def actor_rows(max_observers: int = 4) -> list[Row]:
-    return [Row(n, "C", actor=a) for n in range(1, max_observers + 1) for a in ("NMA", "MA")]
+def actor_rows(max_observers: int = 4, give_way: bool = True) -> list[Row]:
+    return [
+        Row(n, "C", actor=a, give_way=give_way)
+        for n in range(1, max_observers + 1)
+        for a in ("NMA", "MA")
+    ]
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,8 @@ def experiment(args: argparse.Namespace) -> int:
     truth = read_map(args.map)
     jobs = args.jobs or os.cpu_count() or 1
     console = Console()
-    rows = (exploration_rows if args.which == "exploration" else actor_rows)(args.max_observers)
+    make_rows = exploration_rows if args.which == "exploration" else actor_rows
+    rows = make_rows(args.max_observers, give_way=not args.no_give_way)
     results = run_rows(rows, truth, args.map, args.trials, args.max_steps, jobs, console)
     if args.which == "exploration":
         summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]

@@ -63,6 +63,7 @@ def explore(args: argparse.Namespace) -> int:
         penalty=args.penalty,
         actor=args.actor or "MA",
         method=args.method,
+        give_way=not args.no_give_way,
     )
     result = run(scenario, policy, max_steps=args.max_steps)
     marks = {cell: str(i % 10) for i, cell in enumerate(result.positions[-1].values(), 1)}
