@@ -32,9 +32,12 @@ FRONTIER_ARC = 3  # 0.3 cells, in tenths
 INTERIOR_ARC = 10  # 1 cell, in tenths
 TENTHS = 10.0
 
-#: Below this many cells `auto` uses bidirectional heap search, from it up scipy's Dijkstra.
-#: Measured with `seeingeye bench planning` (see README, "Planner crossover").
-AUTO_CSGRAPH_FROM = 20_000
+#: `auto`'s cost model, in µs, fitted to `seeingeye bench planning` ("auto" table) on this
+#: machine: bidir-heap settles about (Manhattan distance)² nodes at ~1.3 µs each, whatever
+#: the map's size; scipy works through every cell at ~0.2 µs, plus ~200 µs to build and call.
+PY_US_PER_DIST2 = 1.3
+SCIPY_US_PER_CELL = 0.2
+SCIPY_US_FIXED = 200.0
 
 
 @dataclass(frozen=True)
@@ -90,7 +93,7 @@ def search(
         if not inside(graph.costs.shape, cell):
             raise ValueError(f"{name} {cell} is outside the {graph.costs.shape} map")
     if method == "auto":
-        method = choose_method(graph.costs.size)
+        method = choose_method(graph.costs.size, start, goal)
     try:
         planner = PLANNERS[method]
     except KeyError:
@@ -102,9 +105,12 @@ def search(
     return planner(graph, start, goal)
 
 
-def choose_method(cells: int) -> str:
-    """`auto`: the method measured fastest for a map of this many cells."""
-    return "csgraph" if cells >= AUTO_CSGRAPH_FROM else "bidir-heap"
+def choose_method(cells: int, start: Cell, goal: Cell) -> str:
+    """`auto`: the method expected fastest for this map size and these endpoints."""
+    d = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
+    python = PY_US_PER_DIST2 * d * d
+    scipy = SCIPY_US_PER_CELL * cells + SCIPY_US_FIXED
+    return "bidir-heap" if python < scipy else "csgraph"
 
 
 # --- the graph, in the forms the searches need ------------------------------------------

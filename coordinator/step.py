@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,6 +39,16 @@ class Policy:
             raise ValueError("alpha and penalty must be non-negative numbers")
 
 
+class Team(NamedTuple):
+    """What the coordinator knows at the start of a step: everything a plan depends on."""
+
+    known: np.ndarray
+    observers: list[Cell]
+    actor: Cell | None = None
+    goal: Cell | None = None
+    potential: np.ndarray | None = None  # EB's potential map P
+
+
 @dataclass(frozen=True)
 class StepPlan:
     """What the coordinator decides for one step."""
@@ -57,16 +68,9 @@ class StepPlan:
         return self.frontier == 0
 
 
-def plan_step(
-    known: np.ndarray,
-    observers: list[Cell],
-    policy: Policy,
-    *,
-    actor: Cell | None = None,
-    goal: Cell | None = None,
-    potential: np.ndarray | None = None,
-) -> StepPlan:
+def plan_step(team: Team, policy: Policy) -> StepPlan:
     """Plan one step: observers first (C / NC / EB), the actor last (MA / NMA)."""
+    known, observers, actor, goal, potential = team
     forbidden = [c for c in (actor, goal) if c is not None]
     # cells no observer may target or cross; with give-way the actor's cell is only occupied
     closed = [goal] if policy.give_way and goal is not None else forbidden

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from coordinator.step import Policy, StepPlan, plan_step
+from coordinator.step import Policy, StepPlan, Team, plan_step
 from seeingeye.grid import UNKNOWN, Cell, explored_percent, redundancy_percent, sense
 from sim.scenario import Scenario
 
@@ -50,9 +50,10 @@ def run(
     policy: Policy,
     *,
     max_steps: int = 5000,
-    on_step: Callable[[int, StepPlan], None] | None = None,
+    on_step: Callable[[int, Team, StepPlan], None] | None = None,
 ) -> Run:
-    """Run one scenario to its end; `on_step` sees each step's plan (for progress, records)."""
+    """Run one scenario to its end; `on_step` sees each step's team and plan (do not keep
+    `team.known` without copying it: the run goes on revealing cells into it)."""
     scenario.check()
     truth = scenario.truth
     observers = list(scenario.observers)
@@ -82,9 +83,10 @@ def run(
         if actor is not None and actor == goal:
             status = REACHED
             break
-        plan = plan_step(known, observers, policy, actor=actor, goal=goal, potential=potential)
+        team = Team(known, observers, actor, goal, potential)
+        plan = plan_step(team, policy)
         if on_step is not None:
-            on_step(step, plan)
+            on_step(step, team, plan)
         if plan.explored:
             if actor is None:
                 status = EXPLORED
