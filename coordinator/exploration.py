@@ -67,12 +67,12 @@ def observer_moves(
 ) -> tuple[list[Cell], list[Path | None]]:
     """Step 5 of C: each observer in turn takes the first cell of its path, or stays.
 
-    `graph` holds the observer arc costs with the actor's cell and the goal blocked; the
-    observers' own cells stay passable while planning. A next cell held by a robot or
-    reserved by an earlier observer makes the observer stay; a move reserves (blocks, in
-    `graph` itself) its next cell.
+    `graph` holds the observer arc costs with the goal (and, under the paper's rules, the
+    actor's cell) blocked; the robots' own cells stay passable while planning. A next cell
+    held by a robot (`others` are robots planned elsewhere, such as the actor) makes the
+    observer stay; a move reserves its next cell, blocking it in `graph` itself.
     """
-    occupied = set(observers)
+    occupied = {*observers, *others}
     moves: list[Cell] = []
     paths: list[Path | None] = []
     for cell, target in zip(observers, targets, strict=True):
