@@ -1,6 +1,6 @@
 import numpy as np
-
 from conftest import grid
+
 from coordinator.actor import actor_move, cloud_rank
 from coordinator.planning import Graph, arc_costs
 

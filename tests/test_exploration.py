@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import grid
+
 from coordinator.exploration import (
     brute_moves,
     frontier_targets,
@@ -16,7 +16,10 @@ def literal_c(frontier, counts, observers, shape, alpha, collaborative):
     """SPEC §4.2 steps 3–4 written out with plain loops, as an oracle."""
     norm = shape[0] ** 2 + shape[1] ** 2
     cells = [tuple(map(int, f)) for f in frontier]
-    utility = {f: (min(int(n), 5) / 5 if collaborative else 0.0) for f, n in zip(cells, counts)}
+    utility = {
+        f: (min(int(n), 5) / 5 if collaborative else 0.0)
+        for f, n in zip(cells, counts, strict=True)
+    }
     cost = {
         (o, f): ((observers[o][0] - f[0]) ** 2 + (observers[o][1] - f[1]) ** 2) / norm
         for o in range(len(observers))

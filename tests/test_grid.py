@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import grid
+
 from seeingeye.errors import InputError
 from seeingeye.grid import (
     FREE,

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
+from conftest import MAPS
 from scipy.ndimage import label
 
-from conftest import MAPS
 from seeingeye.errors import MapError
 from seeingeye.grid import FREE, OBSTACLE, UNKNOWN
 from seeingeye.mapfile import format_map, parse_map, read_map

@@ -1,12 +1,12 @@
 import networkx as nx
 import numpy as np
 import pytest
-
 from conftest import grid
+
 from coordinator.planning import (
-    METHODS,
     FRONTIER_ARC,
     INTERIOR_ARC,
+    METHODS,
     Graph,
     arc_costs,
     choose_method,
