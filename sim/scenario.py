@@ -30,7 +30,8 @@ class Scenario:
         free = int(np.count_nonzero(self.truth == FREE))
         robots = len(self.observers) + (self.actor is not None)
         if robots > free:
-            raise ScenarioError(f"{where}: {robots} robots but only {free} free cells")
+            cells = "cell" if free == 1 else "cells"
+            raise ScenarioError(f"{where}: {robots} robots but only {free} free {cells}")
         if (self.actor is None) != (self.goal is None):
             raise ScenarioError("the actor and its goal go together: give both or neither")
         seen: dict[Cell, str] = {}

@@ -1,0 +1,223 @@
+"""The command line as a user meets it: outputs, JSON files, and one-line errors with status 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import MAPS, ROOT
+
+from seeingeye.cli import main
+
+NAVLAB = str(MAPS / "navlab.txt")
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "seeingeye", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+
+
+def test_explore_writes_the_run_as_json(tmp_path):
+    out = tmp_path / "run.json"
+    done = run_cli(
+        "explore",
+        "--map",
+        NAVLAB,
+        "--observers",
+        "3",
+        "--algorithm",
+        "C",
+        "--actor",
+        "MA",
+        "--goal",
+        "9,15",
+        "--actor-start",
+        "2,2",
+        "--json",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert "reached after" in done.stdout and "NA = " in done.stdout
+    data = json.loads(out.read_text())
+    assert data["status"] == "reached"
+    assert data["NA"] == data["N"] == len(data["steps"]) - 1
+    assert len(data["eta"]) == len(data["gamma"]) == data["N"] + 1
+    assert data["steps"][0]["robots"] == {
+        "obs1": [4, 2],
+        "obs2": [6, 2],
+        "obs3": [8, 2],
+        "actor": [2, 2],
+    }
+    assert data["steps"][-1]["robots"]["actor"] == [9, 15]
+    assert isinstance(data["PA"], int) and data["PA"] >= 26
+    assert len(data["known"]) == 20 and all(len(line) == 27 for line in data["known"])
+
+
+def test_plan_draws_the_path_and_prints_its_cost(capsys):
+    code = main(["plan", "--map", NAVLAB, "--from", "2,2", "--to", "9,15", "--role", "actor"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "26 moves, cost 26" in out
+    assert out.count("*") == 25 and "S" in out and "G" in out
+
+
+def test_plan_json_agrees_across_methods(capsys):
+    costs = set()
+    for method in ("scan", "bidir-heap", "csgraph"):
+        main(
+            [
+                "plan",
+                "--map",
+                NAVLAB,
+                "--from",
+                "2,2",
+                "--to",
+                "20,27",
+                "--method",
+                method,
+                "--json",
+            ]
+        )
+        data = json.loads(capsys.readouterr().out)
+        costs.add(data["cost"])
+        assert data["cells"][0] == [2, 2] and data["cells"][-1] == [20, 27]
+    assert len(costs) == 1
+
+
+def test_experiment_rows_as_json(tmp_path, capsys):
+    out = tmp_path / "rows.json"
+    code = main(
+        [
+            "experiment",
+            "exploration",
+            "--trials",
+            "2",
+            "--max-observers",
+            "1",
+            "--jobs",
+            "1",
+            "--json",
+            str(out),
+        ]
+    )
+    assert code == 0
+    rows = json.loads(out.read_text())
+    assert [(r["observers"], r["algorithm"], r["alpha"]) for r in rows] == [
+        (1, "C", a) for a in (1.0, 10.0, 20.0, 30.0, 40.0, 50.0)
+    ] + [(1, "NC", None), (1, "EB", None)]
+    for row in rows:
+        assert {"mean_N", "std_N", "mean_eta50"} <= row.keys()
+        assert row["trials"] == 2
+    assert "paper" in capsys.readouterr().out
+
+
+def test_actor_experiment_as_json(tmp_path):
+    out = tmp_path / "actor.json"
+    assert (
+        main(
+            [
+                "experiment",
+                "actor",
+                "--trials",
+                "2",
+                "--max-observers",
+                "2",
+                "--jobs",
+                "2",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    rows = json.loads(out.read_text())
+    assert [(r["observers"], r["algorithm"]) for r in rows] == [
+        (1, "NMA"),
+        (1, "MA"),
+        (2, "NMA"),
+        (2, "MA"),
+    ]
+    assert all(r["mean_NA"] > 0 and r["unfinished"] == 0 for r in rows)
+
+
+def test_experiment_plots(tmp_path):
+    assert (
+        main(
+            [
+                "experiment",
+                "exploration",
+                "--trials",
+                "1",
+                "--max-observers",
+                "3",
+                "--plot",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    for name in ("eta.png", "gamma.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def write(tmp_path, text):
+    path = tmp_path / "map.txt"
+    path.write_text(text)
+    return str(path)
+
+
+BAD = [
+    ("ragged", "...\n..\n", ["explore"], ":2: row has 2 columns"),
+    ("empty", "", ["explore"], "the map is empty"),
+    ("unknown character", "..\n.x\n", ["explore"], ":2: column 2: unknown character 'x'"),
+    ("start on an obstacle", "...\n.#.\n", ["explore", "--starts", "2,2"], "is an obstacle"),
+    ("start outside", "...\n", ["explore", "--starts", "5,1"], "outside the 1 × 3 map"),
+    ("two on one cell", "...\n", ["explore", "--starts", "1,1;1,1"], "both start on ⟨1, 1⟩"),
+    (
+        "too many observers",
+        ".#\n",
+        ["explore", "--starts", "1,1;1,1;1,1"],
+        "2 robots but only 1 free cell",
+    ),
+    (
+        "goal outside",
+        "...\n...\n",
+        ["explore", "--starts", "1,1", "--actor", "MA", "--goal", "9,9", "--actor-start", "2,1"],
+        "the goal ⟨9, 9⟩ is outside the 2 × 3 map",
+    ),
+    (
+        "actor without goal",
+        "...\n",
+        ["explore", "--starts", "1,1", "--actor", "MA"],
+        "--actor needs --goal",
+    ),
+    ("bad cell label", "...\n", ["explore", "--starts", "1;2"], "expected K,J"),
+    (
+        "plan to an obstacle",
+        "..#\n",
+        ["plan", "--from", "1,1", "--to", "1,3"],
+        "is not an explored free cell",
+    ),
+]
+
+
+@pytest.mark.parametrize(("case", "text", "args", "message"), BAD, ids=[b[0] for b in BAD])
+def test_user_mistakes_are_one_line_and_status_2(case, text, args, message, tmp_path, capsys):
+    path = write(tmp_path, text)
+    code = main([args[0], "--map", path, *args[1:]])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("seeingeye: error: ")
+    assert message in err
+
+
+def test_a_real_process_prints_no_traceback_for_a_missing_map(tmp_path):
+    done = run_cli("explore", "--map", str(tmp_path / "missing.txt"))
+    assert done.returncode == 2
+    assert done.stderr.strip().endswith("cannot read: No such file or directory")
+    assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1

@@ -1,0 +1,103 @@
+import re
+
+import numpy as np
+import pytest
+from conftest import grid
+
+from coordinator.step import Policy
+from seeingeye.errors import ScenarioError
+from sim.scenario import Scenario
+from sim.stepsim import EXPLORED, MAX_STEPS, REACHED, STALLED, UNREACHABLE, run
+
+
+def test_one_observer_explores_a_corridor_one_cell_a_step():
+    truth = grid("......")
+    result = run(Scenario(truth, ((0, 0),)), Policy(algorithm="C"))
+    assert result.status == EXPLORED
+    assert result.steps == 4  # from ⟨1, 1⟩ it must stand on ⟨1, 5⟩ to see ⟨1, 6⟩
+    assert [p["obs1"] for p in result.positions] == [(0, c) for c in range(5)]
+    assert result.eta == pytest.approx([100 * k / 6 for k in (2, 3, 4, 5, 6)])
+    assert result.gamma[:2] == [0.0, 0.0]
+    assert result.gamma[2:] == pytest.approx([100 * (1 - 1 / 3)] * 3)
+    assert (result.known == truth).all()
+
+
+@pytest.mark.parametrize("algorithm", ["C", "NC", "EB"])
+def test_every_algorithm_explores_navlab(navlab, algorithm):
+    result = run(Scenario(navlab, ((3, 1), (5, 1), (7, 1))), Policy(algorithm=algorithm))
+    assert result.status == EXPLORED
+    assert result.eta[-1] == 100.0
+    assert all(a <= b for a, b in zip(result.eta, result.eta[1:], strict=False))
+
+
+@pytest.mark.parametrize("actor", ["MA", "NMA"])
+def test_the_actor_reaches_the_goal_on_navlab(navlab, actor):
+    scenario = Scenario(navlab, ((3, 2), (5, 2), (7, 2)), actor=(1, 1), goal=(8, 14))
+    result = run(scenario, Policy(actor=actor))
+    assert result.status == REACHED
+    assert result.positions[-1]["actor"] == (8, 14)
+    moves = sum(
+        a["actor"] != b["actor"]
+        for a, b in zip(result.positions, result.positions[1:], strict=False)
+    )
+    assert result.actor_moves == moves >= 26  # 26 is the shortest route, ⟨2, 2⟩ → ⟨9, 15⟩
+
+
+def test_an_observer_parked_on_the_only_route_blocks_the_paper_but_gives_way_here():
+    truth = grid("""
+        .......
+        #####.#
+    """)
+    scenario = Scenario(truth, ((0, 3),), actor=(0, 0), goal=(0, 6))
+    paper = run(scenario, Policy(give_way=False))
+    ours = run(scenario, Policy(give_way=True))
+    # the observer finishes exploring on ⟨1, 6⟩, the last cell before the goal
+    assert paper.status == STALLED and paper.positions[-1]["obs1"] == (0, 5)
+    assert ours.status == REACHED
+    assert (1, 5) in [p["obs1"] for p in ours.positions]  # it stepped into the side pocket
+
+
+def test_an_enclosed_goal_ends_the_run_as_unreachable():
+    truth = grid("""
+        ........
+        ........
+        ..####..
+        ..#..#..
+        ..####..
+        ........
+    """)
+    result = run(Scenario(truth, ((0, 0),), actor=(5, 7), goal=(3, 3)), Policy())
+    assert result.status == UNREACHABLE
+    assert result.eta[-1] < 100  # the goal cell itself is never seen
+
+
+def test_the_step_guard_ends_a_run():
+    truth = grid("." * 30)
+    result = run(Scenario(truth, ((0, 0),)), Policy(algorithm="EB"), max_steps=3)
+    assert result.status == MAX_STEPS and result.steps == 3 and len(result.eta) == 4
+
+
+@pytest.mark.parametrize(
+    ("scenario", "message"),
+    [
+        (Scenario(grid(".#."), ((0, 1),)), "observer 1's start ⟨1, 2⟩ is an obstacle"),
+        (Scenario(grid("..."), ((0, 5),)), "observer 1's start ⟨1, 6⟩ is outside the 1 × 3 map"),
+        (Scenario(grid("..."), ((0, 0), (0, 0))), "observer 2 and observer 1 both start on"),
+        (Scenario(grid(".#."), ((0, 0), (0, 2), (0, 1))), "3 robots but only 2 free cells"),
+        (Scenario(grid("..."), ((0, 0),), (0, 1), (3, 3)), "the goal ⟨4, 4⟩ is outside"),
+        (Scenario(grid("..."), ((0, 0),), (0, 1), (0, 0)), "observer 1 starts on the goal"),
+        (Scenario(grid("..."), ((0, 0),), (0, 1), None), "give both or neither"),
+        (Scenario(grid("..?"), ((0, 0),)), "unknown '?' cells"),
+        (Scenario(grid("..."), ()), "at least one observer"),
+    ],
+)
+def test_scenarios_that_cannot_run_say_why(scenario, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        scenario.check()
+
+
+def test_runs_are_deterministic(navlab):
+    scenario = Scenario(navlab, ((4, 1), (6, 1)), actor=(2, 1), goal=(8, 14))
+    a, b = run(scenario, Policy()), run(scenario, Policy())
+    assert a.positions == b.positions and a.steps == b.steps
+    assert np.array_equal(a.known, b.known)
