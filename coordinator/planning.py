@@ -335,27 +335,26 @@ def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
 
 
 def csgraph_matrix(costs: np.ndarray) -> csr_array:
-    """The directed graph as a CSR matrix over all cells (absent cells have no arcs)."""
+    """The directed graph as a CSR matrix over all cells (absent cells have no arcs).
+
+    Arcs are laid out row by row in neighbour order up, left, right, down, which is
+    ascending column order, so the matrix is canonical without a sort.
+    """
     rows, cols = costs.shape
     n = rows * cols
-    flat = costs.ravel()
-    index = np.arange(n).reshape(rows, cols)
-    padded = np.pad(index, 1, constant_values=-1)
-    # neighbours of every cell, in ADJACENT order, -1 outside the map
-    neighbours = np.stack(
-        [
-            padded[:-2, 1:-1].ravel(),
-            padded[2:, 1:-1].ravel(),
-            padded[1:-1, :-2].ravel(),
-            padded[1:-1, 2:].ravel(),
-        ],
-        axis=1,
-    )
-    exists = (neighbours >= 0) & (flat[:, None] > 0)
-    exists &= flat[np.where(neighbours >= 0, neighbours, 0)] > 0
-    targets = neighbours[exists]
-    indptr = np.concatenate(([0], np.cumsum(exists.sum(axis=1))))
-    return csr_array((flat[targets].astype(np.float64), targets, indptr), shape=(n, n))
+    node = costs > 0
+    exists = np.zeros((rows, cols, 4), dtype=bool)
+    exists[1:, :, 0] = node[1:] & node[:-1]
+    exists[:, 1:, 1] = node[:, 1:] & node[:, :-1]
+    exists[:, :-1, 2] = node[:, :-1] & node[:, 1:]
+    exists[:-1, :, 3] = node[:-1] & node[1:]
+    exists = exists.reshape(n, 4)
+    offsets = np.array([-cols, -1, 1, cols], dtype=np.int32)
+    targets = (np.arange(n, dtype=np.int32)[:, None] + offsets)[exists]
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(exists.sum(axis=1), out=indptr[1:])
+    data = costs.ravel()[targets].astype(np.float64)
+    return csr_array((data, targets, indptr), shape=(n, n))
 
 
 def _csgraph(g: Graph, start: Cell, goal: Cell) -> Path | None:
