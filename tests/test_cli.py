@@ -182,7 +182,7 @@ BAD = [
         "too many observers",
         ".#\n",
         ["explore", "--starts", "1,1;1,1;1,1"],
-        "2 robots but only 1 free cell",
+        "3 robots but only 1 free cell",
     ),
     (
         "goal outside",
