@@ -1,0 +1,1 @@
+"""The ceiling-camera GPS process (issue 5): not built yet."""
