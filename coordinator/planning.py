@@ -32,10 +32,12 @@ FRONTIER_ARC = 3  # 0.3 cells, in tenths
 INTERIOR_ARC = 10  # 1 cell, in tenths
 TENTHS = 10.0
 
-#: `auto`'s cost model, in µs, fitted to `seeingeye bench planning` ("auto" table) on this
-#: machine: bidir-heap settles about (Manhattan distance)² nodes at ~1.3 µs each, whatever
-#: the map's size; scipy works through every cell at ~0.2 µs, plus ~200 µs to build and call.
-PY_US_PER_DIST2 = 1.3
+#: `auto`'s cost model, in µs, fitted to `seeingeye bench planning` (its "auto" table) on
+#: this machine: bidir-heap settles about 2.6 · (Manhattan distance)² nodes, or the whole map
+#: if that is smaller, at ~0.5 µs each; scipy works through every cell at ~0.2 µs, plus
+#: ~200 µs to build the matrix and call it.
+PY_US_PER_NODE = 0.5
+PY_NODES_PER_DIST2 = 2.6
 SCIPY_US_PER_CELL = 0.2
 SCIPY_US_FIXED = 200.0
 
@@ -108,7 +110,7 @@ def search(
 def choose_method(cells: int, start: Cell, goal: Cell) -> str:
     """`auto`: the method expected fastest for this map size and these endpoints."""
     d = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
-    python = PY_US_PER_DIST2 * d * d
+    python = PY_US_PER_NODE * min(PY_NODES_PER_DIST2 * d * d, cells)
     scipy = SCIPY_US_PER_CELL * cells + SCIPY_US_FIXED
     return "bidir-heap" if python < scipy else "csgraph"
 

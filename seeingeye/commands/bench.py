@@ -132,8 +132,10 @@ def networkx_peer(known: np.ndarray, start: Cell, goal: Cell) -> float:
     )
 
 
-def scaling(console: Console, sides: list[int], repeats: int) -> dict[str, object]:
-    """Corner-to-corner observer paths on tiled navlab with 10 % unknown, 10⁴ … 10⁶ cells."""
+def scaling(console: Console, shapes: list[tuple[int, int]], repeats: int) -> dict[str, object]:
+    """Corner-to-corner observer paths on (tiled) navlab with 10 % unknown, 540 … 10⁶ cells."""
+    import networkx  # noqa: F401  (imported before the clock starts)
+
     base = read_map(MAPS / "navlab.txt")
     contenders: dict[str, Callable[[np.ndarray, Cell, Cell], float | None]] = {
         m: (lambda k, s, t, m=m: getattr(shortest_path(k, s, t, method=m), "cost", None))
@@ -145,10 +147,10 @@ def scaling(console: Console, sides: list[int], repeats: int) -> dict[str, objec
     seconds: dict[str, list[float | None]] = {name: [] for name in contenders}
     costs: dict[str, list[float | None]] = {name: [] for name in contenders}
     last: dict[str, tuple[int, float]] = {}
-    for side in sides:
-        truth = tiled(base, side, side)
+    for rows, cols in shapes:
+        truth = tiled(base, rows, cols)
         start, goal = free_corner(truth, False), free_corner(truth, True)
-        known = with_unknown_patches(truth, 0.10, seed=side, keep=[start, goal])
+        known = with_unknown_patches(truth, 0.10, seed=rows, keep=[start, goal])
         for name, fn in contenders.items():
             if name in last:
                 cells, took = last[name]
@@ -163,12 +165,12 @@ def scaling(console: Console, sides: list[int], repeats: int) -> dict[str, objec
             costs[name].append(cost)  # type: ignore[arg-type]
     table = Table(title="Observer path corner to corner (graph building included): ms")
     table.add_column("planner")
-    for side in sides:
-        table.add_column(f"{side * side:,} cells", justify="right")
-    for side in sides:
-        table.add_column(f"× scipy {side * side:,}", justify="right")
+    for rows, cols in shapes:
+        table.add_column(f"{rows * cols:,} cells", justify="right")
+    for rows, cols in shapes:
+        table.add_column(f"× scipy {rows * cols:,}", justify="right")
     for name in contenders:
-        cells = ["skipped" if s is None else f"{1e3 * s:.1f}" for s in seconds[name]]
+        cells = ["skipped" if s is None else _ms(s) for s in seconds[name]]
         ratios = [
             "" if s is None or p is None else f"{s / p:.2f}"
             for s, p in zip(seconds[name], seconds["scipy dijkstra"], strict=True)
@@ -181,7 +183,12 @@ def scaling(console: Console, sides: list[int], repeats: int) -> dict[str, objec
         for c, ref in zip(costs[name], costs["scipy dijkstra"], strict=True)
     )
     console.print(f"all planners found the same cost as scipy: {'yes' if agree else 'NO'}")
-    return {"cells": [s * s for s in sides], "seconds": seconds, "costs": costs, "agree": agree}
+    return {"cells": [r * c for r, c in shapes], "seconds": seconds, "costs": costs, "agree": agree}
+
+
+def _ms(seconds: float) -> str:
+    ms = 1e3 * seconds
+    return f"{ms:.2f}" if ms < 10 else f"{ms:.1f}"
 
 
 def _pairs_apart(
@@ -307,7 +314,8 @@ def bench(args: argparse.Namespace) -> int:
     repeats = 1 if quick else 3
     figures: dict[str, object] = {"machine": {"cpus": os.cpu_count()}}
     figures["table2"] = table2(console, repeats)
-    figures["scaling"] = scaling(console, [100] if quick else [100, 316, 1000], repeats)
+    shapes = [(20, 27), (100, 100)] + ([] if quick else [(316, 316), (1000, 1000)])
+    figures["scaling"] = scaling(console, shapes, repeats)
     figures["auto"] = auto_choice(console, [27, 100] if quick else [27, 100, 400, 1000])
     figures["step_cycle"] = step_cycle(
         console, 200 if quick else 1000, 30 if quick else 300, repeats
