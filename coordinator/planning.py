@@ -18,6 +18,7 @@ import heapq
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -33,13 +34,13 @@ INTERIOR_ARC = 10  # 1 cell, in tenths
 TENTHS = 10.0
 
 #: `auto`'s cost model, in µs, fitted to `seeingeye bench planning` (its "auto" table) on
-#: this machine: bidir-heap settles about 2.6 · (Manhattan distance)² nodes, or the whole map
-#: if that is smaller, at ~0.5 µs each; scipy works through every cell at ~0.2 µs, plus
-#: ~200 µs to build the matrix and call it.
-PY_US_PER_NODE = 0.5
-PY_NODES_PER_DIST2 = 2.6
+#: this machine: bidir-heap settles about 1.6 · (Manhattan distance)² nodes, or the whole map
+#: if that is smaller, at ~0.8 µs each; scipy works through every cell at ~0.2 µs, plus
+#: ~100 µs to build the matrix and call it.
+PY_US_PER_NODE = 0.8
+PY_NODES_PER_DIST2 = 1.6
 SCIPY_US_PER_CELL = 0.2
-SCIPY_US_FIXED = 200.0
+SCIPY_US_FIXED = 100.0
 
 
 @dataclass(frozen=True)
@@ -147,11 +148,18 @@ class Graph:
         return self._matrix
 
     def block(self, cell: Cell) -> None:
-        """Remove a cell from the graph (a reservation, a robot in the way)."""
+        """Remove a cell from the graph (a reservation, a robot in the way).
+
+        In the matrix its out-arcs become infinite: a cell that cannot be left is on no
+        path, and a blocked cell is never a goal, so its in-arcs may stay.
+        """
         self.costs[cell] = 0
         if self._flat is not None:
             self._flat[self.index(cell)] = 0
-        self._matrix = None
+        if self._matrix is not None:
+            row = cell[0] * self.costs.shape[1] + cell[1]
+            indptr = self._matrix.indptr
+            self._matrix.data[indptr[row] : indptr[row + 1]] = np.inf
 
     def index(self, cell: Cell) -> int:
         return (cell[0] + 1) * self.width + cell[1] + 1
@@ -336,6 +344,15 @@ def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
 # --- scipy ------------------------------------------------------------------------------
 
 
+@lru_cache(maxsize=8)
+def _neighbour_table(rows: int, cols: int) -> np.ndarray:
+    """Each cell's up, left, right and down neighbour index (read-only, per map shape)."""
+    offsets = np.array([-cols, -1, 1, cols], dtype=np.int32)
+    table = np.arange(rows * cols, dtype=np.int32)[:, None] + offsets
+    table.setflags(write=False)
+    return table
+
+
 def csgraph_matrix(costs: np.ndarray) -> csr_array:
     """The directed graph as a CSR matrix over all cells (absent cells have no arcs).
 
@@ -350,11 +367,9 @@ def csgraph_matrix(costs: np.ndarray) -> csr_array:
     exists[:, 1:, 1] = node[:, 1:] & node[:, :-1]
     exists[:, :-1, 2] = node[:, :-1] & node[:, 1:]
     exists[:-1, :, 3] = node[:-1] & node[1:]
-    exists = exists.reshape(n, 4)
-    offsets = np.array([-cols, -1, 1, cols], dtype=np.int32)
-    targets = (np.arange(n, dtype=np.int32)[:, None] + offsets)[exists]
+    targets = _neighbour_table(rows, cols)[exists.reshape(n, 4)]
     indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(exists.sum(axis=1), out=indptr[1:])
+    np.cumsum(exists.sum(axis=2).ravel(), out=indptr[1:])
     data = costs.ravel()[targets].astype(np.float64)
     return csr_array((data, targets, indptr), shape=(n, n))
 
@@ -368,7 +383,7 @@ def _csgraph(g: Graph, start: Cell, goal: Cell) -> Path | None:
         return None
     nodes = [t]
     while nodes[-1] != s:
-        nodes.append(int(pred[nodes[-1]]))
+        nodes.append(pred.item(nodes[-1]))
     nodes.reverse()
     return Path([divmod(p, cols) for p in nodes], round(float(dist[t])) / TENTHS)
 

@@ -50,13 +50,9 @@ def adjacent(shape: tuple[int, int], cell: Cell) -> list[Cell]:
 
 def unknown_neighbours(known: np.ndarray) -> np.ndarray:
     """For every cell, how many cells of its SV (the 3 × 3 block, itself included) are unknown."""
-    unknown = np.pad(known == UNKNOWN, 1).astype(np.int8)
-    rows, cols = known.shape
-    count = np.zeros(known.shape, dtype=np.int8)
-    for dr in range(3):
-        for dc in range(3):
-            count += unknown[dr : dr + rows, dc : dc + cols]
-    return count
+    unknown = np.pad(known == UNKNOWN, 1).view(np.int8)
+    column = unknown[:-2] + unknown[1:-1] + unknown[2:]  # the 3 × 3 sum, in two passes
+    return column[:, :-2] + column[:, 1:-1] + column[:, 2:]
 
 
 def frontier_mask(known: np.ndarray) -> np.ndarray:

@@ -155,7 +155,8 @@ def test_a_blocked_cell_leaves_the_graph_for_every_form():
         ...
     """)
     graph = Graph(arc_costs(known, "actor"))
-    assert search(graph, (0, 0), (0, 2), method="heap").cost == 2.0
+    for method in METHODS:  # builds the flat list and the matrix before the block
+        assert search(graph, (0, 0), (0, 2), method=method).cost == 2.0
     graph.block((0, 1))
     for method in METHODS:
         path = search(graph, (0, 0), (0, 2), method=method)
@@ -164,7 +165,7 @@ def test_a_blocked_cell_leaves_the_graph_for_every_form():
 
 def test_auto_prefers_search_for_near_goals_and_scipy_for_far_ones_on_big_maps():
     assert choose_method(540, (0, 0), (5, 5)) == "bidir-heap"
-    assert choose_method(540, (0, 0), (19, 26)) == "bidir-heap"  # it settles the whole map
+    assert choose_method(540, (0, 0), (19, 26)) == "csgraph"
     assert choose_method(1_000_000, (0, 0), (30, 30)) == "bidir-heap"
     assert choose_method(1_000_000, (0, 0), (999, 999)) == "csgraph"
     assert choose_method(10_000, (0, 0), (99, 99)) == "csgraph"
