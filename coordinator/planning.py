@@ -180,50 +180,6 @@ def _chain(pred: dict[int, int], end: int) -> list[int]:
     return nodes
 
 
-def _heap(g: Graph, start: Cell, goal: Cell) -> Path | None:
-    """Version 2: one cloud, binary heap, ties broken oldest entry first."""
-    cost, w = g.flat, g.width
-    s, t = g.index(start), g.index(goal)
-    dist = {s: 0}
-    pred = {s: -1}
-    tick = itertools.count()
-    queue = [(0, 0, s)]
-    pop, push = heapq.heappop, heapq.heappush
-    while queue:
-        d, _, u = pop(queue)
-        if d > dist[u]:
-            continue
-        if u == t:
-            return g.path(_chain(pred, t), d)
-        for v in (u - w, u + w, u - 1, u + 1):
-            c = cost[v]
-            if c and d + c < dist.get(v, 1 << 60):
-                dist[v] = d + c
-                pred[v] = u
-                push(queue, (d + c, next(tick), v))
-    return None
-
-
-def _scan(g: Graph, start: Cell, goal: Cell) -> Path | None:
-    """Version 1: one cloud, the next node found by a linear scan of the open nodes."""
-    cost, w = g.flat, g.width
-    s, t = g.index(start), g.index(goal)
-    dist = {s: 0}
-    pred = {s: -1}
-    open_ = {s: 0}
-    while open_:
-        u = min(open_, key=open_.__getitem__)
-        d = open_.pop(u)
-        if u == t:
-            return g.path(_chain(pred, t), d)
-        for v in (u - w, u + w, u - 1, u + 1):
-            c = cost[v]
-            if c and d + c < dist.get(v, 1 << 60):
-                dist[v] = open_[v] = d + c
-                pred[v] = u
-    return None
-
-
 class _Cloud:
     """One side of a bidirectional search: labels, predecessors, and a queue policy."""
 
@@ -244,6 +200,7 @@ class _Cloud:
         return min(self.open.values()) if self.open else None
 
     def pop(self) -> tuple[int, int] | None:
+        """Settle the open node of least label: (label, node), or None when none is left."""
         if self.use_heap:
             while self.heap:
                 d, _, u = heapq.heappop(self.heap)
@@ -255,7 +212,8 @@ class _Cloud:
         u = min(self.open, key=self.open.__getitem__)
         return self.open.pop(u), u
 
-    def offer(self, v: int, d: int, via: int) -> bool:
+    def offer(self, v: int, d: int, via: int) -> None:
+        """Label v with d through `via` if that is better than its label."""
         if d < self.dist.get(v, 1 << 60):
             self.dist[v] = d
             self.pred[v] = via
@@ -263,8 +221,23 @@ class _Cloud:
                 heapq.heappush(self.heap, (d, next(self.tick), v))
             else:
                 self.open[v] = d
-            return True
-        return False
+
+
+def _one_cloud(g: Graph, start: Cell, goal: Cell, use_heap: bool) -> Path | None:
+    """Versions 1 and 2: one cloud from the start; a linear scan of the open nodes or a binary
+    heap (ties: oldest entry first) picks the next one."""
+    cost, w = g.flat, g.width
+    s, t = g.index(start), g.index(goal)
+    cloud = _Cloud(s, use_heap)
+    while (item := cloud.pop()) is not None:
+        d, u = item
+        if u == t:
+            return g.path(_chain(cloud.pred, t), d)
+        for v in (u - w, u + w, u - 1, u + 1):
+            c = cost[v]
+            if c:
+                cloud.offer(v, d + c, u)
+    return None
 
 
 def _bidirectional(g: Graph, start: Cell, goal: Cell, use_heap: bool) -> Path | None:
@@ -391,8 +364,8 @@ def _csgraph(g: Graph, start: Cell, goal: Cell) -> Path | None:
 Planner = Callable[[Graph, Cell, Cell], "Path | None"]
 
 PLANNERS: dict[str, Planner] = {
-    "scan": _scan,
-    "heap": _heap,
+    "scan": lambda g, s, t: _one_cloud(g, s, t, use_heap=False),
+    "heap": lambda g, s, t: _one_cloud(g, s, t, use_heap=True),
     "bidir-scan": lambda c, s, t: _bidirectional(c, s, t, use_heap=False),
     "bidir-heap": lambda c, s, t: _bidirectional(c, s, t, use_heap=True),
     "astar": _astar,
