@@ -16,6 +16,7 @@ GOAL: Cell = (8, 14)  # ⟨9, 15⟩
 ALPHAS = (1, 10, 20, 30, 40, 50)
 ACTOR_ALPHA = 30.0  # the paper does not say which C drove the observers in §5.2
 ETA_STEP = 50
+PAPER_METHOD = "bidir-heap"
 
 #: SPEC §5.1: (observers, algorithm, α or None) → (µN, σN, Eη(50)).
 PAPER_EXPLORATION: dict[tuple[int, str, float | None], tuple[float, float, float]] = {}
@@ -79,11 +80,22 @@ class Row:
     give_way: bool = True
 
     def policy(self) -> Policy:
+        """The paper plans with version 4 (two clouds, two heaps) in both experiments; fixing
+        it keeps the tables independent of `auto`'s calibration (planners tie differently)."""
         if self.actor is not None:
             return Policy(
-                algorithm="C", alpha=ACTOR_ALPHA, actor=self.actor, give_way=self.give_way
+                algorithm="C",
+                alpha=ACTOR_ALPHA,
+                actor=self.actor,
+                method=PAPER_METHOD,
+                give_way=self.give_way,
             )
-        return Policy(algorithm=self.algorithm, alpha=self.alpha or 0.0, give_way=self.give_way)
+        return Policy(
+            algorithm=self.algorithm,
+            alpha=self.alpha or 0.0,
+            method=PAPER_METHOD,
+            give_way=self.give_way,
+        )
 
     def label(self) -> str:
         if self.actor is not None:
