@@ -7,10 +7,11 @@ cells, and every observer senses its SV from the true map.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from coordinator.planning import shortest_path
 from coordinator.step import Policy, StepPlan, Team, plan_step
 from seeingeye.grid import UNKNOWN, Cell, explored_percent, redundancy_percent, sense
 from sim.scenario import Scenario
@@ -34,7 +35,6 @@ class Run:
     positions: list[dict[str, Cell]]
     known: np.ndarray
     actor_moves: int = 0
-    observer_ids: list[str] = field(default_factory=list)
 
     def eta_at(self, step: int) -> float:
         """η(step), holding the last value once the run has ended."""
@@ -79,9 +79,11 @@ def run(
     # C, NC, MA and NMA are functions of (known map, robots' cells): once those repeat with
     # no cell revealed in between, the run would cycle forever (a deadlock or a livelock).
     recent: set[tuple[tuple[Cell, ...], Cell | None]] = {(tuple(observers), actor)}
-    while step < max_steps:
+    while True:
         if actor is not None and actor == goal:
             status = REACHED
+            break
+        if step >= max_steps:
             break
         team = Team(known, observers, actor, goal, potential)
         plan = plan_step(team, policy)
@@ -91,7 +93,8 @@ def run(
             if actor is None:
                 status = EXPLORED
                 break
-            if not _route_exists(known, actor, goal, policy):
+            assert goal is not None
+            if shortest_path(known, actor, goal, role="actor", method=policy.method) is None:
                 status = UNREACHABLE
                 break
         potential = plan.potential
@@ -110,11 +113,4 @@ def run(
             status = STALLED
             break
         recent.add((tuple(observers), actor))
-    return Run(status, step, eta, gamma, positions, known, actor_moves, ids)
-
-
-def _route_exists(known: np.ndarray, actor: Cell, goal: Cell | None, policy: Policy) -> bool:
-    from coordinator.planning import shortest_path
-
-    assert goal is not None
-    return shortest_path(known, actor, goal, role="actor", method=policy.method) is not None
+    return Run(status, step, eta, gamma, positions, known, actor_moves)

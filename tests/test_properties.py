@@ -1,7 +1,7 @@
 """Invariants of every run, over random worlds, robot counts 1–7 and every algorithm."""
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from coordinator.step import Policy, StepPlan, Team
@@ -22,10 +22,7 @@ def worlds(draw):
     with_actor = draw(st.booleans()) and len(free) >= 3
     wanted = draw(st.integers(1, 7))
     count = min(wanted, len(free) - (2 if with_actor else 0))
-    if count < 1:
-        truth[0, 0], truth[-1, -1] = FREE, FREE
-        free = [(0, 0), (rows - 1, cols - 1)] if (rows, cols) != (1, 1) else [(0, 0)]
-        count, with_actor = 1, False
+    assume(count >= 1)
     picks = rng.permutation(len(free))
     observers = tuple(free[i] for i in picks[:count])
     actor = goal = None
@@ -41,7 +38,7 @@ def worlds(draw):
     return Scenario(truth, observers, actor, goal), policy
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(worlds())
 def test_robots_never_collide_jump_or_enter_unexplored_or_blocked_cells(world):
     scenario, policy = world
