@@ -84,61 +84,25 @@ def experiment(args: argparse.Namespace) -> int:
     results = run_rows(rows, truth, args.map, args.trials, args.max_steps, jobs, console)
     if args.which == "exploration":
         summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]
-        table = Table(title=f"Exploration on {args.map} ({args.trials} trials per row)")
-        for head in (
-            "obs",
-            "alg",
-            "α",
-            "µN",
-            "σN",
-            "Eη(50)",
-            "stalled",
-            "paper µN",
-            "paper σN",
-            "paper Eη(50)",
-        ):
-            table.add_column(head, justify="right")
-        for row, s in zip(rows, summaries, strict=True):
-            paper = row.paper() or (None, None, None)
-            table.add_row(
-                str(row.observers),
-                row.algorithm,
-                _fmt(row.alpha),
-                _fmt(s["mean_N"]),
-                _fmt(s["std_N"]),
-                _fmt(s["mean_eta50"]),
-                _fmt(s["unfinished"]),
-                *(_fmt(p) for p in paper),
-            )
+        title = f"Exploration on {args.map} ({args.trials} trials per row)"
+        heads = ["obs", "alg", "α", "µN", "σN", "Eη(50)", "stalled"]
+        ours = ["mean_N", "std_N", "mean_eta50", "unfinished"]
+        paper_heads = ["µN", "σN", "Eη(50)"]
     else:
         summaries = [summarise_actor(r, t) for r, t in zip(rows, results, strict=True)]
-        table = Table(title=f"Actor on {args.map}, goal ⟨9, 15⟩ ({args.trials} trials per row)")
-        for head in (
-            "obs",
-            "actor",
-            "µNA",
-            "σNA",
-            "µPA",
-            "σPA",
-            "unfinished",
-            "paper µNA",
-            "paper σNA",
-            "paper µPA",
-            "paper σPA",
-        ):
-            table.add_column(head, justify="right")
-        for row, s in zip(rows, summaries, strict=True):
-            paper = row.paper() or (None,) * 4
-            table.add_row(
-                str(row.observers),
-                str(row.actor),
-                _fmt(s["mean_NA"]),
-                _fmt(s["std_NA"]),
-                _fmt(s["mean_PA"]),
-                _fmt(s["std_PA"]),
-                _fmt(s["unfinished"]),
-                *(_fmt(p) for p in paper),
-            )
+        title = f"Actor on {args.map}, goal ⟨9, 15⟩ ({args.trials} trials per row)"
+        heads = ["obs", "actor", "µNA", "σNA", "µPA", "σPA", "unfinished"]
+        ours = ["mean_NA", "std_NA", "mean_PA", "std_PA", "unfinished"]
+        paper_heads = ["µNA", "σNA", "µPA", "σPA"]
+    table = Table(title=title)
+    for head in heads + [f"paper {h}" for h in paper_heads]:
+        table.add_column(head, justify="right")
+    for row, s in zip(rows, summaries, strict=True):
+        setting = [str(row.observers), str(row.actor)]
+        if row.actor is None:
+            setting = [str(row.observers), row.algorithm, _fmt(row.alpha)]
+        paper = row.paper() or (None,) * len(paper_heads)
+        table.add_row(*setting, *(_fmt(s[k]) for k in ours), *(_fmt(p) for p in paper))
     console.print(table)
     if args.json:
         write_json(args.json, summaries)
