@@ -46,14 +46,15 @@ def frontier_targets(
         utility = None
         score = -cost
     targets: list[Cell | None] = [None] * len(observers)
+    waiting = np.ones(len(observers), dtype=bool)
     for _ in observers:
-        o, f = divmod(int(np.argmax(score)), score.shape[1])
+        best = np.where(waiting[:, None], score, -np.inf)
+        o, f = divmod(int(np.argmax(best)), score.shape[1])
         targets[o] = (int(frontier[f, 0]), int(frontier[f, 1]))
-        score[o, :] = -np.inf
+        waiting[o] = False
         if utility is not None:
             utility = utility * ((cells - cells[f]) ** 2).sum(axis=1) / norm
-            live = np.isfinite(score[:, 0])
-            score[live] = utility[None, :] - alpha * cost[live]
+            score = utility[None, :] - alpha * cost
     return targets
 
 

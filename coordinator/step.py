@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -35,8 +36,8 @@ class Policy:
             raise ValueError(f"actor policy must be one of {POLICIES}, not {self.actor!r}")
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
-        if not self.alpha >= 0 or not self.penalty >= 0:
-            raise ValueError("alpha and penalty must be non-negative numbers")
+        if not (0 <= self.alpha < math.inf and 0 <= self.penalty < math.inf):
+            raise ValueError("alpha and penalty must be finite, non-negative numbers")
 
 
 class Team(NamedTuple):
@@ -77,7 +78,8 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
     observer_map = known.copy()
     for cell in (*observers, *closed):
         observer_map[cell] = OBSTACLE
-    unknown = unknown_neighbours(observer_map)  # the robots' marks do not change it
+    # unknown counts come from the known map: an unseen goal still needs seeing
+    unknown = unknown_neighbours(known)
     frontier = (observer_map == FREE) & (unknown > 0)
     count = int(np.count_nonzero(frontier))
     targets: list[Cell | None] = [None] * len(observers)

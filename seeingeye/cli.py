@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from seeingeye.errors import InputError
@@ -12,6 +13,26 @@ from seeingeye.errors import InputError
 MAPS = Path(__file__).resolve().parent.parent / "maps"
 DEFAULT_MAP = MAPS / "navlab.txt"
 _NO_GIVE_WAY = "the paper's rules only: the actor never steps aside, nor observers for it"
+
+
+def _number(kind: type, low: float, high: float = math.inf) -> Callable[[str], float]:
+    """An argparse type: a finite `kind` in [low, high]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (low <= value <= high and math.isfinite(value)):
+            bounds = f"from {low:g}" if high == math.inf else f"from {low:g} to {high:g}"
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {bounds}")
+        return value
+
+    return parse
+
+
+_COUNT = _number(int, 1)
+_NON_NEGATIVE = _number(float, 0)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -25,10 +46,10 @@ def _parser() -> argparse.ArgumentParser:
 
     ex = sub.add_parser("explore", help="one run of the step simulator")
     ex.add_argument("--map", required=True, help="map file (# obstacle, . free)")
-    ex.add_argument("--observers", type=int, default=3, help="number of observers (3)")
+    ex.add_argument("--observers", type=_COUNT, help="number of observers (3, or --starts')")
     ex.add_argument("--algorithm", choices=ALGORITHMS, default="C")
-    ex.add_argument("--alpha", type=float, default=30.0, help="C's distance weight α (30)")
-    ex.add_argument("--penalty", type=float, default=1.0, help="EB's penalty per visit (1)")
+    ex.add_argument("--alpha", type=_NON_NEGATIVE, default=30.0, help="C's distance weight (30)")
+    ex.add_argument("--penalty", type=_NON_NEGATIVE, default=1.0, help="EB's visit penalty (1)")
     ex.add_argument("--actor", choices=("MA", "NMA"), help="add the blind actor with this policy")
     ex.add_argument("--goal", help="the actor's goal K,J (1-based)")
     ex.add_argument("--actor-start", help="the actor's start K,J")
@@ -37,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("--method", choices=METHODS, default="auto", help="path planner (auto)")
     ex.add_argument("--no-give-way", action="store_true", help=_NO_GIVE_WAY)
-    ex.add_argument("--max-steps", type=int, default=5000, help="stop after this many steps")
+    ex.add_argument("--max-steps", type=_COUNT, default=5000, help="stop after this many steps")
     ex.add_argument("--json", metavar="OUT", help="write the run as JSON")
 
     pl = sub.add_parser("plan", help="one shortest path, drawn on the map")
@@ -51,11 +72,15 @@ def _parser() -> argparse.ArgumentParser:
     xp = sub.add_parser("experiment", help="the paper's experiments, beside its tables")
     xp.add_argument("which", choices=("exploration", "actor"))
     xp.add_argument("--map", default=str(DEFAULT_MAP), help="map file (maps/navlab.txt)")
-    xp.add_argument("--trials", type=int, default=20, help="trials per row, 1–20 (20)")
-    xp.add_argument("--max-observers", type=int, default=4, help="rows for 1..N observers (4)")
-    xp.add_argument("--max-steps", type=int, default=3000, help="per-run step guard (3000)")
+    xp.add_argument("--trials", type=_number(int, 1, 20), default=20, help="per row, 1–20 (20)")
+    xp.add_argument(
+        "--max-observers", type=_number(int, 1, 7), default=4, help="rows for 1..N observers (4)"
+    )
+    xp.add_argument("--max-steps", type=_COUNT, default=3000, help="per-run step guard (3000)")
     xp.add_argument("--no-give-way", action="store_true", help=_NO_GIVE_WAY)
-    xp.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
+    xp.add_argument(
+        "--jobs", type=_number(int, 0), default=0, help="worker processes (0: one per core)"
+    )
     xp.add_argument("--json", metavar="OUT", help="write the rows as JSON")
     xp.add_argument("--plot", metavar="DIR", help="write η(n) and γ(n) PNGs (exploration)")
 

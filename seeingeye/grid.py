@@ -6,6 +6,8 @@ People read cells 1-based as ⟨k, j⟩: `parse_cell` and `cell_label` convert a
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from seeingeye.errors import InputError
@@ -23,7 +25,7 @@ ADJACENT: tuple[Cell, ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
 def parse_cell(text: str) -> Cell:
     """Read a 1-based "K,J" label as a 0-based (row, col)."""
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2 or not all(p.lstrip("-").isdigit() for p in parts):
+    if len(parts) != 2 or not all(re.fullmatch(r"-?[0-9]+", p) for p in parts):
         raise InputError(f"cell {text!r}: expected K,J (two integers, 1-based)")
     return int(parts[0]) - 1, int(parts[1]) - 1
 

@@ -18,7 +18,7 @@ _CHAR_OF = {state: char for char, state in _STATE_OF.items()}
 
 def parse_map(text: str, source: str = "<map>") -> np.ndarray:
     """Parse map text into an int8 grid; raise MapError naming source and line."""
-    lines = text.splitlines()
+    lines = text.split("\n")  # not splitlines: a form feed is a bad character on its own line
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:

@@ -152,9 +152,10 @@ def run_trial(scenario: Scenario, policy: Policy, max_steps: int) -> Trial:
     return Trial(r.status, r.steps, r.eta_at(ETA_STEP), r.actor_moves, tuple(r.eta), tuple(r.gamma))
 
 
-def _mean_std(values: list[float]) -> tuple[float, float]:
+def _mean_std(values: list[float]) -> tuple[float | None, float | None]:
+    """Mean and sample standard deviation; None for both when no trial finished."""
     if not values:
-        return float("nan"), float("nan")
+        return None, None
     std = statistics.stdev(values) if len(values) > 1 else 0.0
     return statistics.fmean(values), std
 

@@ -83,8 +83,6 @@ def run(
         if actor is not None and actor == goal:
             status = REACHED
             break
-        if step >= max_steps:
-            break
         team = Team(known, observers, actor, goal, potential)
         plan = plan_step(team, policy)
         if on_step is not None:
@@ -97,6 +95,8 @@ def run(
             if shortest_path(known, actor, goal, role="actor", method=policy.method) is None:
                 status = UNREACHABLE
                 break
+        if step >= max_steps:
+            break
         potential = plan.potential
         observers = plan.observers_next
         new = sum(sense(known, truth, cell) for cell in observers)

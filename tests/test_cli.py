@@ -216,6 +216,39 @@ def test_user_mistakes_are_one_line_and_status_2(case, text, args, message, tmp_
     assert message in err
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["explore", "--map", NAVLAB, "--alpha", "-1"], "'-1': expected from 0"),
+        (["explore", "--map", NAVLAB, "--alpha", "nan"], "'nan': expected from 0"),
+        (["explore", "--map", NAVLAB, "--alpha", "inf"], "'inf': expected from 0"),
+        (["explore", "--map", NAVLAB, "--algorithm", "EB", "--penalty", "-2"], "expected"),
+        (["explore", "--map", NAVLAB, "--observers", "0"], "'0': expected from 1"),
+        (["explore", "--map", NAVLAB, "--max-steps", "x"], "'x' is not a number"),
+        (["experiment", "exploration", "--jobs", "-1"], "'-1': expected from 0"),
+        (["experiment", "exploration", "--trials", "21"], "'21': expected from 1 to 20"),
+        (["experiment", "exploration", "--max-steps", "-5"], "'-5': expected from 1"),
+    ],
+)
+def test_bad_numbers_are_refused_before_any_work(args, message, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(args)
+    assert stop.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_plot_needs_the_exploration_rows_and_says_so_before_running(tmp_path, capsys):
+    assert main(["experiment", "actor", "--plot", str(tmp_path)]) == 2
+    assert main(["experiment", "exploration", "--max-observers", "2", "--plot", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "use it with 'exploration'" in err and "--max-observers 3" in err
+
+
+def test_observers_and_starts_must_agree(capsys):
+    assert main(["explore", "--map", NAVLAB, "--observers", "3", "--starts", "4,2"]) == 2
+    assert "--observers 3 but --starts gives 1 cells" in capsys.readouterr().err
+
+
 def test_a_real_process_prints_no_traceback_for_a_missing_map(tmp_path):
     done = run_cli("explore", "--map", str(tmp_path / "missing.txt"))
     assert done.returncode == 2

@@ -53,3 +53,5 @@ def test_unfinished_trials_are_counted_not_averaged():
         [trial("reached", 80, moves=40), trial("goal-unreachable", 200, moves=3)],
     )
     assert (a["mean_NA"], a["mean_PA"], a["unfinished"]) == (80, 40, 1)
+    none = summarise_exploration(row, [trial("stalled", 9)])
+    assert none["mean_N"] is None and none["std_N"] is None  # JSON null, never NaN

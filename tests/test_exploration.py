@@ -63,6 +63,23 @@ def test_frontier_targets_match_the_literal_rule(collaborative):
         assert got == literal_c(frontier, counts, observers, shape, alpha, collaborative)
 
 
+def test_c_with_a_huge_alpha_is_nc_and_gives_everyone_a_target():
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        known = rng.choice([-1, -1, 0, 0, 1], size=(12, 12)).astype(np.int8)
+        mask = frontier_mask(known)
+        if not mask.any():
+            continue
+        frontier, counts = np.argwhere(mask), unknown_neighbours(known)[mask]
+        observers = [tuple(int(v) for v in rng.integers(0, 12, 2)) for _ in range(5)]
+        huge = frontier_targets(
+            frontier, counts, observers, (12, 12), alpha=1e300, collaborative=True
+        )
+        nc = frontier_targets(frontier, counts, observers, (12, 12), alpha=1, collaborative=False)
+        assert None not in huge
+        assert huge == nc
+
+
 def test_c_spreads_observers_where_nc_sends_them_together():
     known = grid("""
         ?????????

@@ -24,7 +24,7 @@ def test_cells_are_one_based_outside_and_zero_based_inside():
     assert cell_label((8, 14)) == "⟨9, 15⟩"
 
 
-@pytest.mark.parametrize("bad", ["9", "a,b", "1,2,3", "", "1.5,2"])
+@pytest.mark.parametrize("bad", ["9", "a,b", "1,2,3", "", "1.5,2", "--5,3", "²,3", "2,²"])
 def test_bad_cell_labels_are_input_errors(bad):
     with pytest.raises(InputError, match="K,J"):
         parse_cell(bad)

@@ -25,6 +25,8 @@ def test_crlf_and_trailing_blank_lines_are_accepted():
         ("...\n..\n...\n", 2, "row has 2 columns, the first row has 3"),
         ("..\n\n..\n", 2, "empty row inside the map"),
         ("..\n.x\n", 2, "column 2: unknown character 'x'"),
+        ("..\x0c\n..\n", 1, "column 3: unknown character '\\x0c'"),
+        (".\x0c\n..\n", 1, "column 2: unknown character '\\x0c'"),
         ("", None, "the map is empty"),
         ("\n\n", None, "the map is empty"),
     ],

@@ -4,6 +4,7 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from coordinator.planning import shortest_path
 from coordinator.step import Policy, StepPlan, Team
 from seeingeye.grid import FREE
 from sim.scenario import Scenario
@@ -68,6 +69,9 @@ def test_robots_never_collide_jump_or_enter_unexplored_or_blocked_cells(world):
         assert result.status != MAX_STEPS, "C and NC runs end by themselves"
     if result.status == REACHED:
         assert result.positions[-1]["actor"] == scenario.goal
+    if result.status == UNREACHABLE and policy.give_way:
+        route = shortest_path(truth, scenario.actor, scenario.goal, role="actor")
+        assert route is None, "a goal the actor could reach was declared unreachable"
     assert len(result.eta) == result.steps + 1 == len(result.positions)
     final = result.positions[-1]
     assert len(set(final.values())) == len(final)

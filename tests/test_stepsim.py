@@ -71,6 +71,22 @@ def test_an_enclosed_goal_ends_the_run_as_unreachable():
     assert result.eta[-1] < 100  # the goal cell itself is never seen
 
 
+def test_an_unseen_goal_still_draws_observers_to_see_it(navlab):
+    # ⟨20, 17⟩'s only unknown neighbour late in the run is the goal itself
+    scenario = Scenario(navlab, ((3, 1), (5, 1), (7, 1)), actor=(1, 1), goal=(19, 16))
+    result = run(scenario, Policy())
+    assert result.status == REACHED
+
+
+def test_a_run_that_finishes_on_the_last_allowed_step_is_finished():
+    truth = grid("......")
+    assert run(Scenario(truth, ((0, 0),)), Policy(), max_steps=4).status == EXPLORED
+    assert run(Scenario(truth, ((0, 0),)), Policy(), max_steps=3).status == MAX_STEPS
+    open_ = grid("...")
+    reached = run(Scenario(open_, ((0, 0),), actor=(0, 1), goal=(0, 2)), Policy(), max_steps=1)
+    assert reached.status == REACHED and reached.steps == 1
+
+
 def test_the_step_guard_ends_a_run():
     truth = grid("." * 30)
     result = run(Scenario(truth, ((0, 0),)), Policy(algorithm="EB"), max_steps=3)

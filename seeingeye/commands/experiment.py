@@ -72,10 +72,10 @@ def _fmt(value: object, digits: int = 0) -> str:
 
 
 def experiment(args: argparse.Namespace) -> int:
-    if not 1 <= args.trials <= 20:
-        raise InputError("--trials must be 1–20 (the paper's protocol has 20 start positions)")
-    if not 1 <= args.max_observers <= 7:
-        raise InputError("--max-observers must be 1–7")
+    if args.plot and args.which != "exploration":
+        raise InputError("--plot draws the exploration figures; use it with 'exploration'")
+    if args.plot and args.max_observers < 3:
+        raise InputError("--plot draws three observers' runs: use --max-observers 3 or more")
     truth = read_map(args.map)
     jobs = args.jobs or os.cpu_count() or 1
     console = Console()
@@ -107,8 +107,6 @@ def experiment(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, summaries)
     if args.plot:
-        if args.which != "exploration":
-            raise InputError("--plot draws the exploration figures; use it with 'exploration'")
         from seeingeye.commands.figures import plot_exploration
 
         for path in plot_exploration(rows, results, args.plot):

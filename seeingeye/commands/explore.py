@@ -17,14 +17,13 @@ def scenario_from(args: argparse.Namespace) -> Scenario:
     truth = read_map(args.map)
     if args.starts:
         observers = tuple(parse_cells(args.starts))
-        if args.observers not in (3, len(observers)):  # 3 is the default: --starts decides
+        if args.observers not in (None, len(observers)):
             raise InputError(
                 f"--observers {args.observers} but --starts gives {len(observers)} cells"
             )
     else:
-        if args.observers < 1:
-            raise InputError("--observers must be at least 1")
-        observers = tuple((1 + 2 * i, 1) for i in range(1, args.observers + 1))
+        count = args.observers or 3
+        observers = tuple((1 + 2 * i, 1) for i in range(1, count + 1))
     actor = goal = None
     if args.actor:
         if not args.goal or not args.actor_start:
@@ -32,8 +31,6 @@ def scenario_from(args: argparse.Namespace) -> Scenario:
         goal, actor = parse_cell(args.goal), parse_cell(args.actor_start)
     elif args.goal or args.actor_start:
         raise InputError("--goal and --actor-start need --actor MA|NMA")
-    if args.max_steps < 1:
-        raise InputError("--max-steps must be at least 1")
     return Scenario(truth, observers, actor, goal, name=args.map).check()
 
 

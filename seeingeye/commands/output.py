@@ -17,7 +17,7 @@ def write_json(path: str, data: object) -> None:
     target = Path(path)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        target.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     except OSError as err:
         raise InputError(f"{path}: cannot write: {err.strerror or err}") from err
 
