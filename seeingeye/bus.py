@@ -1,0 +1,119 @@
+"""The Zenoh bus every process uses: loopback peers, one namespace per run, typed messages.
+
+Measured traps this wrapper avoids (see shared/notes/zenoh.md): multicast scouting is off and
+every peer listens, so peers find each other only through the endpoints they are given; the
+session is closed on every exit path (an open callback subscriber hangs the interpreter at
+exit); commands and reports use BLOCK congestion control (DROP lost 12 % flat out); a bad
+payload is dropped and counted, never raised inside Zenoh's callback thread.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from collections import Counter
+from collections.abc import Callable, Iterable
+from typing import TypeVar
+
+import zenoh
+
+from seeingeye.messages import MessageError, decode, encode
+
+log = logging.getLogger(__name__)
+M = TypeVar("M")
+
+
+def config(listen: str = "tcp/127.0.0.1:0", connect: Iterable[str] = ()) -> zenoh.Config:
+    """A peer that listens on `listen` and connects to `connect`, with no multicast scouting."""
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps("peer"))
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("listen/endpoints", json.dumps([listen]))
+    c.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    c.insert_json5("adminspace/enabled", "true")  # to read the port a :0 listener got
+    c.insert_json5(
+        "connect/retry",
+        json.dumps({"period_init_ms": 100, "period_max_ms": 250, "period_increase_factor": 1.5}),
+    )
+    return c
+
+
+class Bus:
+    """One process's session, with every key under `namespace/`. Use it as a context manager."""
+
+    def __init__(
+        self, namespace: str, *, listen: str = "tcp/127.0.0.1:0", connect: Iterable[str] = ()
+    ) -> None:
+        if not namespace or "*" in namespace or namespace.startswith("/"):
+            raise ValueError(f"bad namespace {namespace!r}")
+        self.namespace = namespace.rstrip("/")
+        self.session = zenoh.open(config(listen, connect))
+        self.dropped: Counter[str] = Counter()
+        self._lock = threading.Lock()
+        self._keep: list[object] = []  # declared entities live as long as the bus
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._keep.clear()
+        self.session.close()
+
+    def key(self, suffix: str) -> str:
+        return f"{self.namespace}/{suffix}"
+
+    def endpoints(self) -> list[str]:
+        """The locators this session listens on (the real port of a :0 listener)."""
+        zid = str(self.session.info.zid())
+        for reply in self.session.get(f"@/{zid}/peer", timeout=2.0):
+            if reply.ok is not None:
+                return list(json.loads(reply.ok.payload.to_bytes())["locators"])
+        return []
+
+    def publish(self, suffix: str, message: object, *, block: bool = True) -> None:
+        """Send a message; BLOCK (the default) never drops it under congestion."""
+        congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        self.session.put(self.key(suffix), encode(message), congestion_control=congestion)
+
+    def subscribe(self, suffix: str, kind: type[M], callback: Callable[[str, M], None]) -> None:
+        """Call `callback(key, message)` for each valid message; drop and count the others."""
+
+        def receive(sample: zenoh.Sample) -> None:
+            key = str(sample.key_expr)
+            if sample.kind == zenoh.SampleKind.DELETE:
+                return
+            try:
+                message = decode(sample.payload.to_bytes(), kind)
+            except MessageError as err:
+                with self._lock:
+                    self.dropped[key] += 1
+                    first = self.dropped[key] == 1
+                if first:
+                    log.warning("dropped a message on %s: %s (counting further ones)", key, err)
+                return
+            try:
+                callback(key, message)
+            except Exception:  # Zenoh would print and swallow it; log it with its traceback
+                log.exception("handler for %s failed", key)
+
+        self._keep.append(self.session.declare_subscriber(self.key(suffix), receive))
+
+    def token(self, name: str) -> None:
+        """Declare this process alive as `alive/<name>` until the bus closes or the process dies."""
+        self._keep.append(self.session.liveliness().declare_token(self.key(f"alive/{name}")))
+
+    def watch_alive(self, callback: Callable[[str, bool], None]) -> None:
+        """Call `callback(name, alive)` as tokens appear and vanish (history included)."""
+        prefix = self.key("alive/")
+
+        def change(sample: zenoh.Sample) -> None:
+            name = str(sample.key_expr)[len(prefix) :]
+            callback(name, sample.kind == zenoh.SampleKind.PUT)
+
+        self._keep.append(
+            self.session.liveliness().declare_subscriber(self.key("alive/*"), change, history=True)
+        )

@@ -1,0 +1,160 @@
+"""Every message on the bus: its fields, their types, its schema version; one codec for all.
+
+On the wire a message is a msgpack map: `kind` and `v` (the schema version) beside the fields.
+Cells travel 0-based as [row, col], like every array inside the code. `decode` refuses what it
+does not know — garbage, a truncated payload, another kind or version, a missing, extra or
+ill-typed field — with a MessageError that says why; receivers drop and count those.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any, ClassVar, TypeVar
+
+import msgpack
+
+from seeingeye.grid import Cell
+
+VERSION = 1
+
+
+class MessageError(ValueError):
+    """A payload that is not a valid message of the expected kind."""
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Where a robot is, as the camera (or the world's perfect camera) sees it; metres, radians."""
+
+    KIND: ClassVar[str] = "pose"
+    robot: str
+    x: float
+    y: float
+    theta: float
+    stamp: float
+    stale: bool = False
+
+
+@dataclass(frozen=True)
+class Command:
+    """The coordinator's order for one step: go to `cell` (the robot's own cell: stay)."""
+
+    KIND: ClassVar[str] = "command"
+    robot: str
+    step: int
+    cell: Cell
+    target: Cell | None = None
+
+
+@dataclass(frozen=True)
+class Report:
+    """An agent's end-of-step report: where it is, whether it reached its cell, what it sensed.
+
+    `sensed` holds [row, col, state] triples (state −1, 0 or 1), empty for the actor.
+    """
+
+    KIND: ClassVar[str] = "report"
+    robot: str
+    step: int
+    cell: Cell
+    reached: bool
+    sensed: list[tuple[int, int, int]]
+
+
+@dataclass(frozen=True)
+class Mission:
+    """The mission's state, published by the coordinator every step and at the end."""
+
+    KIND: ClassVar[str] = "mission"
+    step: int
+    status: str
+    eta: float
+    alive: list[str]
+    lost: list[str]
+
+
+MESSAGES: dict[str, type] = {m.KIND: m for m in (Pose, Command, Report, Mission)}
+M = TypeVar("M")
+
+
+def encode(message: object) -> bytes:
+    """A message as msgpack bytes, with its kind and schema version."""
+    if not dataclasses.is_dataclass(message) or type(message).KIND not in MESSAGES:
+        raise TypeError(f"not a bus message: {message!r}")
+    body = {"kind": type(message).KIND, "v": VERSION}
+    body.update(dataclasses.asdict(message))
+    return msgpack.packb(body, use_bin_type=True)
+
+
+def decode(payload: bytes, kind: type[M]) -> M:
+    """The message of type `kind` in `payload`, checked field by field, or MessageError."""
+    try:
+        body = msgpack.unpackb(payload, raw=False, strict_map_key=True)
+    except (ValueError, TypeError) as err:  # msgpack's errors, bad UTF-8, non-string keys
+        raise MessageError(f"not msgpack: {err}") from err
+    if not isinstance(body, dict):
+        raise MessageError(f"expected a map, got {type(body).__name__}")
+    if body.get("kind") != kind.KIND:  # type: ignore[attr-defined]
+        raise MessageError(f"expected kind {kind.KIND!r}, got {body.get('kind')!r}")  # type: ignore[attr-defined]
+    if body.get("v") != VERSION:
+        raise MessageError(f"schema version {body.get('v')!r}, this build reads {VERSION}")
+    fields = {f.name: f for f in dataclasses.fields(kind)}  # type: ignore[arg-type]
+    hints = typing.get_type_hints(kind)
+    extra = set(body) - set(fields) - {"kind", "v"}
+    if extra:
+        raise MessageError(f"{kind.KIND}: unknown fields {sorted(extra)}")  # type: ignore[attr-defined]
+    values = {}
+    for name, field in fields.items():
+        if name not in body:
+            if field.default is dataclasses.MISSING:
+                raise MessageError(f"{kind.KIND}: missing field {name!r}")  # type: ignore[attr-defined]
+            continue
+        try:
+            values[name] = _check(body[name], hints[name])
+        except MessageError as err:
+            raise MessageError(f"{kind.KIND}.{name}: {err}") from None  # type: ignore[attr-defined]
+    return kind(**values)
+
+
+def _check(value: Any, hint: Any) -> Any:
+    """`value` as the annotated type, or MessageError; msgpack lists become tuples for cells."""
+    origin = typing.get_origin(hint)
+    if origin in (types.UnionType, typing.Union):
+        options = typing.get_args(hint)
+        if value is None and type(None) in options:
+            return None
+        (inner,) = [o for o in options if o is not type(None)]
+        return _check(value, inner)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise MessageError(f"expected a boolean, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise MessageError(f"expected an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise MessageError(f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise MessageError(f"expected a finite number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise MessageError(f"expected a string, got {value!r}")
+        return value
+    if origin is tuple:
+        items = typing.get_args(hint)
+        if not isinstance(value, list | tuple) or len(value) != len(items):
+            raise MessageError(f"expected {len(items)} items, got {value!r}")
+        return tuple(_check(v, h) for v, h in zip(value, items, strict=True))
+    if origin is list:
+        (item,) = typing.get_args(hint)
+        if not isinstance(value, list | tuple):
+            raise MessageError(f"expected a list, got {type(value).__name__}")
+        return [_check(v, item) for v in value]
+    raise TypeError(f"no check for {hint!r}")  # a programming error in this module

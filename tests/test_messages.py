@@ -1,0 +1,97 @@
+import contextlib
+import math
+
+import msgpack
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from seeingeye.messages import (
+    VERSION,
+    Command,
+    MessageError,
+    Mission,
+    Pose,
+    Report,
+    decode,
+    encode,
+)
+
+EXAMPLES = [
+    Pose("obs1", 0.15, 0.25, -1.5, 12.5),
+    Pose("actor", 1.0, 2.0, 0.0, 0.0, stale=True),
+    Command("obs2", 7, (3, 4), (9, 9)),
+    Command("obs2", 7, (3, 4)),
+    Report("obs3", 7, (3, 4), True, [(2, 3, 0), (2, 4, 1), (2, 5, -1)]),
+    Report("actor", 1, (0, 0), False, []),
+    Mission(12, "running", 48.5, ["obs1", "actor"], ["obs2"]),
+]
+
+
+@pytest.mark.parametrize("message", EXAMPLES, ids=lambda m: type(m).KIND)
+def test_every_message_round_trips(message):
+    assert decode(encode(message), type(message)) == message
+
+
+def body(**fields):
+    base = {"kind": "command", "v": VERSION, "robot": "obs1", "step": 3, "cell": [1, 2]}
+    base.update(fields)
+    return msgpack.packb({k: v for k, v in base.items() if v is not ...})
+
+
+@pytest.mark.parametrize(
+    ("payload", "reason"),
+    [
+        (b"", "not msgpack"),
+        (b"\xc1", "not msgpack"),
+        (encode(EXAMPLES[2])[:-2], "not msgpack"),
+        (msgpack.packb([1, 2, 3]), "expected a map"),
+        (body(kind="report"), "expected kind 'command'"),
+        (body(v=2), "schema version 2"),
+        (body(v=...), "schema version None"),
+        (body(step=...), "missing field 'step'"),
+        (body(extra=1), "unknown fields ['extra']"),
+        (body(step=True), "command.step: expected an integer"),
+        (body(step=3.5), "command.step: expected an integer"),
+        (body(cell=[1]), "command.cell: expected 2 items"),
+        (body(cell=[1, "2"]), "command.cell: expected an integer"),
+        (body(robot=5), "command.robot: expected a string"),
+        (body(target="x"), "command.target: expected 2 items"),
+        (msgpack.packb({1: 2}), "not msgpack"),
+    ],
+)
+def test_bad_payloads_are_refused_with_a_reason(payload, reason):
+    with pytest.raises(MessageError, match=reason.replace("[", r"\[").replace("(", r"\(")):
+        decode(payload, Command)
+
+
+def test_numbers_must_be_finite():
+    bad = msgpack.packb(
+        {
+            "kind": "pose",
+            "v": VERSION,
+            "robot": "a",
+            "x": math.nan,
+            "y": 0.0,
+            "theta": 0.0,
+            "stamp": 0.0,
+        }
+    )
+    with pytest.raises(MessageError, match="finite"):
+        decode(bad, Pose)
+    ints = msgpack.packb(
+        {"kind": "pose", "v": VERSION, "robot": "a", "x": 1, "y": 2, "theta": 0, "stamp": 0}
+    )
+    assert decode(ints, Pose).x == 1.0  # an integer is a number
+
+
+@given(st.binary(max_size=64))
+def test_random_bytes_never_raise_anything_but_message_error(payload):
+    for kind in (Pose, Command, Report, Mission):
+        with contextlib.suppress(MessageError):
+            decode(payload, kind)
+
+
+def test_only_bus_messages_encode():
+    with pytest.raises(TypeError):
+        encode({"kind": "command"})
