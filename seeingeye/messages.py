@@ -66,8 +66,30 @@ class Report:
 
 
 @dataclass(frozen=True)
+class Goto:
+    """An agent's motion order to the world (grid-level motion: drive to that cell's centre)."""
+
+    KIND: ClassVar[str] = "goto"
+    robot: str
+    step: int
+    cell: Cell
+
+
+@dataclass(frozen=True)
+class WorldMap:
+    """The world's true map, which the simulated radar reads: map-file rows."""
+
+    KIND: ClassVar[str] = "world_map"
+    rows: list[str]
+
+
+@dataclass(frozen=True)
 class Mission:
-    """The mission's state, published by the coordinator every step and at the end."""
+    """The mission's state, published by the coordinator every step and at the end.
+
+    `status` is "running" or one of the step simulator's end statuses; `actor_distance` is
+    the actor's Manhattan distance to the goal in cells (−1 without an actor).
+    """
 
     KIND: ClassVar[str] = "mission"
     step: int
@@ -75,9 +97,12 @@ class Mission:
     eta: float
     alive: list[str]
     lost: list[str]
+    actor_distance: int = -1
+    actor_moves: int = 0
+    positions: list[tuple[str, int, int]] = dataclasses.field(default_factory=list)
 
 
-MESSAGES: dict[str, type] = {m.KIND: m for m in (Pose, Command, Report, Mission)}
+MESSAGES: dict[str, type] = {m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, Mission)}
 M = TypeVar("M")
 
 

@@ -1,0 +1,247 @@
+"""Launch files: a mission in TOML, checked once into a typed LaunchConfig every process reads.
+
+    map = "../maps/navlab.txt"        # relative to the launch file
+    goal = [9, 15]                    # ⟨k, j⟩, 1-based; leave out for pure exploration
+    algorithm = "C"                   # C, NC or EB
+    alpha = 30.0
+    actor = "MA"                      # MA or NMA
+    step_time = 6.0                   # T, seconds of world time per step
+    speed = 60.0                      # world time runs this many times faster than the wall
+    max_steps = 1000
+    [[robot]]
+    id = "obs1"
+    role = "observer"                 # observer or actor
+    start = [4, 3]
+    [[fault]]
+    at_step = 20
+    kill = "obs1"
+
+The launcher writes the checked config as JSON (`write_json`), and each process reads it back
+with `read_json`, so nothing is parsed twice in two ways.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from coordinator.actor import POLICIES
+from coordinator.step import ALGORITHMS, Policy
+from seeingeye.errors import InputError
+from seeingeye.grid import Cell, cell_label
+from seeingeye.mapfile import read_map
+from sim.scenario import Scenario
+
+ROLES = ("observer", "actor")
+_ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
+
+
+@dataclass(frozen=True)
+class Robot:
+    id: str
+    role: str
+    start: Cell  # 0-based
+
+
+@dataclass(frozen=True)
+class Fault:
+    at_step: int
+    kill: str
+
+
+@dataclass(frozen=True)
+class LaunchConfig:
+    """A checked mission: the map, the team, the policy, the clock, the scripted faults."""
+
+    name: str
+    map: str
+    robots: list[Robot]
+    goal: Cell | None = None
+    algorithm: str = "C"
+    alpha: float = 30.0
+    penalty: float = 1.0
+    actor: str = "MA"
+    method: str = "auto"
+    give_way: bool = True
+    step_time: float = 6.0
+    speed: float = 60.0
+    max_steps: int = 1000
+    report_timeout: float = 2.0
+    faults: list[Fault] = field(default_factory=list)
+
+    @property
+    def observers(self) -> list[Robot]:
+        return [r for r in self.robots if r.role == "observer"]
+
+    @property
+    def actor_robot(self) -> Robot | None:
+        return next((r for r in self.robots if r.role == "actor"), None)
+
+    @property
+    def wall_step(self) -> float:
+        """Seconds of wall time per step."""
+        return self.step_time / self.speed
+
+    def policy(self) -> Policy:
+        return Policy(
+            self.algorithm, self.alpha, self.penalty, self.actor, self.method, self.give_way
+        )
+
+    def truth(self) -> np.ndarray:
+        return read_map(self.map)
+
+    def write_json(self, path: Path) -> None:
+        path.write_text(json.dumps(asdict(self), indent=1), encoding="utf-8")
+
+    @staticmethod
+    def read_json(path: str | Path) -> LaunchConfig:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        data["robots"] = [Robot(r["id"], r["role"], tuple(r["start"])) for r in data["robots"]]
+        data["faults"] = [Fault(**f) for f in data["faults"]]
+        if data["goal"] is not None:
+            data["goal"] = tuple(data["goal"])
+        return LaunchConfig(**data)
+
+
+_TOP = {
+    "map",
+    "goal",
+    "algorithm",
+    "alpha",
+    "penalty",
+    "actor",
+    "method",
+    "give_way",
+    "step_time",
+    "speed",
+    "max_steps",
+    "report_timeout",
+    "robot",
+    "fault",
+    "name",
+}
+
+
+def load(path: str | Path) -> LaunchConfig:
+    """Read and check a launch file; every mistake is one InputError naming the file."""
+    path = Path(path)
+    where = str(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise InputError(f"{where}: cannot read: {err.strerror or err}") from err
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{where}: not TOML: {err}") from err
+    unknown = sorted(set(data) - _TOP)
+    if unknown:
+        raise InputError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(_TOP))})")
+    if "map" not in data:
+        raise InputError(f"{where}: no 'map'")
+    map_path = (path.parent / str(data["map"])).resolve()
+    robots = [_robot(where, i, r) for i, r in enumerate(_tables(where, data, "robot"), 1)]
+    ids = [r.id for r in robots]
+    for rid in ids:
+        if ids.count(rid) > 1:
+            raise InputError(f"{where}: robot id {rid!r} is used twice")
+    actors = [r for r in robots if r.role == "actor"]
+    if len(actors) > 1:
+        raise InputError(f"{where}: {len(actors)} actors; a mission has at most one")
+    goal = _cell(where, "goal", data["goal"]) if "goal" in data else None
+    if (goal is None) != (not actors):
+        raise InputError(f"{where}: an actor needs a goal, and a goal needs an actor")
+    faults = []
+    for f in _tables(where, data, "fault"):
+        if set(f) != {"at_step", "kill"}:
+            raise InputError(f"{where}: a [[fault]] has at_step and kill, got {sorted(f)}")
+        if f["kill"] not in ids:
+            raise InputError(f"{where}: [[fault]] kills {f['kill']!r}, which is not a robot")
+        faults.append(Fault(_int(where, "at_step", f["at_step"], 0), str(f["kill"])))
+    settings = {k: data[k] for k in _TOP - {"map", "goal", "robot", "fault", "name"} if k in data}
+    config = LaunchConfig(
+        name=str(data.get("name", path.stem)),
+        map=str(map_path),
+        robots=robots,
+        goal=goal,
+        faults=faults,
+        **_typed(where, settings),
+    )
+    try:
+        config.policy()
+    except ValueError as err:
+        raise InputError(f"{where}: {err}") from err
+    truth = read_map(map_path)  # a MapError names the map file
+    observers = tuple(r.start for r in robots if r.role == "observer")
+    actor = actors[0].start if actors else None
+    Scenario(truth, observers, actor, goal, name=where).check()
+    return config
+
+
+def _tables(where: str, data: dict, key: str) -> list[dict]:
+    tables = data.get(key, [])
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise InputError(f"{where}: '{key}' must be a list of [[{key}]] tables")
+    return tables
+
+
+def _robot(where: str, index: int, table: dict) -> Robot:
+    if set(table) != {"id", "role", "start"}:
+        raise InputError(
+            f"{where}: robot {index} needs exactly id, role and start, got {sorted(table)}"
+        )
+    rid, role = table["id"], table["role"]
+    if not isinstance(rid, str) or not _ID.fullmatch(rid):
+        raise InputError(
+            f"{where}: robot {index}: id {rid!r} must be a letter then letters, digits, _ or -"
+        )
+    if role not in ROLES:
+        raise InputError(f"{where}: robot {rid}: role {role!r} is not one of {ROLES}")
+    return Robot(rid, role, _cell(where, f"robot {rid}'s start", table["start"]))
+
+
+def _cell(where: str, what: str, value: object) -> Cell:
+    if not (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        raise InputError(f"{where}: {what} must be [k, j], two integers, 1-based")
+    return value[0] - 1, value[1] - 1
+
+
+def _int(where: str, key: str, value: object, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise InputError(f"{where}: {key} must be an integer ≥ {low}, got {value!r}")
+    return value
+
+
+def _typed(where: str, settings: dict) -> dict:
+    out: dict[str, object] = {}
+    for key, value in settings.items():
+        if key in ("algorithm", "actor", "method"):
+            choices = {"algorithm": ALGORITHMS, "actor": POLICIES}.get(key)
+            if not isinstance(value, str) or (choices and value not in choices):
+                raise InputError(f"{where}: {key} must be one of {choices}, got {value!r}")
+            out[key] = value
+        elif key == "give_way":
+            if not isinstance(value, bool):
+                raise InputError(f"{where}: give_way must be true or false")
+            out[key] = value
+        elif key == "max_steps":
+            out[key] = _int(where, key, value, 1)
+        else:
+            number = not isinstance(value, bool) and isinstance(value, int | float)
+            zero_ok = key in ("alpha", "penalty")
+            if not number or not (value > 0 or (zero_ok and value == 0)):
+                raise InputError(f"{where}: {key} must be a positive number, got {value!r}")
+            out[key] = float(value)
+    return out
+
+
+def describe(config: LaunchConfig) -> str:
+    team = ", ".join(f"{r.id} ({r.role}) at {cell_label(r.start)}" for r in config.robots)
+    return f"{config.name}: {Path(config.map).name}, {config.algorithm}, {team}"
