@@ -1,4 +1,1 @@
-"""One process per robot, observer or actor (the distributed system, issue 3): not built yet.
-
-Nothing here runs today; the step simulator in `sim/` moves robots in-process.
-"""
+"""One process per robot, observer or actor: `python -m agents --id obs2 --role observer ...`."""

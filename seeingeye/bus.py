@@ -102,6 +102,22 @@ class Bus:
 
         self._keep.append(self.session.declare_subscriber(self.key(suffix), receive))
 
+    def serve(self, suffix: str, handler: Callable[[zenoh.Query], None]) -> None:
+        """Answer queries on `suffix` (a queryable) for as long as the bus is open."""
+        self._keep.append(self.session.declare_queryable(self.key(suffix), handler))
+
+    def fetch(self, suffix: str, kind: type[M], *, timeout: float = 1.0) -> M | None:
+        """One valid reply to a query on `suffix`, or None (no one answered, or garbage)."""
+        for reply in self.session.get(self.key(suffix), timeout=timeout):
+            if reply.ok is None:
+                continue
+            try:
+                return decode(reply.ok.payload.to_bytes(), kind)
+            except MessageError as err:
+                self.dropped[self.key(suffix)] += 1
+                log.warning("dropped a reply on %s: %s", suffix, err)
+        return None
+
     def token(self, name: str) -> None:
         """Declare this process alive as `alive/<name>` until the bus closes or the process dies."""
         self._keep.append(self.session.liveliness().declare_token(self.key(f"alive/{name}")))

@@ -84,6 +84,12 @@ def _parser() -> argparse.ArgumentParser:
     xp.add_argument("--json", metavar="OUT", help="write the rows as JSON")
     xp.add_argument("--plot", metavar="DIR", help="write η(n) and γ(n) PNGs (exploration)")
 
+    la = sub.add_parser("launch", help="run a mission as processes over Zenoh")
+    la.add_argument("file", help="launch file (TOML), e.g. launch/navlab.toml")
+    la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
+    la.add_argument("--namespace", help="the run's key prefix (default: a fresh one)")
+    la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
+
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument("which", choices=("planning",))
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
@@ -106,6 +112,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.experiment import experiment
 
             return experiment(args)
+        if args.command == "launch":
+            from seeingeye.commands.launch import launch
+
+            return launch(args)
         from seeingeye.commands.bench import bench
 
         return bench(args)

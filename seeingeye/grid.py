@@ -73,6 +73,13 @@ def sense(known: np.ndarray, truth: np.ndarray, cell: Cell) -> int:
     return new
 
 
+def sv_states(grid: np.ndarray, cell: Cell) -> list[tuple[int, int, int]]:
+    """SV(cell) as (row, col, state) triples read from `grid` (the simulated radar's view)."""
+    r0, c0 = max(cell[0] - 1, 0), max(cell[1] - 1, 0)
+    block = grid[r0 : cell[0] + 2, c0 : cell[1] + 2]
+    return [(r0 + r, c0 + c, int(v)) for (r, c), v in np.ndenumerate(block)]
+
+
 def explored_percent(known: np.ndarray) -> float:
     """η: the percentage of the map's cells whose state is known."""
     return 100.0 * np.count_nonzero(known != UNKNOWN) / known.size

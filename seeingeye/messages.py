@@ -99,7 +99,6 @@ class Mission:
     lost: list[str]
     actor_distance: int = -1
     actor_moves: int = 0
-    positions: list[tuple[str, int, int]] = dataclasses.field(default_factory=list)
 
 
 MESSAGES: dict[str, type] = {m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, Mission)}

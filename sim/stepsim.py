@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
-
 from coordinator.mission import (  # noqa: F401  (the statuses are part of this module's API)
     EXPLORED,
     MAX_STEPS,
@@ -19,11 +17,11 @@ from coordinator.mission import (  # noqa: F401  (the statuses are part of this 
     UNREACHABLE,
     Outcome,
     Run,
-    Sensed,
     run_mission,
 )
 from coordinator.step import Policy, StepPlan, Team
 from seeingeye.grid import Cell
+from seeingeye.grid import sv_states as radar
 from sim.scenario import Scenario
 
 ACTOR = "actor"
@@ -31,13 +29,6 @@ ACTOR = "actor"
 
 def observer_ids(count: int) -> list[str]:
     return [f"obs{i}" for i in range(1, count + 1)]
-
-
-def radar(truth: np.ndarray, cell: Cell) -> Sensed:
-    """What an observer on `cell` senses: every cell of its SV with its true state."""
-    r0, c0 = max(cell[0] - 1, 0), max(cell[1] - 1, 0)
-    block = truth[r0 : cell[0] + 2, c0 : cell[1] + 2]
-    return [(r0 + r, c0 + c, int(v)) for (r, c), v in np.ndenumerate(block)]
 
 
 def run(

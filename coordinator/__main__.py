@@ -1,0 +1,3 @@
+from coordinator.process import main
+
+raise SystemExit(main())

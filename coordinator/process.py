@@ -1,0 +1,180 @@
+"""The coordinator process: the mission loop of `coordinator.mission`, carried out over the bus.
+
+    python -m coordinator --config run.json --namespace NS --connect EP [--json OUT]
+
+Each step it publishes one `Command` per live robot and waits, up to a bound, for every live
+robot's `Report`. A robot whose liveliness token vanishes (its process died) is lost at once;
+one that reports "not reached" `STUCK_AFTER` steps in a row is stuck, and lost too; one that
+misses `MISSES_ALLOWED` reports in a row is lost. Lost robots' cells become obstacles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+import time
+
+from coordinator.mission import SUCCESS, Outcome, Run, run_mission
+from coordinator.step import StepPlan, Team
+from seeingeye.bus import Bus
+from seeingeye.grid import Cell, explored_percent
+from seeingeye.launchfile import LaunchConfig
+from seeingeye.messages import Command, Mission, Report
+
+START_TIMEOUT = 30.0
+STUCK_AFTER = 5
+MISSES_ALLOWED = 3
+
+log = logging.getLogger("coordinator")
+
+
+class Reports:
+    """The agents' reports by step, and who is alive; waits end on a change or a deadline."""
+
+    def __init__(self) -> None:
+        self.by_step: dict[int, dict[str, Report]] = {}
+        self.alive: set[str] = set()
+        self.gone: set[str] = set()
+        self.changed = threading.Condition()
+
+    def on_report(self, _key: str, report: Report) -> None:
+        with self.changed:
+            self.by_step.setdefault(report.step, {})[report.robot] = report
+            self.changed.notify_all()
+
+    def on_alive(self, name: str, alive: bool) -> None:
+        with self.changed:
+            if alive:
+                self.alive.add(name)
+            elif name in self.alive:
+                self.alive.discard(name)
+                self.gone.add(name)
+            self.changed.notify_all()
+
+    def wait(self, step: int, robots: list[str], timeout: float) -> dict[str, Report]:
+        """Reports of `step` from `robots`, once all are in or gone, or at the deadline."""
+
+        def ready() -> bool:
+            got = self.by_step.get(step, {})
+            return all(r in got or r in self.gone for r in robots)
+
+        with self.changed:
+            self.changed.wait_for(ready, timeout)
+            return dict(self.by_step.get(step, {}))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m coordinator")
+    parser.add_argument("--config", required=True)
+    parser.add_argument("--namespace", required=True)
+    parser.add_argument("--connect", required=True)
+    parser.add_argument("--json", help="write the run as `seeingeye explore --json` does")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="coordinator: %(message)s")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    config = LaunchConfig.read_json(args.config)
+    with Bus(args.namespace, connect=[args.connect]) as bus:
+        run = coordinate(bus, config)
+        final = Mission(
+            run.steps, run.status, run.eta[-1], [], run.lost, actor_moves=run.actor_moves
+        )
+        for _ in range(5):  # the launcher and the agents stop on this; say it more than once
+            bus.publish("mission", final)
+            time.sleep(0.05)
+    log.info(
+        "%s after %d steps, η = %.1f %%, lost: %s",
+        run.status,
+        run.steps,
+        run.eta[-1],
+        ", ".join(run.lost) or "none",
+    )
+    if args.json:
+        from seeingeye.commands.explore import run_json
+        from seeingeye.commands.output import write_json
+
+        write_json(args.json, run_json(run, config.actor_robot is not None))
+    return 0 if run.status in SUCCESS else 1
+
+
+def coordinate(bus: Bus, config: LaunchConfig) -> Run:
+    """Gather the first reports, then run the mission loop with commands and reports."""
+    reports = Reports()
+    bus.subscribe("robot/*/report", Report, reports.on_report)
+    bus.watch_alive(reports.on_alive)
+    bus.token("coordinator")
+    robots = [r.id for r in config.robots]
+    first = reports.wait(0, robots, START_TIMEOUT)
+    missing = [r for r in robots if r not in first]
+    if missing:
+        log.warning("no first report from %s: lost", ", ".join(missing))
+    cells = {r.id: r.start for r in config.robots}
+    cells.update({rid: rep.cell for rid, rep in first.items()})
+    sensed = [s for rep in first.values() for s in rep.sensed]
+    not_reached: dict[str, int] = dict.fromkeys(robots, 0)
+    misses: dict[str, int] = dict.fromkeys(robots, 0)
+    bound = 3 * config.wall_step + config.report_timeout
+    actor = config.actor_robot
+
+    def announce(step: int, team: Team, plan: StepPlan) -> None:
+        distance = -1
+        if team.actor is not None and team.goal is not None:
+            distance = abs(team.actor[0] - team.goal[0]) + abs(team.actor[1] - team.goal[1])
+        bus.publish(
+            "mission",
+            Mission(
+                step,
+                "running",
+                explored_percent(team.known),
+                sorted(reports.alive & set(robots)),
+                sorted(reports.gone),
+                actor_distance=distance,
+            ),
+        )
+
+    def execute(step: int, commands: dict[str, Cell], plan: StepPlan) -> Outcome:
+        targets = dict(
+            zip(
+                [o for o in commands if o != getattr(actor, "id", None)], plan.targets, strict=False
+            )
+        )
+        for robot, cell in commands.items():
+            bus.publish(f"robot/{robot}/cmd", Command(robot, step, cell, targets.get(robot)))
+        got = reports.wait(step, list(commands), bound)
+        outcome = Outcome({}, [])
+        for robot, cell in commands.items():
+            report = got.get(robot)
+            if robot in reports.gone:
+                outcome.lost.append(robot)
+                log.warning("step %d: %s is gone (liveliness)", step, robot)
+                continue
+            if report is None:
+                misses[robot] += 1
+                if misses[robot] >= MISSES_ALLOWED:
+                    outcome.lost.append(robot)
+                    log.warning("step %d: %s missed %d reports: lost", step, robot, misses[robot])
+                continue
+            misses[robot] = 0
+            outcome.cells[robot] = report.cell
+            outcome.sensed.extend(report.sensed)
+            moving = cell != cells[robot]
+            not_reached[robot] = not_reached[robot] + 1 if moving and not report.reached else 0
+            if not_reached[robot] >= STUCK_AFTER:
+                outcome.lost.append(robot)
+                log.warning("step %d: %s failed to move %d times: stuck", step, robot, STUCK_AFTER)
+        cells.update(outcome.cells)
+        return outcome
+
+    return run_mission(
+        config.truth().shape,
+        Outcome(cells, sensed, missing),
+        [o.id for o in config.observers],
+        config.policy(),
+        execute,
+        actor=actor.id if actor else None,
+        goal=config.goal,
+        max_steps=config.max_steps,
+        on_step=announce,
+    )

@@ -1,0 +1,182 @@
+"""`seeingeye launch FILE`: start every process of a mission, show them, stop them all.
+
+It checks the launch file (one line and status 2 for a mistake, before anything starts),
+starts the world, one agent per robot and the coordinator, prints each one's name and PID,
+prefixes their output, shows the mission's progress, carries out the scripted faults, and on
+the mission's end, Ctrl-C or SIGTERM stops every process it started. Its status is the
+coordinator's: 0 when the mission succeeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import uuid
+from dataclasses import replace
+from pathlib import Path
+
+from seeingeye.bus import Bus
+from seeingeye.launchfile import LaunchConfig, describe, load
+from seeingeye.messages import Mission
+
+STOP_GRACE = 5.0
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Process:
+    """A child process whose output lines are printed with its name in front."""
+
+    def __init__(self, name: str, argv: list[str]) -> None:
+        self.name = name
+        self.popen = subprocess.Popen(
+            argv,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,  # Ctrl-C in the terminal reaches the launcher only
+        )
+        self.pump = threading.Thread(target=self._relay, daemon=True)
+        self.pump.start()
+
+    def _relay(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            print(f"[{self.name}] {line.rstrip()}", flush=True)
+
+    def kill(self) -> None:
+        if self.popen.poll() is None:
+            self.popen.kill()
+
+    def stop(self) -> None:
+        if self.popen.poll() is None:
+            self.popen.terminate()
+
+
+def launch(args: argparse.Namespace) -> int:
+    config = load(args.file)
+    if args.speed is not None:
+        config = replace(config, speed=args.speed)
+    namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    print(f"launch {describe(config)}; namespace {namespace}", flush=True)
+    with tempfile.TemporaryDirectory(prefix="seeingeye-") as folder:
+        run_file = Path(folder) / "run.json"
+        config.write_json(run_file)
+        common = ["--config", str(run_file), "--namespace", namespace]
+        py = [sys.executable, "-m"]
+        procs = [Process("world", [*py, "sim.world", *common, "--listen", endpoint])]
+        for robot in config.robots:
+            procs.append(
+                Process(
+                    robot.id,
+                    [
+                        *py,
+                        "agents",
+                        "--id",
+                        robot.id,
+                        "--role",
+                        robot.role,
+                        *common,
+                        "--connect",
+                        endpoint,
+                    ],
+                )
+            )
+        extra = ["--json", args.json] if args.json else []
+        coordinator = Process(
+            "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
+        )
+        procs.append(coordinator)
+        for p in procs:
+            print(f"started {p.name} pid {p.popen.pid}", flush=True)
+        try:
+            return supervise(config, namespace, endpoint, procs, coordinator)
+        finally:
+            shutdown(procs)
+
+
+def supervise(
+    config: LaunchConfig, namespace: str, endpoint: str, procs: list[Process], coordinator: Process
+) -> int:
+    by_name = {p.name: p for p in procs}
+    pending = sorted(config.faults, key=lambda f: f.at_step)
+    last: list[Mission] = []
+    got = threading.Event()
+
+    def on_mission(_key: str, mission: Mission) -> None:
+        last[:] = [mission]
+        got.set()
+
+    def interrupted(signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupted)
+    deadline = (
+        time.monotonic() + 60 + config.max_steps * (4 * config.wall_step + config.report_timeout)
+    )
+    shown = -1
+    with Bus(namespace, connect=[endpoint]) as bus:
+        bus.subscribe("mission", Mission, on_mission)
+        while coordinator.popen.poll() is None:
+            if time.monotonic() > deadline:
+                print("launch: the mission overran its time bound; stopping", flush=True)
+                return 1
+            got.wait(0.1)
+            got.clear()
+            if not last:
+                continue
+            mission = last[0]
+            while pending and mission.step >= pending[0].at_step:
+                fault = pending.pop(0)
+                victim = by_name[fault.kill]
+                print(
+                    f"fault: step {mission.step}: SIGKILL {victim.name} (pid {victim.popen.pid})",
+                    flush=True,
+                )
+                victim.kill()
+            if mission.step != shown and mission.status == "running":
+                shown = mission.step
+                distance = (
+                    ""
+                    if mission.actor_distance < 0
+                    else (f", actor {mission.actor_distance} cells from the goal")
+                )
+                print(f"step {mission.step}: η {mission.eta:.1f} %{distance}", flush=True)
+    code = coordinator.popen.wait()
+    mission = last[0] if last else None
+    if mission is not None and mission.status != "running":
+        lost = ", ".join(mission.lost) or "none"
+        print(
+            f"mission {mission.status}: {mission.step} steps, actor moves (PA) "
+            f"{mission.actor_moves}, η {mission.eta:.1f} %, robots lost: {lost}",
+            flush=True,
+        )
+    else:
+        print(f"mission ended without a result (coordinator status {code})", flush=True)
+    return code
+
+
+def shutdown(procs: list[Process]) -> None:
+    """SIGTERM every child, then SIGKILL what is left after a grace period."""
+    for p in procs:
+        p.stop()
+    end = time.monotonic() + STOP_GRACE
+    for p in procs:
+        try:
+            p.popen.wait(max(0.0, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.popen.wait()
+    for p in procs:
+        p.pump.join(timeout=1.0)
