@@ -105,7 +105,8 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         bus.token(args.id)
         observer = args.role == "observer"
-        report = Report(args.id, 0, here, True, sv_states(truth, here) if observer else [])
+        # every robot's SV is known at the start, the blind actor's too (SPEC §1)
+        report = Report(args.id, 0, here, True, sv_states(truth, here))
         while not agent.over.is_set():
             bus.publish(f"robot/{args.id}/report", report)
             try:

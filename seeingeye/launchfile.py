@@ -33,7 +33,7 @@ import numpy as np
 from coordinator.actor import POLICIES
 from coordinator.step import ALGORITHMS, Policy
 from seeingeye.errors import InputError
-from seeingeye.grid import Cell, cell_label
+from seeingeye.grid import FREE, Cell, cell_label, inside
 from seeingeye.mapfile import read_map
 from sim.scenario import Scenario
 
@@ -175,6 +175,16 @@ def load(path: str | Path) -> LaunchConfig:
     except ValueError as err:
         raise InputError(f"{where}: {err}") from err
     truth = read_map(map_path)  # a MapError names the map file
+    for robot in robots:  # named by id; Scenario.check below covers the rest
+        if not inside(truth.shape, robot.start):
+            raise InputError(
+                f"{where}: robot {robot.id}'s start {cell_label(robot.start)} is "
+                f"outside the {truth.shape[0]} × {truth.shape[1]} map"
+            )
+        if truth[robot.start] != FREE:
+            raise InputError(
+                f"{where}: robot {robot.id}'s start {cell_label(robot.start)} is an obstacle"
+            )
     observers = tuple(r.start for r in robots if r.role == "observer")
     actor = actors[0].start if actors else None
     Scenario(truth, observers, actor, goal, name=where).check()

@@ -69,7 +69,8 @@ def launch(args: argparse.Namespace) -> int:
         config = replace(config, speed=args.speed)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    print(f"launch {describe(config)}; namespace {namespace}", flush=True)
+    print(f"launch {describe(config)}", flush=True)
+    print(f"namespace {namespace} endpoint {endpoint}", flush=True)
     with tempfile.TemporaryDirectory(prefix="seeingeye-") as folder:
         run_file = Path(folder) / "run.json"
         config.write_json(run_file)

@@ -1,0 +1,193 @@
+"""Whole missions through real processes over Zenoh on loopback, started by the launcher."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from conftest import ROOT, grid
+
+from seeingeye.bus import Bus
+from seeingeye.commands.explore import run_json
+from seeingeye.launchfile import load
+from sim.scenario import Scenario
+from sim.stepsim import run
+
+LAUNCH = ROOT / "launch"
+SPEED = "300"  # 6 s steps in 20 ms of wall time
+
+
+def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "seeingeye", "launch", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=timeout,
+    )
+
+
+def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
+    out = tmp_path / "run.json"
+    done = launch(str(LAUNCH / "navlab.toml"), "--speed", SPEED, "--json", str(out))
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "mission reached" in done.stdout
+    for name in ("world", "obs1", "obs2", "obs3", "actor", "coordinator"):
+        assert re.search(rf"started {name} pid \d+", done.stdout)
+    processes = json.loads(out.read_text())
+    config = load(LAUNCH / "navlab.toml")
+    scenario = Scenario(
+        config.truth(),
+        tuple(r.start for r in config.observers),
+        config.actor_robot.start,
+        config.goal,
+    )
+    alone = run_json(run(scenario, config.policy(), max_steps=config.max_steps), True)
+    assert processes["steps"] == alone["steps"]
+    assert processes["NA"] == alone["NA"] and processes["PA"] == alone["PA"]
+    assert processes["known"] == alone["known"]
+
+
+def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
+    done = launch(str(LAUNCH / "navlab-fault.toml"), "--speed", SPEED)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "fault: step 20: SIGKILL obs2" in done.stdout
+    assert "robots lost: obs2" in done.stdout
+
+
+def test_kill_minus_9_from_outside_mid_mission():
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "launch",
+            str(LAUNCH / "navlab.toml"),
+            "--speed",
+            "150",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    lines: list[str] = []
+    try:
+        pid = None
+        for line in proc.stdout:
+            lines.append(line)
+            if m := re.match(r"started obs3 pid (\d+)", line):
+                pid = int(m.group(1))
+            if line.startswith("step 10:"):
+                break
+        assert pid is not None, "".join(lines)
+        os.kill(pid, signal.SIGKILL)
+        rest = proc.communicate(timeout=120)[0]
+    finally:
+        proc.kill()
+    out = "".join(lines) + rest
+    assert proc.returncode == 0, out[-2000:]
+    assert "obs3 is gone (liveliness)" in out
+    assert "robots lost: obs3" in out
+
+
+def test_garbage_on_every_key_never_stops_the_mission():
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "launch",
+            str(LAUNCH / "navlab.toml"),
+            "--speed",
+            SPEED,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    stop = threading.Event()
+    sent = [0]
+    try:
+        namespace = endpoint = None
+        for line in proc.stdout:
+            if m := re.match(r"namespace (\S+) endpoint (\S+)", line):
+                namespace, endpoint = m.groups()
+                break
+        assert namespace and endpoint
+
+        def spew() -> None:
+            keys = ["mission", "world/map"] + [
+                f"robot/{r}/{k}"
+                for r in ("obs1", "obs2", "obs3", "actor")
+                for k in ("cmd", "report", "pose", "goto")
+            ]
+            with Bus(namespace, connect=[endpoint]) as bus:
+                while not stop.is_set():
+                    for key in keys:
+                        bus.session.put(bus.key(key), os.urandom(sent[0] % 40))
+                        sent[0] += 1
+                    time.sleep(0.005)
+
+        spewer = threading.Thread(target=spew, daemon=True)
+        spewer.start()
+        out = proc.communicate(timeout=120)[0]
+    finally:
+        stop.set()
+        proc.kill()
+    assert proc.returncode == 0, out[-2000:]
+    assert "mission reached" in out
+    assert sent[0] > 1000
+    assert "dropped a message on" in out  # counted and logged, once per key
+
+
+def test_a_mission_whose_observers_all_die_ends_with_a_clear_status(tmp_path):
+    text = (LAUNCH / "navlab-1.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    path = tmp_path / "doomed.toml"
+    path.write_text(text + '\n[[fault]]\nat_step = 3\nkill = "obs1"\n')
+    done = launch(str(path), "--speed", SPEED)
+    assert done.returncode == 1
+    assert "mission no-observers" in done.stdout
+
+
+BAD = [
+    ("unknown key", "colour = 'red'\n", "unknown key 'colour'"),
+    ("missing map", "", "cannot read"),
+    ("on an obstacle", "", "robot obs1's start ⟨1, 6⟩ is an obstacle"),
+    ("duplicate ids", "", "robot id 'obs1' is used twice"),
+    ("bad fault", "[[fault]]\nat_step = 1\nkill = 'nobody'\n", "kills 'nobody'"),
+]
+
+
+@pytest.mark.parametrize(("case", "extra", "message"), BAD, ids=[b[0] for b in BAD])
+def test_a_bad_launch_file_is_one_line_and_status_2_before_anything_starts(
+    case, extra, message, tmp_path
+):
+    map_path = "maps/nope.txt" if case == "missing map" else "maps/navlab.txt"
+    robots = [("obs1", "observer", "[4, 3]"), ("actor", "actor", "[2, 2]")]
+    if case == "on an obstacle":
+        robots[0] = ("obs1", "observer", "[1, 6]")
+    if case == "duplicate ids":
+        robots.append(("obs1", "observer", "[6, 3]"))
+    text = f'map = "{ROOT / map_path}"\ngoal = [9, 15]\n{extra}'
+    for rid, role, start in robots:
+        text += f'[[robot]]\nid = "{rid}"\nrole = "{role}"\nstart = {start}\n'
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    done = launch(str(path))
+    assert done.returncode == 2
+    assert "started" not in done.stdout
+    assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
+
+
+def test_the_shipped_launch_files_load():
+    for path in sorted(LAUNCH.glob("*.toml")):
+        config = load(path)
+        assert config.robots and config.truth().shape == (20, 27)
+    assert grid("..").shape == (1, 2)
