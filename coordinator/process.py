@@ -22,7 +22,8 @@ from coordinator.step import StepPlan, Team
 from seeingeye.bus import Bus
 from seeingeye.grid import Cell, explored_percent
 from seeingeye.launchfile import LaunchConfig
-from seeingeye.messages import Command, Mission, Report
+from seeingeye.mapfile import format_map
+from seeingeye.messages import Command, KnownMap, Mission, Report
 
 START_TIMEOUT = 30.0
 STUCK_AFTER = 5
@@ -122,6 +123,7 @@ def coordinate(bus: Bus, config: LaunchConfig) -> Run:
         distance = -1
         if team.actor is not None and team.goal is not None:
             distance = abs(team.actor[0] - team.goal[0]) + abs(team.actor[1] - team.goal[1])
+        bus.publish("map", KnownMap(step, format_map(team.known)))
         bus.publish(
             "mission",
             Mission(

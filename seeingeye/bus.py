@@ -102,6 +102,10 @@ class Bus:
 
         self._keep.append(self.session.declare_subscriber(self.key(suffix), receive))
 
+    def keep(self, entity: object) -> None:
+        """Hold a declared Zenoh entity (a subscriber made directly on `session`) until close."""
+        self._keep.append(entity)
+
     def serve(self, suffix: str, handler: Callable[[zenoh.Query], None]) -> None:
         """Answer queries on `suffix` (a queryable) for as long as the bus is open."""
         self._keep.append(self.session.declare_queryable(self.key(suffix), handler))

@@ -89,6 +89,11 @@ def _parser() -> argparse.ArgumentParser:
     la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
     la.add_argument("--namespace", help="the run's key prefix (default: a fresh one)")
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
+    la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
+
+    rec = sub.add_parser("record", help="recordings: what a file holds")
+    rec.add_argument("which", choices=("info",))
+    rec.add_argument("file", help="an MCAP file written by --record")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument("which", choices=("planning",))
@@ -112,6 +117,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.experiment import experiment
 
             return experiment(args)
+        if args.command == "record":
+            from seeingeye.commands.record import info
+
+            return info(args)
         if args.command == "launch":
             from seeingeye.commands.launch import launch
 

@@ -84,6 +84,15 @@ class WorldMap:
 
 
 @dataclass(frozen=True)
+class KnownMap:
+    """The coordinator's fused known map at the start of a step: map-file rows (`?` unknown)."""
+
+    KIND: ClassVar[str] = "known_map"
+    step: int
+    rows: list[str]
+
+
+@dataclass(frozen=True)
 class Mission:
     """The mission's state, published by the coordinator every step and at the end.
 
@@ -101,7 +110,32 @@ class Mission:
     actor_moves: int = 0
 
 
-MESSAGES: dict[str, type] = {m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, Mission)}
+MESSAGES: dict[str, type] = {
+    m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Mission)
+}
+
+#: Which message type travels on which key (under the run's namespace), for receivers that
+#: take everything, such as the recorder.
+TOPICS: list[tuple[str, type]] = [
+    ("robot/*/pose", Pose),
+    ("robot/*/cmd", Command),
+    ("robot/*/report", Report),
+    ("robot/*/goto", Goto),
+    ("map", KnownMap),
+    ("mission", Mission),
+]
+
+
+def kind_of(key: str) -> type | None:
+    """The message type of a key relative to the namespace, or None for an unknown key."""
+    parts = key.split("/")
+    for pattern, kind in TOPICS:
+        want = pattern.split("/")
+        if len(want) == len(parts) and all(w in ("*", p) for w, p in zip(want, parts, strict=True)):
+            return kind
+    return None
+
+
 M = TypeVar("M")
 
 

@@ -191,3 +191,86 @@ def test_the_shipped_launch_files_load():
         config = load(path)
         assert config.robots and config.truth().shape == (20, 27)
     assert grid("..").shape == (1, 2)
+
+
+def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
+    import jsonschema
+    from mcap.reader import make_reader
+
+    from seeingeye.messages import kind_of
+
+    out = tmp_path / "run.mcap"
+    done = launch(str(LAUNCH / "navlab.toml"), "--speed", SPEED, "--record", str(out))
+    assert done.returncode == 0, done.stdout[-2000:]
+    counts: dict[str, int] = {}
+    checked = 0
+    with out.open("rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.message_encoding != "json" or channel.topic.startswith("/views"):
+                continue
+            body = json.loads(message.data)
+            jsonschema.validate(body, json.loads(schema.data))
+            assert schema.name == kind_of(channel.topic[1:]).KIND
+            checked += 1
+    assert checked > 1000
+    json_topics = [t for t in counts if t.startswith("/robot") or t in ("/map", "/mission")]
+    for topic in json_topics:  # each valid message is kept twice, decoded and raw
+        assert counts[topic] == counts[f"raw{topic}"], topic
+    assert counts["/views/map"] == counts["/map"] > 50
+    assert counts["/views/robots"] > 10
+    info = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "record", "info", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert info.returncode == 0 and "foxglove.Grid" in info.stdout
+
+
+def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
+    out = tmp_path / "cut.mcap"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "launch",
+            str(LAUNCH / "navlab.toml"),
+            "--speed",
+            "100",
+            "--record",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        pid = None
+        for line in proc.stdout:
+            if m := re.match(r"started recorder pid (\d+)", line):
+                pid = int(m.group(1))
+            if line.startswith("step 30:"):
+                break
+        assert pid is not None
+        time.sleep(1.5)  # past at least one flush
+        os.kill(pid, signal.SIGKILL)
+        rest = proc.communicate(timeout=120)[0]
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, rest[-2000:]  # the mission does not care
+    info = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "record", "info", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert info.returncode == 0, info.stderr
+    assert "the file was cut" in info.stdout
+    total = int(re.search(r"(\d+) messages", info.stdout).group(1))
+    assert total > 500

@@ -77,6 +77,25 @@ def launch(args: argparse.Namespace) -> int:
         common = ["--config", str(run_file), "--namespace", namespace]
         py = [sys.executable, "-m"]
         procs = [Process("world", [*py, "sim.world", *common, "--listen", endpoint])]
+        if args.record:
+            roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
+            procs.append(
+                Process(
+                    "recorder",
+                    [
+                        *py,
+                        "seeingeye.recorder",
+                        "--namespace",
+                        namespace,
+                        "--connect",
+                        endpoint,
+                        "--out",
+                        args.record,
+                        "--roles",
+                        roles,
+                    ],
+                )
+            )
         for robot in config.robots:
             procs.append(
                 Process(

@@ -1,0 +1,260 @@
+"""The recorder process: everything under the run's namespace, into an MCAP file for Foxglove.
+
+    python -m seeingeye.recorder --namespace NS --connect EP --out run.mcap
+
+Foxglove decodes JSON, not msgpack, so every valid message is written twice: as JSON on
+`/<key>` with a JSON Schema made from its dataclass, and as the raw msgpack on `raw/<key>`
+(the Zenoh key in the channel's metadata) for replay. Garbage is kept raw only, and counted.
+Two views use Foxglove's own schemas: `/views/map` (foxglove.Grid, the known map) and
+`/views/robots` (foxglove.SceneUpdate: robots coloured by role, the goal). The file is
+flushed every second and finished on SIGTERM; a SIGKILL loses at most the last second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import dataclasses
+import json
+import logging
+import signal
+import sys
+import threading
+import time
+import types
+import typing
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import zenoh
+from mcap.writer import CompressionType, Writer
+
+from seeingeye.bus import Bus
+from seeingeye.grid import FREE, OBSTACLE
+from seeingeye.messages import KnownMap, MessageError, Pose, decode, kind_of
+
+CELL = 0.10
+FLUSH_EVERY = 1.0
+log = logging.getLogger("recorder")
+
+
+def json_schema(kind: type) -> dict:
+    """A JSON Schema for a message dataclass (None travels as an empty array: one type a field)."""
+    hints = typing.get_type_hints(kind)
+    return {
+        "type": "object",
+        "title": kind.KIND,  # type: ignore[attr-defined]
+        "properties": {f.name: _schema(hints[f.name]) for f in dataclasses.fields(kind)},
+    }
+
+
+def _schema(hint: object) -> dict:
+    origin = typing.get_origin(hint)
+    if origin in (types.UnionType, typing.Union):
+        (inner,) = [a for a in typing.get_args(hint) if a is not type(None)]
+        return _schema(inner)
+    simple = {bool: "boolean", int: "integer", float: "number", str: "string"}
+    if hint in simple:
+        return {"type": simple[hint]}  # type: ignore[index]
+    if origin is tuple:
+        return {"type": "array", "items": _schema(typing.get_args(hint)[0])}
+    if origin is list:
+        return {"type": "array", "items": _schema(typing.get_args(hint)[0])}
+    raise TypeError(f"no schema for {hint!r}")
+
+
+def as_json(message: object) -> dict:
+    return {k: ([] if v is None else v) for k, v in dataclasses.asdict(message).items()}
+
+
+def _stamp(ns: int) -> dict:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+_IDENTITY = {
+    "position": {"x": 0.0, "y": 0.0, "z": 0.0},
+    "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+}
+_VIEW_SCHEMA = {"type": "object"}
+_ROLE_COLOUR = {"observer": (0.2, 0.5, 1.0), "actor": (1.0, 0.6, 0.1)}
+
+
+def grid_view(known: np.ndarray, ns: int) -> dict:
+    """foxglove.Grid of the known map: x along rows k, y along columns j, 10 cm cells.
+
+    Cell values: 0 free, 100 obstacle, −1 unknown (INT8), as occupancy grids colour them.
+    """
+    value = np.select([known == FREE, known == OBSTACLE], [0, 100], -1).astype(np.int8)
+    data = np.ascontiguousarray(value.T)  # Foxglove rows run along y: our columns j
+    return {
+        "timestamp": _stamp(ns),
+        "frame_id": "floor",
+        "pose": _IDENTITY,
+        "column_count": int(known.shape[0]),
+        "cell_size": {"x": CELL, "y": CELL},
+        "row_stride": int(known.shape[0]),
+        "cell_stride": 1,
+        "fields": [{"name": "occupancy", "offset": 0, "type": 2}],
+        "data": base64.b64encode(data.tobytes()).decode(),
+    }
+
+
+def scene_view(poses: dict[str, Pose], roles: dict[str, str], ns: int) -> dict:
+    """foxglove.SceneUpdate: a disc per robot, coloured by role (grey when unknown)."""
+    spheres = []
+    for robot, pose in sorted(poses.items()):
+        r, g, b = _ROLE_COLOUR.get(roles.get(robot, ""), (0.6, 0.6, 0.6))
+        spheres.append(
+            {
+                "pose": {
+                    "position": {"x": pose.x, "y": pose.y, "z": 0.025},
+                    "orientation": _IDENTITY["orientation"],
+                },
+                "size": {"x": 0.07, "y": 0.07, "z": 0.05},
+                "color": {"r": r, "g": g, "b": b, "a": 0.9 if not pose.stale else 0.3},
+            }
+        )
+    entity = {
+        "timestamp": _stamp(ns),
+        "frame_id": "floor",
+        "id": "robots",
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": False,
+        "metadata": [],
+        "arrows": [],
+        "cubes": [],
+        "spheres": spheres,
+        "cylinders": [],
+        "lines": [],
+        "triangles": [],
+        "texts": [],
+        "models": [],
+    }
+    return {"deletions": [], "entities": [entity]}
+
+
+class Recorder:
+    """Writes samples as they come; one lock, since Zenoh calls from its own thread."""
+
+    def __init__(self, path: Path, namespace: str, roles: dict[str, str]) -> None:
+        self.file = path.open("wb")
+        self.writer = Writer(self.file, compression=CompressionType.ZSTD)
+        self.writer.start(profile="", library="seeingeye")
+        self.namespace = namespace
+        self.roles = roles
+        self.lock = threading.Lock()
+        self.channels: dict[str, int] = {}
+        self.schemas: dict[str, int] = {}
+        self.counts: Counter[str] = Counter()
+        self.dropped = 0
+        self.poses: dict[str, Pose] = {}
+        self.last_scene = 0
+
+    def _channel(
+        self, topic: str, encoding: str, schema: str | None, body: dict | None, key: str
+    ) -> int:
+        if topic not in self.channels:
+            schema_id = 0
+            if schema is not None:
+                if schema not in self.schemas:
+                    self.schemas[schema] = self.writer.register_schema(
+                        schema, "jsonschema", json.dumps(body).encode()
+                    )
+                schema_id = self.schemas[schema]
+            self.channels[topic] = self.writer.register_channel(
+                topic, encoding, schema_id, {"zenoh_key": key}
+            )
+        return self.channels[topic]
+
+    def _write(
+        self,
+        topic: str,
+        encoding: str,
+        schema: str | None,
+        body: dict | None,
+        key: str,
+        data: bytes,
+        ns: int,
+    ) -> None:
+        channel = self._channel(topic, encoding, schema, body, key)
+        self.counts[topic] += 1
+        self.writer.add_message(channel, ns, data, ns, sequence=self.counts[topic])
+
+    def on_sample(self, key: str, payload: bytes, ns: int) -> None:
+        relative = key[len(self.namespace) + 1 :]
+        with self.lock:
+            self._write(f"raw/{relative}", "msgpack", None, None, key, payload, ns)
+            kind = kind_of(relative)
+            if kind is None:
+                return
+            try:
+                message = decode(payload, kind)
+            except MessageError:
+                self.dropped += 1
+                return
+            text = json.dumps(as_json(message), allow_nan=False).encode()
+            self._write(f"/{relative}", "json", kind.KIND, json_schema(kind), key, text, ns)
+            if isinstance(message, KnownMap):
+                from seeingeye.mapfile import parse_map
+
+                known = parse_map("\n".join(message.rows), "map")
+                view = json.dumps(grid_view(known, ns)).encode()
+                self._write("/views/map", "json", "foxglove.Grid", _VIEW_SCHEMA, key, view, ns)
+            elif isinstance(message, Pose):
+                self.poses[message.robot] = message
+                if ns - self.last_scene > 50_000_000:  # 20 scenes a second at most
+                    self.last_scene = ns
+                    view = json.dumps(scene_view(self.poses, self.roles, ns)).encode()
+                    self._write(
+                        "/views/robots", "json", "foxglove.SceneUpdate", _VIEW_SCHEMA, key, view, ns
+                    )
+
+    def flush(self) -> None:
+        with self.lock:
+            self.writer.flush()
+
+    def finish(self) -> None:
+        with self.lock:
+            self.writer.finish()
+            self.file.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m seeingeye.recorder")
+    parser.add_argument("--namespace", required=True)
+    parser.add_argument("--connect", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--roles", default="", help="id=role,id=role (colours the robots)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="recorder: %(message)s")
+    roles = dict(p.split("=", 1) for p in args.roles.split(",") if "=" in p)
+    recorder = Recorder(Path(args.out), args.namespace, roles)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    with Bus(args.namespace, connect=[args.connect]) as bus:
+
+        def receive(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.PUT:
+                recorder.on_sample(str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
+
+        bus.keep(bus.session.declare_subscriber(bus.key("**"), receive))
+        bus.token("recorder")
+        log.info("recording %s/** to %s", args.namespace, args.out)
+        while not stop.wait(FLUSH_EVERY):
+            recorder.flush()
+    recorder.finish()
+    total = sum(recorder.counts.values())
+    log.info(
+        "wrote %d messages on %d channels to %s (%d undecodable)",
+        total,
+        len(recorder.channels),
+        args.out,
+        recorder.dropped,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
