@@ -3,7 +3,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo experiment test bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -11,6 +11,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
+	$(VENV)/bin/seeingeye launch launch/navlab.toml --record out/navlab.mcap
+	$(VENV)/bin/seeingeye record info out/navlab.mcap
+
+experiment: $(STAMP)
 	$(VENV)/bin/seeingeye experiment exploration
 
 test: $(STAMP)

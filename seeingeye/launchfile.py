@@ -50,8 +50,12 @@ class Robot:
 
 @dataclass(frozen=True)
 class Fault:
+    """From step `at_step` on: SIGKILL the robot's process (`kill`), or trap the robot in
+    place (`trap`: the world stops moving it, an obstacle no sensor sees)."""
+
     at_step: int
-    kill: str
+    kill: str = ""
+    trap: str = ""
 
 
 @dataclass(frozen=True)
@@ -156,11 +160,14 @@ def load(path: str | Path) -> LaunchConfig:
         raise InputError(f"{where}: an actor needs a goal, and a goal needs an actor")
     faults = []
     for f in _tables(where, data, "fault"):
-        if set(f) != {"at_step", "kill"}:
-            raise InputError(f"{where}: a [[fault]] has at_step and kill, got {sorted(f)}")
-        if f["kill"] not in ids:
-            raise InputError(f"{where}: [[fault]] kills {f['kill']!r}, which is not a robot")
-        faults.append(Fault(_int(where, "at_step", f["at_step"], 0), str(f["kill"])))
+        if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}):
+            raise InputError(
+                f"{where}: a [[fault]] has at_step and kill (or trap), got {sorted(f)}"
+            )
+        what = "kill" if "kill" in f else "trap"
+        if f[what] not in ids:
+            raise InputError(f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot")
+        faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
     settings = {k: data[k] for k in _TOP - {"map", "goal", "robot", "fault", "name"} if k in data}
     config = LaunchConfig(
         name=str(data.get("name", path.stem)),

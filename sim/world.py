@@ -47,6 +47,7 @@ class World:
         self.heading: dict[str, float] = dict.fromkeys(self.cells, 0.0)
         self.arrivals: dict[str, tuple[float, Cell]] = {}
         self.travel = config.wall_step
+        self.traps = {f.trap: f.at_step for f in config.faults if f.trap}
         self.lock = threading.Lock()
 
     def goto(self, message: Goto, now: float) -> None:
@@ -54,6 +55,8 @@ class World:
             if message.robot not in self.cells:
                 log.warning("goto for unknown robot %s dropped", message.robot)
                 return
+            if message.step >= self.traps.get(message.robot, message.step + 1):
+                return  # trapped: the robot's wheels turn, it goes nowhere
             self.arrivals[message.robot] = (now + self.travel, message.cell)
 
     def advance(self, now: float) -> None:

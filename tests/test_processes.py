@@ -274,3 +274,36 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     assert "the file was cut" in info.stdout
     total = int(re.search(r"(\d+) messages", info.stdout).group(1))
     assert total > 500
+
+
+def test_sigterm_to_the_launcher_stops_every_process_it_started():
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "seeingeye", "launch", str(LAUNCH / "navlab.toml"), "--speed", "30"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    pids = []
+    try:
+        for line in proc.stdout:
+            if m := re.match(r"started \S+ pid (\d+)", line):
+                pids.append(int(m.group(1)))
+            if line.startswith("step 10:"):
+                break
+        assert len(pids) == 6
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode != 0
+    for pid in pids:  # every child is gone: no orphan keeps running
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on():
+    done = launch(str(LAUNCH / "navlab-trap.toml"), "--speed", SPEED)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "obs1 failed to move 5 times: stuck" in done.stdout
+    assert "robots lost: obs1" in done.stdout

@@ -130,7 +130,7 @@ def supervise(
     config: LaunchConfig, namespace: str, endpoint: str, procs: list[Process], coordinator: Process
 ) -> int:
     by_name = {p.name: p for p in procs}
-    pending = sorted(config.faults, key=lambda f: f.at_step)
+    pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
     last: list[Mission] = []
     got = threading.Event()
 
@@ -167,13 +167,10 @@ def supervise(
                 victim.kill()
             if mission.step != shown and mission.status == "running":
                 shown = mission.step
-                distance = (
-                    ""
-                    if mission.actor_distance < 0
-                    else (f", actor {mission.actor_distance} cells from the goal")
-                )
-                print(f"step {mission.step}: η {mission.eta:.1f} %{distance}", flush=True)
+                progress(mission)
     code = coordinator.popen.wait()
+    if sys.stdout.isatty():
+        print(flush=True)
     mission = last[0] if last else None
     if mission is not None and mission.status != "running":
         lost = ", ".join(mission.lost) or "none"
@@ -185,6 +182,20 @@ def supervise(
     else:
         print(f"mission ended without a result (coordinator status {code})", flush=True)
     return code
+
+
+def progress(mission: Mission) -> None:
+    """The live progress line: rewritten in place on a terminal, every 10th step otherwise."""
+    distance = (
+        ""
+        if mission.actor_distance < 0
+        else (f", actor {mission.actor_distance} cells from the goal")
+    )
+    line = f"step {mission.step}: η {mission.eta:.1f} %{distance}"
+    if sys.stdout.isatty():
+        print(f"\r\033[K{line}", end="", flush=True)
+    elif mission.step % 10 == 0:
+        print(line, flush=True)
 
 
 def shutdown(procs: list[Process]) -> None:
