@@ -37,13 +37,16 @@ class Reports:
 
     def __init__(self) -> None:
         self.by_step: dict[int, dict[str, Report]] = {}
+        self.arrived: dict[tuple[int, str], float] = {}  # first arrival, perf_counter seconds
         self.alive: set[str] = set()
         self.gone: set[str] = set()
         self.changed = threading.Condition()
 
     def on_report(self, _key: str, report: Report) -> None:
+        now = time.perf_counter()
         with self.changed:
             self.by_step.setdefault(report.step, {})[report.robot] = report
+            self.arrived.setdefault((report.step, report.robot), now)
             self.changed.notify_all()
 
     def on_alive(self, name: str, alive: bool) -> None:
@@ -76,9 +79,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="coordinator: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    # Zenoh delivers on its own threads; a 0.5 ms GIL switch interval (not 5 ms) lets the step
+    # loop wake as soon as the last report is in (shared/notes/zenoh.md measured the same)
+    sys.setswitchinterval(0.0005)
     config = LaunchConfig.read_json(args.config)
+    latency: list[float] = []
     with Bus(args.namespace, connect=[args.connect]) as bus:
-        run = coordinate(bus, config)
+        run = coordinate(bus, config, latency)
         final = Mission(
             run.steps, run.status, run.eta[-1], [], run.lost, actor_moves=run.actor_moves
         )
@@ -96,12 +103,17 @@ def main(argv: list[str] | None = None) -> int:
         from seeingeye.commands.explore import run_json
         from seeingeye.commands.output import write_json
 
-        write_json(args.json, run_json(run, config.actor_robot is not None))
+        data = run_json(run, config.actor_robot is not None)
+        data["coordinator_latency_ms"] = latency
+        write_json(args.json, data)
     return 0 if run.status in SUCCESS else 1
 
 
-def coordinate(bus: Bus, config: LaunchConfig) -> Run:
-    """Gather the first reports, then run the mission loop with commands and reports."""
+def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
+    """Gather the first reports, then run the mission loop with commands and reports.
+
+    `latency` collects, per step, the milliseconds from the last report of the previous step
+    arriving to the last command of this one being sent."""
     reports = Reports()
     bus.subscribe("robot/*/report", Report, reports.on_report)
     bus.watch_alive(reports.on_alive)
@@ -144,6 +156,10 @@ def coordinate(bus: Bus, config: LaunchConfig) -> Run:
         )
         for robot, cell in commands.items():
             bus.publish(f"robot/{robot}/cmd", Command(robot, step, cell, targets.get(robot)))
+        sent = time.perf_counter()
+        previous = [reports.arrived.get((step - 1, r)) for r in commands]
+        if all(t is not None for t in previous):
+            latency.append(1e3 * (sent - max(previous)))  # type: ignore[type-var]
         got = reports.wait(step, list(commands), bound)
         outcome = Outcome({}, [])
         for robot, cell in commands.items():

@@ -96,7 +96,8 @@ def _parser() -> argparse.ArgumentParser:
     rec.add_argument("file", help="an MCAP file written by --record")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
-    be.add_argument("which", choices=("planning",))
+    be.add_argument("which", choices=("planning", "mission"))
+    be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
     return top
@@ -125,6 +126,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.launch import launch
 
             return launch(args)
+        if args.which == "mission":
+            from seeingeye.commands.bench_mission import bench_mission
+
+            return bench_mission(args)
         from seeingeye.commands.bench import bench
 
         return bench(args)
