@@ -88,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     agent = Agent(args.id)
     resend = max(config.wall_step, 0.1)
     with Bus(args.namespace, connect=[args.connect]) as bus:
+        logging.getLogger().addHandler(bus.log_handler(args.id))
         bus.subscribe(f"robot/{args.id}/pose", Pose, agent.on_pose)
         bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)
         bus.subscribe("mission", Mission, agent.on_mission)

@@ -17,13 +17,15 @@ import sys
 import threading
 import time
 
+import numpy as np
+
 from coordinator.mission import SUCCESS, Outcome, Run, run_mission
 from coordinator.step import StepPlan, Team
 from seeingeye.bus import Bus
-from seeingeye.grid import Cell, explored_percent
+from seeingeye.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
-from seeingeye.messages import Command, KnownMap, Mission, Report
+from seeingeye.messages import Command, KnownMap, Mission, Plan, Report
 
 START_TIMEOUT = 30.0
 STUCK_AFTER = 5
@@ -85,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     config = LaunchConfig.read_json(args.config)
     latency: list[float] = []
     with Bus(args.namespace, connect=[args.connect]) as bus:
+        logging.getLogger().addHandler(bus.log_handler("coordinator"))
         run = coordinate(bus, config, latency)
         final = Mission(
             run.steps, run.status, run.eta[-1], [], run.lost, actor_moves=run.actor_moves
@@ -131,11 +134,31 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
     bound = 3 * config.wall_step + config.report_timeout
     actor = config.actor_robot
 
+    explored = [0]
+
     def announce(step: int, team: Team, plan: StepPlan) -> None:
         distance = -1
         if team.actor is not None and team.goal is not None:
             distance = abs(team.actor[0] - team.goal[0]) + abs(team.actor[1] - team.goal[1])
         bus.publish("map", KnownMap(step, format_map(team.known)))
+        who = {cell: rid for rid, cell in cells.items()}
+        count = int(np.count_nonzero(team.known != UNKNOWN))
+        gamma = redundancy_percent(step, count - explored[0], len(team.observers))
+        explored[0] = count
+        frontier = np.argwhere(frontier_mask(team.known))
+        bus.publish(
+            "plan",
+            Plan(
+                step,
+                [who.get(c, "?") for c in team.observers],
+                [t if t is not None else (-1, -1) for t in plan.targets],
+                [p.cells if p is not None else [] for p in plan.paths],
+                [(int(r), int(c)) for r, c in frontier],
+                team.goal,
+                explored_percent(team.known),
+                gamma,
+            ),
+        )
         bus.publish(
             "mission",
             Mission(

@@ -12,13 +12,14 @@ from __future__ import annotations
 import json
 import logging
 import threading
+import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from typing import TypeVar
 
 import zenoh
 
-from seeingeye.messages import MessageError, decode, encode
+from seeingeye.messages import Log, MessageError, decode, encode
 
 log = logging.getLogger(__name__)
 M = TypeVar("M")
@@ -122,6 +123,11 @@ class Bus:
                 log.warning("dropped a reply on %s: %s", suffix, err)
         return None
 
+    def log_handler(self, name: str) -> logging.Handler:
+        """A logging handler that also publishes each record on `log/<name>` (the recording's
+        foxglove.Log view)."""
+        return _BusLog(self, name)
+
     def token(self, name: str) -> None:
         """Declare this process alive as `alive/<name>` until the bus closes or the process dies."""
         self._keep.append(self.session.liveliness().declare_token(self.key(f"alive/{name}")))
@@ -137,3 +143,17 @@ class Bus:
         self._keep.append(
             self.session.liveliness().declare_subscriber(self.key("alive/*"), change, history=True)
         )
+
+
+class _BusLog(logging.Handler):
+    def __init__(self, bus: Bus, name: str) -> None:
+        super().__init__()
+        self.bus, self.name = bus, name
+
+    def emit(self, record: logging.LogRecord) -> None:
+        level = min(5, max(1, record.levelno // 10))  # DEBUG 1 … CRITICAL 5
+        try:
+            message = Log(self.name, level, record.getMessage(), time.time())
+            self.bus.publish(f"log/{self.name}", message, block=False)
+        except Exception:  # a log line must never take a process down
+            self.handleError(record)

@@ -93,6 +93,36 @@ class KnownMap:
 
 
 @dataclass(frozen=True)
+class Plan:
+    """What the coordinator decided for a step, for the record and the views.
+
+    `targets` and `paths` follow `robots` (an observer with no target has an empty path and
+    target [−1, −1]); `frontier` lists F's cells.
+    """
+
+    KIND: ClassVar[str] = "plan"
+    step: int
+    robots: list[str]
+    targets: list[Cell]
+    paths: list[list[Cell]]
+    frontier: list[Cell]
+    goal: Cell | None
+    eta: float
+    gamma: float
+
+
+@dataclass(frozen=True)
+class Log:
+    """A log line of a process, for the recording (foxglove.Log levels: 1 debug … 5 fatal)."""
+
+    KIND: ClassVar[str] = "log"
+    name: str
+    level: int
+    message: str
+    stamp: float
+
+
+@dataclass(frozen=True)
 class Mission:
     """The mission's state, published by the coordinator every step and at the end.
 
@@ -111,7 +141,7 @@ class Mission:
 
 
 MESSAGES: dict[str, type] = {
-    m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Mission)
+    m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Plan, Log, Mission)
 }
 
 #: Which message type travels on which key (under the run's namespace), for receivers that
@@ -122,6 +152,8 @@ TOPICS: list[tuple[str, type]] = [
     ("robot/*/report", Report),
     ("robot/*/goto", Goto),
     ("map", KnownMap),
+    ("plan", Plan),
+    ("log/*", Log),
     ("mission", Mission),
 ]
 

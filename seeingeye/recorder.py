@@ -31,8 +31,8 @@ import zenoh
 from mcap.writer import CompressionType, Writer
 
 from seeingeye.bus import Bus
-from seeingeye.grid import FREE, OBSTACLE
-from seeingeye.messages import KnownMap, MessageError, Pose, decode, kind_of
+from seeingeye.grid import FREE, OBSTACLE, Cell
+from seeingeye.messages import KnownMap, Log, MessageError, Mission, Plan, Pose, decode, kind_of
 
 CELL = 0.10
 FLUSH_EVERY = 1.0
@@ -100,38 +100,76 @@ def grid_view(known: np.ndarray, ns: int) -> dict:
     }
 
 
-def scene_view(poses: dict[str, Pose], roles: dict[str, str], ns: int) -> dict:
-    """foxglove.SceneUpdate: a disc per robot, coloured by role (grey when unknown)."""
-    spheres = []
-    for robot, pose in sorted(poses.items()):
-        r, g, b = _ROLE_COLOUR.get(roles.get(robot, ""), (0.6, 0.6, 0.6))
-        spheres.append(
-            {
-                "pose": {
-                    "position": {"x": pose.x, "y": pose.y, "z": 0.025},
-                    "orientation": _IDENTITY["orientation"],
-                },
-                "size": {"x": 0.07, "y": 0.07, "z": 0.05},
-                "color": {"r": r, "g": g, "b": b, "a": 0.9 if not pose.stale else 0.3},
-            }
-        )
-    entity = {
+def _entity(name: str, ns: int, **shapes: list) -> dict:
+    entity: dict = {
         "timestamp": _stamp(ns),
         "frame_id": "floor",
-        "id": "robots",
+        "id": name,
         "lifetime": {"sec": 0, "nsec": 0},
         "frame_locked": False,
         "metadata": [],
-        "arrows": [],
-        "cubes": [],
-        "spheres": spheres,
-        "cylinders": [],
-        "lines": [],
-        "triangles": [],
-        "texts": [],
-        "models": [],
     }
-    return {"deletions": [], "entities": [entity]}
+    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts"):
+        entity[kind] = shapes.get(kind, [])
+    entity["models"] = []
+    return entity
+
+
+def _at(cell: Cell, z: float) -> dict:
+    x, y = (cell[0] + 0.5) * CELL, (cell[1] + 0.5) * CELL
+    return {"position": {"x": x, "y": y, "z": z}, "orientation": _IDENTITY["orientation"]}
+
+
+def _colour(r: float, g: float, b: float, a: float = 1.0) -> dict:
+    return {"r": r, "g": g, "b": b, "a": a}
+
+
+def plan_view(plan: Plan, ns: int) -> dict:
+    """foxglove.SceneUpdate of a step's plan: goal, targets, planned paths, frontier cells."""
+    flat = {"x": CELL, "y": CELL, "z": 0.002}
+    cubes = [
+        {"pose": _at(c, 0.001), "size": flat, "color": _colour(1.0, 1.0, 0.3, 0.35)}
+        for c in plan.frontier
+    ]
+    if plan.goal is not None:
+        size = {"x": 0.08, "y": 0.08, "z": 0.02}
+        cubes.append({"pose": _at(plan.goal, 0.01), "size": size, "color": _colour(0.1, 0.9, 0.2)})
+    for target in plan.targets:
+        if target[0] >= 0:
+            size = {"x": 0.04, "y": 0.04, "z": 0.02}
+            cubes.append({"pose": _at(target, 0.01), "size": size, "color": _colour(0.2, 0.5, 1)})
+    lines = [
+        {
+            "type": 0,  # a line strip
+            "pose": _IDENTITY,
+            "thickness": 0.01,
+            "scale_invariant": False,
+            "points": [_at(c, 0.02)["position"] for c in path],
+            "color": _colour(0.2, 0.5, 1.0),
+            "colors": [],
+            "indices": [],
+        }
+        for path in plan.paths
+        if len(path) > 1
+    ]
+    return {"deletions": [], "entities": [_entity("plan", ns, cubes=cubes, lines=lines)]}
+
+
+def scene_view(poses: dict[str, Pose], roles: dict[str, str], lost: set[str], ns: int) -> dict:
+    """foxglove.SceneUpdate: a disc per robot, coloured by role, red once lost."""
+    spheres = []
+    for robot, pose in sorted(poses.items()):
+        r, g, b = _ROLE_COLOUR.get(roles.get(robot, ""), (0.6, 0.6, 0.6))
+        if robot in lost:
+            r, g, b = 0.9, 0.1, 0.1
+        pose_at = {
+            "position": {"x": pose.x, "y": pose.y, "z": 0.025},
+            "orientation": _IDENTITY["orientation"],
+        }
+        size = {"x": 0.07, "y": 0.07, "z": 0.05}
+        alpha = 0.3 if pose.stale else 0.9
+        spheres.append({"pose": pose_at, "size": size, "color": _colour(r, g, b, alpha)})
+    return {"deletions": [], "entities": [_entity("robots", ns, spheres=spheres)]}
 
 
 class Recorder:
@@ -149,6 +187,7 @@ class Recorder:
         self.counts: Counter[str] = Counter()
         self.dropped = 0
         self.poses: dict[str, Pose] = {}
+        self.lost: set[str] = set()
         self.last_scene = 0
 
     def _channel(
@@ -201,13 +240,44 @@ class Recorder:
                 known = parse_map("\n".join(message.rows), "map")
                 view = json.dumps(grid_view(known, ns)).encode()
                 self._write("/views/map", "json", "foxglove.Grid", _VIEW_SCHEMA, key, view, ns)
+            elif isinstance(message, Plan):
+                view = json.dumps(plan_view(message, ns)).encode()
+                self._write(
+                    "/views/plan", "json", "foxglove.SceneUpdate", _VIEW_SCHEMA, key, view, ns
+                )
+            elif isinstance(message, Log):
+                line = {
+                    "timestamp": _stamp(ns),
+                    "level": message.level,
+                    "message": message.message,
+                    "name": message.name,
+                    "file": "",
+                    "line": 0,
+                }
+                self._write(
+                    "/views/log",
+                    "json",
+                    "foxglove.Log",
+                    _VIEW_SCHEMA,
+                    key,
+                    json.dumps(line).encode(),
+                    ns,
+                )
+            elif isinstance(message, Mission):
+                self.lost = set(message.lost)
             elif isinstance(message, Pose):
                 self.poses[message.robot] = message
                 if ns - self.last_scene > 50_000_000:  # 20 scenes a second at most
                     self.last_scene = ns
-                    view = json.dumps(scene_view(self.poses, self.roles, ns)).encode()
+                    scene = scene_view(self.poses, self.roles, self.lost, ns)
                     self._write(
-                        "/views/robots", "json", "foxglove.SceneUpdate", _VIEW_SCHEMA, key, view, ns
+                        "/views/robots",
+                        "json",
+                        "foxglove.SceneUpdate",
+                        _VIEW_SCHEMA,
+                        key,
+                        json.dumps(scene).encode(),
+                        ns,
                     )
 
     def flush(self) -> None:

@@ -98,6 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     period = max(config.wall_step / 10, 0.005)  # the camera's Tc, in wall time
     rows = format_map(world.truth)
     with Bus(args.namespace, listen=args.listen) as bus:
+        logging.getLogger().addHandler(bus.log_handler("world"))
         bus.subscribe("robot/*/goto", Goto, lambda _k, m: world.goto(m, time.monotonic()))
 
         def serve(query: zenoh.Query) -> None:
