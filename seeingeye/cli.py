@@ -91,9 +91,10 @@ def _parser() -> argparse.ArgumentParser:
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
 
-    rec = sub.add_parser("record", help="recordings: what a file holds")
-    rec.add_argument("which", choices=("info",))
-    rec.add_argument("file", help="an MCAP file written by --record")
+    rec = sub.add_parser("record", help="recordings: info, recover a cut file, Foxglove layout")
+    rec.add_argument("which", choices=("info", "recover", "layout"))
+    rec.add_argument("file", help="an MCAP file written by --record (layout: where to write)")
+    rec.add_argument("--out", help="recover: the rebuilt file (FILE.recovered.mcap)")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument("which", choices=("planning", "mission"))
@@ -119,9 +120,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return experiment(args)
         if args.command == "record":
-            from seeingeye.commands.record import info
+            from seeingeye.commands import record
 
-            return info(args)
+            return {"info": record.info, "recover": record.recover, "layout": record.layout}[
+                args.which
+            ](args)
         if args.command == "launch":
             from seeingeye.commands.launch import launch
 

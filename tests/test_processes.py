@@ -186,6 +186,14 @@ def test_a_bad_launch_file_is_one_line_and_status_2_before_anything_starts(
     assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
 
 
+def test_the_shipped_foxglove_layout_is_the_generated_one():
+    from seeingeye.commands.record import layout_json
+
+    shipped = json.loads((LAUNCH / "foxglove-layout.json").read_text())
+    assert shipped == json.loads(layout_json())
+    assert "/views/map" in shipped["content"]["items"][0]["content"]["config"]["topics"]
+
+
 def test_the_shipped_launch_files_load():
     for path in sorted(LAUNCH.glob("*.toml")):
         config = load(path)
@@ -274,6 +282,20 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     assert "the file was cut" in info.stdout
     total = int(re.search(r"(\d+) messages", info.stdout).group(1))
     assert total > 500
+    fixed = tmp_path / "fixed.mcap"
+    done = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "record", "recover", str(out), "--out", str(fixed)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert done.returncode == 0, done.stderr
+    from mcap.reader import make_reader
+
+    with fixed.open("rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    assert stats.message_count == total  # indexed now, nothing readable lost
 
 
 def test_sigterm_to_the_launcher_stops_every_process_it_started():

@@ -60,3 +60,86 @@ def info(args: argparse.Namespace) -> int:
         name = schema.name if schema is not None else "-"
         print(f"  {channel.topic:32s} {channel.message_encoding:8s} {name:22s} {counts[cid]:7d}")
     return 0
+
+
+def layout_json() -> str:
+    """The project's Foxglove layout: the floor in 3D (map, robots, plan), η, and the log."""
+    import foxglove.layouts as fl
+
+    three = fl.ThreeDeePanel(
+        title="floor",
+        config=fl.ThreeDeeConfig(
+            fixed_frame="floor",
+            follow_tf="floor",
+            topics={
+                "/views/map": fl.BaseRendererGridTopicSettings(visible=True),
+                "/views/plan": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
+                "/views/robots": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
+            },
+        ),
+    )
+    eta = fl.PlotPanel(
+        title="η", config=fl.PlotConfig(paths=[fl.PlotSeries(value="/mission.eta", label="η %")])
+    )
+    log = fl.LogPanel(title="log", config=fl.LogConfig(topic_to_render="/views/log"))
+    side = fl.SplitContainer(
+        direction="column",
+        items=[fl.SplitItem(proportion=1, content=eta), fl.SplitItem(proportion=1, content=log)],
+    )
+    root = fl.SplitContainer(
+        direction="row",
+        items=[fl.SplitItem(proportion=2, content=three), fl.SplitItem(proportion=1, content=side)],
+    )
+    return fl.Layout(content=root).to_json()
+
+
+def layout(args: argparse.Namespace) -> int:
+    text = layout_json()
+    if args.file == "-":
+        print(text)
+    else:
+        Path(args.file).write_text(text + "\n", encoding="utf-8")
+    return 0
+
+
+def recover(args: argparse.Namespace) -> int:
+    """Rewrite what is readable of a cut recording into a complete, indexed file."""
+    from mcap.writer import CompressionType, Writer
+
+    source, target = Path(args.file), Path(args.out or f"{args.file}.recovered.mcap")
+    if not source.is_file():
+        raise InputError(f"{source}: no such file")
+    schemas: dict[int, int] = {}
+    channels: dict[int, int] = {}
+    written = 0
+    with target.open("wb") as out:
+        writer = Writer(out, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="seeingeye recover")
+        try:
+            with source.open("rb") as f:
+                for record in StreamReader(f, skip_magic=False).records:
+                    if isinstance(record, Schema) and record.id not in schemas:
+                        schemas[record.id] = writer.register_schema(
+                            record.name, record.encoding, record.data
+                        )
+                    elif isinstance(record, Channel) and record.id not in channels:
+                        channels[record.id] = writer.register_channel(
+                            record.topic,
+                            record.message_encoding,
+                            schemas.get(record.schema_id, 0),
+                            dict(record.metadata),
+                        )
+                    elif isinstance(record, Message) and record.channel_id in channels:
+                        writer.add_message(
+                            channels[record.channel_id],
+                            record.log_time,
+                            record.data,
+                            record.publish_time,
+                            record.sequence,
+                        )
+                        written += 1
+        except (McapError, ValueError, EOFError) as err:
+            print(f"{source}: stopped at the cut ({type(err).__name__}); kept what came before")
+        writer.finish()
+    print(f"wrote {target}: {written} messages on {len(channels)} channels")
+    return 0
