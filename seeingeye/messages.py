@@ -28,7 +28,8 @@ class MessageError(ValueError):
 
 @dataclass(frozen=True)
 class Pose:
-    """Where a robot is, as the camera (or the world's perfect camera) sees it; metres, radians."""
+    """Where a robot is, as the camera (or the world's perfect camera) sees it; metres, radians;
+    `stamp` is the wall-clock time of the measurement (seconds since the epoch)."""
 
     KIND: ClassVar[str] = "pose"
     robot: str

@@ -107,11 +107,10 @@ def main(argv: list[str] | None = None) -> int:
         bus.serve("world/map", serve)
         bus.token("world")
         log.info("serving %s × %s cells, %d robots", *world.truth.shape, len(world.cells))
-        start = time.monotonic()
         while True:
             now = time.monotonic()
             world.advance(now)
-            for pose in world.poses(now - start):
+            for pose in world.poses(time.time()):  # wall-clock stamps compare across processes
                 bus.publish(f"robot/{pose.robot}/pose", pose, block=False)
             time.sleep(period)
 

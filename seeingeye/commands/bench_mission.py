@@ -3,6 +3,7 @@
 - the navlab mission's wall time through `seeingeye launch` (what `make demo` runs);
 - coordinator latency: from the last report of a step arriving at the coordinator to the last
   command of the next step leaving it (fusion, planning, the map and mission messages);
+- pose fan-out: from the world stamping a pose to another process receiving it;
 - liveliness: how long after a SIGKILL another process sees the robot gone.
 """
 
@@ -21,6 +22,7 @@ from pathlib import Path
 
 from seeingeye.bus import Bus
 from seeingeye.commands.output import write_json
+from seeingeye.messages import Pose
 
 ROOT = Path(__file__).resolve().parents[2]
 CHILD = """
@@ -71,31 +73,44 @@ def liveliness(kills: int) -> list[float]:
 
 
 def bench_mission(args: argparse.Namespace) -> int:
+    fanout: list[float] = []
     with tempfile.TemporaryDirectory() as folder:
         record, out = Path(folder) / "navlab.mcap", Path(folder) / "run.json"
+        argv = [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "launch",
+            str(ROOT / "launch" / "navlab.toml"),
+            "--record",
+            str(record),
+            "--json",
+            str(out),
+        ]
         t0 = time.perf_counter()
-        done = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "seeingeye",
-                "launch",
-                str(ROOT / "launch" / "navlab.toml"),
-                "--record",
-                str(record),
-                "--json",
-                str(out),
-            ],
-            capture_output=True,
-            text=True,
-            cwd=ROOT,
-            timeout=600,
+        proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT
         )
+        assert proc.stdout is not None
+        lines = []
+        for line in proc.stdout:  # the launcher names the run's namespace and endpoint first
+            lines.append(line)
+            if line.startswith("namespace "):
+                break
+        _, namespace, _, endpoint = lines[-1].split()
+
+        def on_pose(_key: str, pose: Pose) -> None:
+            fanout.append(1e3 * (time.time() - pose.stamp))
+
+        with Bus(namespace, connect=[endpoint]) as bus:
+            bus.subscribe("robot/*/pose", Pose, on_pose)
+            lines += proc.stdout.readlines()
+            proc.wait(timeout=600)
         wall = time.perf_counter() - t0
-        summary = [line for line in done.stdout.splitlines() if line.startswith("mission ")]
+        summary = [line for line in lines if line.startswith("mission ")]
         print(
             f"navlab mission through the launcher: {wall:.1f} s wall "
-            f"({summary[-1] if summary else 'no summary'})"
+            f"({summary[-1].strip() if summary else 'no summary'})"
         )
         latency = json.loads(out.read_text())["coordinator_latency_ms"]
     print(
@@ -103,11 +118,20 @@ def bench_mission(args: argparse.Namespace) -> int:
         f"median {statistics.median(latency):.2f} ms, p99 {_percentile(latency, 0.99):.2f} ms "
         "(target p99 ≤ 5 ms)"
     )
+    fanout = fanout[len(fanout) // 10 :]  # skip the start, while the mesh forms
+    print(
+        f"pose fan-out, world → another process, {len(fanout)} poses: median "
+        f"{statistics.median(fanout):.2f} ms, p99 {_percentile(fanout, 0.99):.2f} ms "
+        "(target p99 ≤ 2 ms)"
+    )
     kills = liveliness(args.kills)
     print(
         f"liveliness after SIGKILL, {len(kills)} kills: median {statistics.median(kills):.1f} ms,"
         f" max {max(kills):.1f} ms (target ≤ 1 s)"
     )
     if args.json:
-        write_json(args.json, {"wall_s": wall, "latency_ms": latency, "liveliness_ms": kills})
-    return 0 if done.returncode == 0 else 1
+        write_json(
+            args.json,
+            {"wall_s": wall, "latency_ms": latency, "fanout_ms": fanout, "liveliness_ms": kills},
+        )
+    return 0 if proc.returncode == 0 else 1
