@@ -177,7 +177,8 @@ def encode(message: object) -> bytes:
     if not dataclasses.is_dataclass(message) or type(message).KIND not in MESSAGES:
         raise TypeError(f"not a bus message: {message!r}")
     body = {"kind": type(message).KIND, "v": VERSION}
-    body.update(dataclasses.asdict(message))
+    # fields are plain values, lists and tuples: no need for asdict's deep copy (0.2 ms a Plan)
+    body.update((f.name, getattr(message, f.name)) for f in dataclasses.fields(message))
     return msgpack.packb(body, use_bin_type=True)
 
 
