@@ -76,6 +76,9 @@ class LaunchConfig:
     speed: float = 60.0
     max_steps: int = 1000
     report_timeout: float = 2.0
+    control_period: float = 0.2  # Tc, world seconds: the camera's (and later the controller's)
+    world: str = "grid"  # grid-level motion; physics comes with issue 4
+    port: int = 0  # the world's loopback port; 0: a free one
     faults: list[Fault] = field(default_factory=list)
 
     @property
@@ -90,6 +93,11 @@ class LaunchConfig:
     def wall_step(self) -> float:
         """Seconds of wall time per step."""
         return self.step_time / self.speed
+
+    @property
+    def wall_period(self) -> float:
+        """Seconds of wall time per camera sample (Tc), at least 5 ms."""
+        return max(self.control_period / self.speed, 0.005)
 
     def policy(self) -> Policy:
         return Policy(
@@ -125,6 +133,9 @@ _TOP = {
     "speed",
     "max_steps",
     "report_timeout",
+    "control_period",
+    "world",
+    "port",
     "robot",
     "fault",
     "name",
@@ -250,6 +261,17 @@ def _typed(where: str, settings: dict) -> dict:
             out[key] = value
         elif key == "max_steps":
             out[key] = _int(where, key, value, 1)
+        elif key == "port":
+            port = _int(where, key, value, 0)
+            if port > 65535:
+                raise InputError(f"{where}: port must be 0–65535, got {port}")
+            out[key] = port
+        elif key == "world":
+            if value != "grid":
+                raise InputError(
+                    f'{where}: world must be "grid" (physics comes later), got {value!r}'
+                )
+            out[key] = value
         else:
             number = not isinstance(value, bool) and isinstance(value, int | float)
             zero_ok = key in ("alpha", "penalty")

@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     config = LaunchConfig.read_json(args.config)
     world = World(config)
-    period = max(config.wall_step / 10, 0.005)  # the camera's Tc, in wall time
+    period = config.wall_period  # the camera's Tc
     rows = format_map(world.truth)
     with Bus(args.namespace, listen=args.listen) as bus:
         logging.getLogger().addHandler(bus.log_handler("world"))

@@ -4,6 +4,7 @@ import json
 import os
 import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -162,6 +163,8 @@ BAD = [
     ("on an obstacle", "", "robot obs1's start ⟨1, 6⟩ is an obstacle"),
     ("duplicate ids", "", "robot id 'obs1' is used twice"),
     ("bad fault", "[[fault]]\nat_step = 1\nkill = 'nobody'\n", "kills 'nobody'"),
+    ("port taken", "port = TAKEN\n", "is already taken"),
+    ("bad world", "world = 'physics'\n", 'world must be "grid"'),
 ]
 
 
@@ -176,11 +179,16 @@ def test_a_bad_launch_file_is_one_line_and_status_2_before_anything_starts(
     if case == "duplicate ids":
         robots.append(("obs1", "observer", "[6, 3]"))
     text = f'map = "{ROOT / map_path}"\ngoal = [9, 15]\n{extra}'
+    holder = socket.socket()
+    holder.bind(("127.0.0.1", 0))
+    holder.listen()
+    text = text.replace("TAKEN", str(holder.getsockname()[1]))
     for rid, role, start in robots:
         text += f'[[robot]]\nid = "{rid}"\nrole = "{role}"\nstart = {start}\n'
     path = tmp_path / "bad.toml"
     path.write_text(text)
     done = launch(str(path))
+    holder.close()
     assert done.returncode == 2
     assert "started" not in done.stdout
     assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr

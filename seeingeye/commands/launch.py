@@ -22,6 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from seeingeye.bus import Bus
+from seeingeye.errors import InputError
 from seeingeye.launchfile import LaunchConfig, describe, load
 from seeingeye.messages import Mission
 
@@ -32,6 +33,15 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def port_is_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
 
 
 class Process:
@@ -68,7 +78,10 @@ def launch(args: argparse.Namespace) -> int:
     if args.speed is not None:
         config = replace(config, speed=args.speed)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    port = config.port or free_port()
+    if config.port and not port_is_free(port):
+        raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
+    endpoint = f"tcp/127.0.0.1:{port}"
     print(f"launch {describe(config)}", flush=True)
     print(f"namespace {namespace} endpoint {endpoint}", flush=True)
     with tempfile.TemporaryDirectory(prefix="seeingeye-") as folder:
