@@ -212,7 +212,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
         config.truth().shape,
         Outcome(cells, sensed, missing),
         [o.id for o in config.observers],
-        config.policy(),
+        config.policy,
         execute,
         actor=actor.id if actor else None,
         goal=config.goal,

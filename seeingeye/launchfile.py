@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import re
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -66,12 +66,7 @@ class LaunchConfig:
     map: str
     robots: list[Robot]
     goal: Cell | None = None
-    algorithm: str = "C"
-    alpha: float = 30.0
-    penalty: float = 1.0
-    actor: str = "MA"
-    method: str = "auto"
-    give_way: bool = True
+    policy: Policy = field(default_factory=Policy)
     step_time: float = 6.0
     speed: float = 60.0
     max_steps: int = 1000
@@ -99,11 +94,6 @@ class LaunchConfig:
         """Seconds of wall time per camera sample (Tc), at least 5 ms."""
         return max(self.control_period / self.speed, 0.005)
 
-    def policy(self) -> Policy:
-        return Policy(
-            self.algorithm, self.alpha, self.penalty, self.actor, self.method, self.give_way
-        )
-
     def truth(self) -> np.ndarray:
         return read_map(self.map)
 
@@ -117,9 +107,11 @@ class LaunchConfig:
         data["faults"] = [Fault(**f) for f in data["faults"]]
         if data["goal"] is not None:
             data["goal"] = tuple(data["goal"])
+        data["policy"] = Policy(**data["policy"])
         return LaunchConfig(**data)
 
 
+_POLICY_KEYS = {f.name for f in fields(Policy)}
 _TOP = {
     "map",
     "goal",
@@ -179,19 +171,22 @@ def load(path: str | Path) -> LaunchConfig:
         if f[what] not in ids:
             raise InputError(f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot")
         faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
-    settings = {k: data[k] for k in _TOP - {"map", "goal", "robot", "fault", "name"} if k in data}
+    settings = _typed(
+        where, {k: data[k] for k in _TOP - {"map", "goal", "robot", "fault", "name"} if k in data}
+    )
+    try:  # the policy's own checks; its fields are the launch file's keys
+        policy = Policy(**{k: settings.pop(k) for k in _POLICY_KEYS if k in settings})
+    except ValueError as err:
+        raise InputError(f"{where}: {err}") from err
     config = LaunchConfig(
         name=str(data.get("name", path.stem)),
         map=str(map_path),
         robots=robots,
         goal=goal,
+        policy=policy,
         faults=faults,
-        **_typed(where, settings),
+        **settings,
     )
-    try:
-        config.policy()
-    except ValueError as err:
-        raise InputError(f"{where}: {err}") from err
     truth = read_map(map_path)  # a MapError names the map file
     for robot in robots:  # named by id; Scenario.check below covers the rest
         if not inside(truth.shape, robot.start):
@@ -283,4 +278,4 @@ def _typed(where: str, settings: dict) -> dict:
 
 def describe(config: LaunchConfig) -> str:
     team = ", ".join(f"{r.id} ({r.role}) at {cell_label(r.start)}" for r in config.robots)
-    return f"{config.name}: {Path(config.map).name}, {config.algorithm}, {team}"
+    return f"{config.name}: {Path(config.map).name}, {config.policy.algorithm}, {team}"

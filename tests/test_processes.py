@@ -48,7 +48,7 @@ def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
         config.actor_robot.start,
         config.goal,
     )
-    alone = run_json(run(scenario, config.policy(), max_steps=config.max_steps), True)
+    alone = run_json(run(scenario, config.policy, max_steps=config.max_steps), True)
     assert processes["steps"] == alone["steps"]
     assert processes["NA"] == alone["NA"] and processes["PA"] == alone["PA"]
     assert processes["known"] == alone["known"]
