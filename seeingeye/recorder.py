@@ -176,6 +176,7 @@ class Recorder:
     """Writes samples as they come; one lock, since Zenoh calls from its own thread."""
 
     def __init__(self, path: Path, namespace: str, roles: dict[str, str]) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
         self.file = path.open("wb")
         self.writer = Writer(self.file, compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="seeingeye")

@@ -337,3 +337,20 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on():
     assert done.returncode == 0, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
     assert "robots lost: obs1" in done.stdout
+
+
+def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):
+    done = launch(
+        str(LAUNCH / "navlab-1.toml"),
+        "--speed",
+        SPEED,
+        "--record",
+        str(tmp_path / "new" / "folder" / "run.mcap"),
+    )
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert (tmp_path / "new" / "folder" / "run.mcap").stat().st_size > 1000
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    refused = launch(str(LAUNCH / "navlab-1.toml"), "--record", str(blocker / "run.mcap"))
+    assert refused.returncode == 2 and "cannot write the recording" in refused.stderr
+    assert "started" not in refused.stdout

@@ -78,6 +78,15 @@ def launch(args: argparse.Namespace) -> int:
     if args.speed is not None:
         config = replace(config, speed=args.speed)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
+    if args.record:  # a recording that cannot be written is refused before anything starts
+        target = Path(args.record)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.touch()
+        except OSError as err:
+            raise InputError(
+                f"{args.record}: cannot write the recording: {err.strerror or err}"
+            ) from err
     port = config.port or free_port()
     if config.port and not port_is_free(port):
         raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
