@@ -39,6 +39,7 @@ class Outcome:
     cells: dict[str, Cell]
     sensed: Sensed
     lost: list[str] = field(default_factory=list)
+    blocked: list[Cell] = field(default_factory=list)  # more cells a lost robot may hold
 
 
 class Executor(Protocol):
@@ -149,6 +150,7 @@ def run_mission(
             if robot not in lost:
                 lost.append(robot)
                 wrecks.append(cells[robot])
+        wrecks.extend(outcome.blocked)
         team_ids = [o for o in team_ids if o not in lost]
         eta.append(explored_percent(known))
         gamma.append(redundancy_percent(step, new, len(team_ids)))

@@ -37,19 +37,36 @@ log = logging.getLogger("coordinator")
 class Reports:
     """The agents' reports by step, and who is alive; waits end on a change or a deadline."""
 
-    def __init__(self) -> None:
+    def __init__(self, shape: tuple[int, int]) -> None:
         self.by_step: dict[int, dict[str, Report]] = {}
         self.arrived: dict[tuple[int, str], float] = {}  # first arrival, perf_counter seconds
         self.alive: set[str] = set()
+        self.shape = shape
+        self.refused = 0
         self.gone: set[str] = set()
         self.changed = threading.Condition()
 
     def on_report(self, _key: str, report: Report) -> None:
+        if not self.fits(report):
+            self.refused += 1
+            if self.refused == 1:
+                log.warning("refused a report off the map or with a bad state: %s", report)
+            return
         now = time.perf_counter()
         with self.changed:
             self.by_step.setdefault(report.step, {})[report.robot] = report
             self.arrived.setdefault((report.step, report.robot), now)
             self.changed.notify_all()
+
+    def fits(self, report: Report) -> bool:
+        """Well-typed is not enough: every cell on the map, every state −1, 0 or 1."""
+        rows, cols = self.shape
+        cells = [report.cell, *((r, c) for r, c, _ in report.sensed)]
+        return (
+            report.step >= 0
+            and all(0 <= r < rows and 0 <= c < cols for r, c in cells)
+            and all(s in (-1, 0, 1) for _, _, s in report.sensed)
+        )
 
     def on_alive(self, name: str, alive: bool) -> None:
         with self.changed:
@@ -117,7 +134,8 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
 
     `latency` collects, per step, the milliseconds from the last report of the previous step
     arriving to the last command of this one being sent."""
-    reports = Reports()
+    shape = config.truth().shape
+    reports = Reports(shape)
     bus.subscribe("robot/*/report", Report, reports.on_report)
     bus.watch_alive(reports.on_alive)
     bus.token("coordinator")
@@ -166,7 +184,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
                 "running",
                 explored_percent(team.known),
                 sorted(reports.alive & set(robots)),
-                sorted(reports.gone),
+                sorted(reports.gone & set(robots)),
                 actor_distance=distance,
             ),
         )
@@ -195,6 +213,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
                 misses[robot] += 1
                 if misses[robot] >= MISSES_ALLOWED:
                     outcome.lost.append(robot)
+                    outcome.blocked.append(cell)  # it may have got there before it went quiet
                     log.warning("step %d: %s missed %d reports: lost", step, robot, misses[robot])
                 continue
             misses[robot] = 0
@@ -209,7 +228,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
         return outcome
 
     return run_mission(
-        config.truth().shape,
+        shape,
         Outcome(cells, sensed, missing),
         [o.id for o in config.observers],
         config.policy,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 import threading
 import time
 from collections import Counter
@@ -22,6 +23,9 @@ import zenoh
 from seeingeye.messages import Log, MessageError, decode, encode
 
 log = logging.getLogger(__name__)
+
+#: A run's key prefix: plain key-expression chunks, no wildcards or special characters.
+NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")
 M = TypeVar("M")
 
 
@@ -33,6 +37,8 @@ def config(listen: str = "tcp/127.0.0.1:0", connect: Iterable[str] = ()) -> zeno
     c.insert_json5("listen/endpoints", json.dumps([listen]))
     c.insert_json5("connect/endpoints", json.dumps(list(connect)))
     c.insert_json5("adminspace/enabled", "true")  # to read the port a :0 listener got
+    # a hung (not dead) process is noticed after ~1 s, not the default 10 s (notes/zenoh.md)
+    c.insert_json5("transport/link/tx/lease", "1000")
     c.insert_json5(
         "connect/retry",
         json.dumps({"period_init_ms": 100, "period_max_ms": 250, "period_increase_factor": 1.5}),
@@ -46,11 +52,12 @@ class Bus:
     def __init__(
         self, namespace: str, *, listen: str = "tcp/127.0.0.1:0", connect: Iterable[str] = ()
     ) -> None:
-        if not namespace or "*" in namespace or namespace.startswith("/"):
+        if not NAMESPACE.fullmatch(namespace):
             raise ValueError(f"bad namespace {namespace!r}")
         self.namespace = namespace.rstrip("/")
         self.session = zenoh.open(config(listen, connect))
         self.dropped: Counter[str] = Counter()
+        self.closed = False
         self._lock = threading.Lock()
         self._keep: list[object] = []  # declared entities live as long as the bus
 
@@ -61,6 +68,7 @@ class Bus:
         self.close()
 
     def close(self) -> None:
+        self.closed = True
         self._keep.clear()
         self.session.close()
 
@@ -151,9 +159,33 @@ class _BusLog(logging.Handler):
         self.bus, self.name = bus, name
 
     def emit(self, record: logging.LogRecord) -> None:
+        if self.bus.closed:  # the line still reaches the process's own output
+            return
         level = min(5, max(1, record.levelno // 10))  # DEBUG 1 … CRITICAL 5
         try:
             message = Log(self.name, level, record.getMessage(), time.time())
             self.bus.publish(f"log/{self.name}", message, block=False)
         except Exception:  # a log line must never take a process down
             self.handleError(record)
+
+
+def watch_end(bus: Bus, ended: threading.Event) -> None:
+    """Set `ended` when the mission's final state is published, or when the coordinator, once
+    seen alive, is gone: processes that serve the mission (world, recorder) stop on it."""
+    from seeingeye.messages import Mission
+
+    seen: set[str] = set()
+
+    def on_mission(_key: str, mission: Mission) -> None:
+        if mission.status != "running":
+            ended.set()
+
+    def on_alive(name: str, alive: bool) -> None:
+        if name == "coordinator":
+            if alive:
+                seen.add(name)
+            elif name in seen:
+                ended.set()
+
+    bus.subscribe("mission", Mission, on_mission)
+    bus.watch_alive(on_alive)

@@ -142,3 +142,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("seeingeye: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `seeingeye record info F | head`: the reader has gone
+        sys.stderr.close()
+        return 0

@@ -38,6 +38,7 @@ from seeingeye.mapfile import read_map
 from sim.scenario import Scenario
 
 ROLES = ("observer", "actor")
+RESERVED = ("world", "coordinator", "recorder", "launcher")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
 
@@ -142,6 +143,8 @@ def load(path: str | Path) -> LaunchConfig:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as err:
         raise InputError(f"{where}: cannot read: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise InputError(f"{where}: not UTF-8 text ({err.reason} at byte {err.start})") from err
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"{where}: not TOML: {err}") from err
     unknown = sorted(set(data) - _TOP)
@@ -221,6 +224,8 @@ def _robot(where: str, index: int, table: dict) -> Robot:
         raise InputError(
             f"{where}: robot {index}: id {rid!r} must be a letter then letters, digits, _ or -"
         )
+    if rid in RESERVED:
+        raise InputError(f"{where}: robot id {rid!r} is the name of a process; choose another")
     if role not in ROLES:
         raise InputError(f"{where}: robot {rid}: role {role!r} is not one of {ROLES}")
     return Robot(rid, role, _cell(where, f"robot {rid}'s start", table["start"]))
@@ -270,10 +275,17 @@ def _typed(where: str, settings: dict) -> dict:
         else:
             number = not isinstance(value, bool) and isinstance(value, int | float)
             zero_ok = key in ("alpha", "penalty")
-            if not number or not (value > 0 or (zero_ok and value == 0)):
-                raise InputError(f"{where}: {key} must be a positive number, got {value!r}")
+            high = _HIGHEST.get(key, 1e6)
+            if not number or not (0 < value <= high or (zero_ok and value == 0)):
+                raise InputError(f"{where}: {key} must be a number in (0, {high:g}], got {value!r}")
             out[key] = float(value)
+    if out.get("control_period", 0.2) > out.get("step_time", 6.0):
+        raise InputError(f"{where}: control_period (Tc) must not exceed step_time (T)")
     return out
+
+
+#: Upper bounds that keep every clock and timeout a real number of seconds.
+_HIGHEST = {"step_time": 3600.0, "control_period": 60.0, "speed": 10_000.0, "report_timeout": 600.0}
 
 
 def describe(config: LaunchConfig) -> str:

@@ -30,7 +30,7 @@ import numpy as np
 import zenoh
 from mcap.writer import CompressionType, Writer
 
-from seeingeye.bus import Bus
+from seeingeye.bus import Bus, watch_end
 from seeingeye.grid import FREE, OBSTACLE, Cell
 from seeingeye.messages import KnownMap, Log, MessageError, Mission, Plan, Pose, decode, kind_of
 
@@ -313,7 +313,12 @@ def main(argv: list[str] | None = None) -> int:
         bus.keep(bus.session.declare_subscriber(bus.key("**"), receive))
         bus.token("recorder")
         log.info("recording %s/** to %s", args.namespace, args.out)
+        ended = threading.Event()
+        watch_end(bus, ended)
         while not stop.wait(FLUSH_EVERY):
+            if ended.is_set():
+                time.sleep(0.5)  # the last messages are still on their way
+                break
             recorder.flush()
     recorder.finish()
     total = sum(recorder.counts.values())

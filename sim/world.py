@@ -22,7 +22,7 @@ import time
 
 import zenoh
 
-from seeingeye.bus import Bus
+from seeingeye.bus import Bus, watch_end
 from seeingeye.grid import FREE, Cell, inside
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
@@ -107,7 +107,9 @@ def main(argv: list[str] | None = None) -> int:
         bus.serve("world/map", serve)
         bus.token("world")
         log.info("serving %s × %s cells, %d robots", *world.truth.shape, len(world.cells))
-        while True:
+        ended = threading.Event()
+        watch_end(bus, ended)
+        while not ended.is_set():
             now = time.monotonic()
             world.advance(now)
             for pose in world.poses(time.time()):  # wall-clock stamps compare across processes

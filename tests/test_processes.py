@@ -16,6 +16,7 @@ from conftest import ROOT, grid
 from seeingeye.bus import Bus
 from seeingeye.commands.explore import run_json
 from seeingeye.launchfile import load
+from seeingeye.messages import Report
 from sim.scenario import Scenario
 from sim.stepsim import run
 
@@ -134,6 +135,9 @@ def test_garbage_on_every_key_never_stops_the_mission():
                     for key in keys:
                         bus.session.put(bus.key(key), os.urandom(sent[0] % 40))
                         sent[0] += 1
+                    # well-typed but impossible: cells off the map, a state of 7
+                    forged = Report("obs1", sent[0] % 50, (25, 3), True, [(25, 3, 0), (1, 1, 7)])
+                    bus.publish("robot/obs1/report", forged)
                     time.sleep(0.005)
 
         spewer = threading.Thread(target=spew, daemon=True)
@@ -146,6 +150,7 @@ def test_garbage_on_every_key_never_stops_the_mission():
     assert "mission reached" in out
     assert sent[0] > 1000
     assert "dropped a message on" in out  # counted and logged, once per key
+    assert "refused a report off the map or with a bad state" in out
 
 
 def test_a_mission_whose_observers_all_die_ends_with_a_clear_status(tmp_path):
@@ -164,6 +169,9 @@ BAD = [
     ("duplicate ids", "", "robot id 'obs1' is used twice"),
     ("bad fault", "[[fault]]\nat_step = 1\nkill = 'nobody'\n", "kills 'nobody'"),
     ("port taken", "port = TAKEN\n", "is already taken"),
+    ("infinite step", "step_time = inf\n", "step_time must be a number in (0, 3600]"),
+    ("Tc above T", "step_time = 1.0\ncontrol_period = 2.0\n", "must not exceed step_time"),
+    ("reserved id", "", "robot id 'coordinator' is the name of a process"),
     ("bad world", "world = 'physics'\n", 'world must be "grid"'),
 ]
 
@@ -178,6 +186,8 @@ def test_a_bad_launch_file_is_one_line_and_status_2_before_anything_starts(
         robots[0] = ("obs1", "observer", "[1, 6]")
     if case == "duplicate ids":
         robots.append(("obs1", "observer", "[6, 3]"))
+    if case == "reserved id":
+        robots[0] = ("coordinator", "observer", "[4, 3]")
     text = f'map = "{ROOT / map_path}"\ngoal = [9, 15]\n{extra}'
     holder = socket.socket()
     holder.bind(("127.0.0.1", 0))
@@ -192,6 +202,78 @@ def test_a_bad_launch_file_is_one_line_and_status_2_before_anything_starts(
     assert done.returncode == 2
     assert "started" not in done.stdout
     assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
+
+
+def test_bad_bytes_namespaces_and_outputs_are_refused_before_anything_starts(tmp_path):
+    raw = tmp_path / "raw.toml"
+    raw.write_bytes(b'map = "\xff\xfe"\n')
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    navlab = str(LAUNCH / "navlab-1.toml")
+    for args, message in [
+        ([str(raw)], "not UTF-8 text"),
+        ([navlab, "--namespace", "a*"], "--namespace 'a*'"),
+        ([navlab, "--namespace", "x//y"], "--namespace 'x//y'"),
+        ([navlab, "--json", str(blocker / "run.json")], "cannot write the run's JSON"),
+    ]:
+        done = launch(*args)
+        assert done.returncode == 2, (args, done.stderr)
+        assert message in done.stderr and done.stderr.count("\n") == 1
+        assert "started" not in done.stdout
+
+
+def test_sigterm_while_the_launcher_is_starting_leaves_nothing_behind():
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "seeingeye", "launch", str(LAUNCH / "navlab-6.toml")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    pids = []
+    try:
+        for line in proc.stdout:
+            if m := re.match(r"started \S+ pid (\d+)", line):
+                pids.append(int(m.group(1)))
+                if len(pids) == 3:  # mid-start: more children are still to come
+                    proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+    finally:
+        proc.kill()
+    assert pids
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def test_record_info_and_recover_on_files_cut_anywhere(tmp_path):
+    out = tmp_path / "run.mcap"
+    assert (
+        launch(str(LAUNCH / "navlab-1.toml"), "--speed", SPEED, "--record", str(out)).returncode
+        == 0
+    )
+    data = out.read_bytes()
+    for cut in (8, 50, 700, 5000, len(data) // 3, len(data) // 2, len(data) - 7):
+        piece = tmp_path / f"cut{cut}.mcap"
+        piece.write_bytes(data[:cut])
+        for verb in ("info", "recover"):
+            done = subprocess.run(
+                [sys.executable, "-m", "seeingeye", "record", verb, str(piece)],
+                capture_output=True,
+                text=True,
+                cwd=ROOT,
+                timeout=60,
+            )
+            assert done.returncode in (0, 2), (cut, verb, done.stderr)
+            assert "Traceback" not in done.stderr
+    same = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "record", "recover", str(out), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert same.returncode == 2 and out.read_bytes() == data  # the input is never destroyed
 
 
 def test_the_shipped_foxglove_layout_is_the_generated_one():

@@ -21,7 +21,7 @@ import uuid
 from dataclasses import replace
 from pathlib import Path
 
-from seeingeye.bus import Bus
+from seeingeye.bus import NAMESPACE, Bus
 from seeingeye.errors import InputError
 from seeingeye.launchfile import LaunchConfig, describe, load
 from seeingeye.messages import Mission
@@ -73,76 +73,91 @@ class Process:
             self.popen.terminate()
 
 
+def _writable(path: str, what: str) -> None:
+    """Refuse, before anything starts, an output file that could not be written at the end."""
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.touch()
+    except OSError as err:
+        raise InputError(f"{path}: cannot write the {what}: {err.strerror or err}") from err
+
+
 def launch(args: argparse.Namespace) -> int:
     config = load(args.file)
     if args.speed is not None:
         config = replace(config, speed=args.speed)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
-    if args.record:  # a recording that cannot be written is refused before anything starts
-        target = Path(args.record)
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            target.touch()
-        except OSError as err:
-            raise InputError(
-                f"{args.record}: cannot write the recording: {err.strerror or err}"
-            ) from err
+    if not NAMESPACE.fullmatch(namespace):
+        raise InputError(
+            f"--namespace {namespace!r}: use letters, digits, _ and -, parts joined by /"
+        )
+    if args.record:
+        _writable(args.record, "recording")
+    if args.json:
+        _writable(args.json, "run's JSON")
     port = config.port or free_port()
     if config.port and not port_is_free(port):
         raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
     endpoint = f"tcp/127.0.0.1:{port}"
     print(f"launch {describe(config)}", flush=True)
     print(f"namespace {namespace} endpoint {endpoint}", flush=True)
+
+    def interrupted(signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupted)  # before the first child: none is left behind
+    procs: list[Process] = []
     with tempfile.TemporaryDirectory(prefix="seeingeye-") as folder:
-        run_file = Path(folder) / "run.json"
-        config.write_json(run_file)
-        common = ["--config", str(run_file), "--namespace", namespace]
-        py = [sys.executable, "-m"]
-        procs = [Process("world", [*py, "sim.world", *common, "--listen", endpoint])]
-        if args.record:
-            roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
-            procs.append(
-                Process(
-                    "recorder",
-                    [
-                        *py,
-                        "seeingeye.recorder",
-                        "--namespace",
-                        namespace,
-                        "--connect",
-                        endpoint,
-                        "--out",
-                        args.record,
-                        "--roles",
-                        roles,
-                    ],
-                )
-            )
-        for robot in config.robots:
-            procs.append(
-                Process(
-                    robot.id,
-                    [
-                        *py,
-                        "agents",
-                        "--id",
-                        robot.id,
-                        "--role",
-                        robot.role,
-                        *common,
-                        "--connect",
-                        endpoint,
-                    ],
-                )
-            )
-        extra = ["--json", args.json] if args.json else []
-        coordinator = Process(
-            "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
-        )
-        procs.append(coordinator)
-        for p in procs:
-            print(f"started {p.name} pid {p.popen.pid}", flush=True)
         try:
+            run_file = Path(folder) / "run.json"
+            config.write_json(run_file)
+            common = ["--config", str(run_file), "--namespace", namespace]
+            py = [sys.executable, "-m"]
+            procs.append(Process("world", [*py, "sim.world", *common, "--listen", endpoint]))
+            if args.record:
+                roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
+                procs.append(
+                    Process(
+                        "recorder",
+                        [
+                            *py,
+                            "seeingeye.recorder",
+                            "--namespace",
+                            namespace,
+                            "--connect",
+                            endpoint,
+                            "--out",
+                            args.record,
+                            "--roles",
+                            roles,
+                        ],
+                    )
+                )
+            for robot in config.robots:
+                procs.append(
+                    Process(
+                        robot.id,
+                        [
+                            *py,
+                            "agents",
+                            "--id",
+                            robot.id,
+                            "--role",
+                            robot.role,
+                            *common,
+                            "--connect",
+                            endpoint,
+                        ],
+                    )
+                )
+            extra = ["--json", args.json] if args.json else []
+            coordinator = Process(
+                "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
+            )
+            procs.append(coordinator)
+            for p in procs:
+                print(f"started {p.name} pid {p.popen.pid}", flush=True)
             return supervise(config, namespace, endpoint, procs, coordinator)
         finally:
             shutdown(procs)
@@ -160,10 +175,6 @@ def supervise(
         last[:] = [mission]
         got.set()
 
-    def interrupted(signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, interrupted)
     deadline = (
         time.monotonic() + 60 + config.max_steps * (4 * config.wall_step + config.report_timeout)
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import struct
 from collections import Counter
 from pathlib import Path
 
@@ -26,7 +27,7 @@ def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Coun
                 Counter(summary.statistics.channel_message_counts),
                 True,
             )
-    except (McapError, OSError, ValueError):
+    except (McapError, OSError, ValueError, struct.error):
         pass
     channels: dict[int, Channel] = {}
     schemas: dict[int, Schema] = {}
@@ -40,9 +41,11 @@ def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Coun
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     counts[record.channel_id] += 1
-    except (McapError, OSError, ValueError, EOFError) as err:
+    except (McapError, OSError, ValueError, EOFError, struct.error) as err:
         if not channels:
-            raise InputError(f"{path}: not a readable MCAP file ({err})") from err
+            raise InputError(
+                f"{path}: not a readable MCAP file ({err or type(err).__name__})"
+            ) from err
     return channels, schemas, counts, False
 
 
@@ -97,8 +100,11 @@ def layout(args: argparse.Namespace) -> int:
     text = layout_json()
     if args.file == "-":
         print(text)
-    else:
+        return 0
+    try:
         Path(args.file).write_text(text + "\n", encoding="utf-8")
+    except OSError as err:
+        raise InputError(f"{args.file}: cannot write: {err.strerror or err}") from err
     return 0
 
 
@@ -109,10 +115,19 @@ def recover(args: argparse.Namespace) -> int:
     source, target = Path(args.file), Path(args.out or f"{args.file}.recovered.mcap")
     if not source.is_file():
         raise InputError(f"{source}: no such file")
+    if target.resolve() == source.resolve():
+        raise InputError(f"{target}: recover writes a new file; give another --out")
+    channels_found, _, _, _ = read_counts(source)  # a file that is no MCAP at all is refused
+    if not channels_found:
+        raise InputError(f"{source}: no channel could be read; nothing to recover")
     schemas: dict[int, int] = {}
     channels: dict[int, int] = {}
     written = 0
-    with target.open("wb") as out:
+    try:
+        out = target.open("wb")
+    except OSError as err:
+        raise InputError(f"{target}: cannot write: {err.strerror or err}") from err
+    with out:
         writer = Writer(out, compression=CompressionType.ZSTD)
         writer.start(profile="", library="seeingeye recover")
         try:
@@ -138,7 +153,7 @@ def recover(args: argparse.Namespace) -> int:
                             record.sequence,
                         )
                         written += 1
-        except (McapError, ValueError, EOFError) as err:
+        except (McapError, ValueError, EOFError, struct.error) as err:
             print(f"{source}: stopped at the cut ({type(err).__name__}); kept what came before")
         writer.finish()
     print(f"wrote {target}: {written} messages on {len(channels)} channels")
