@@ -154,7 +154,13 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
 
     explored = [0]
 
+    pending: list[tuple[int, Team, StepPlan]] = []
+
+    def hold(step: int, team: Team, plan: StepPlan) -> None:
+        pending[:] = [(step, team, plan)]  # published right after the step's commands
+
     def announce(step: int, team: Team, plan: StepPlan) -> None:
+        """The map, plan and mission of a step, for the launcher, the recorder and the views."""
         distance = -1
         if team.actor is not None and team.goal is not None:
             distance = abs(team.actor[0] - team.goal[0]) + abs(team.actor[1] - team.goal[1])
@@ -201,6 +207,9 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
         previous = [reports.arrived.get((step - 1, r)) for r in commands]
         if all(t is not None for t in previous):
             latency.append(1e3 * (sent - max(previous)))  # type: ignore[type-var]
+        for held in pending:  # off the critical path: after the commands, before the reports
+            announce(*held)
+        pending.clear()
         got = reports.wait(step, list(commands), bound)
         outcome = Outcome({}, [])
         for robot, cell in commands.items():
@@ -227,7 +236,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
         cells.update(outcome.cells)
         return outcome
 
-    return run_mission(
+    run = run_mission(
         shape,
         Outcome(cells, sensed, missing),
         [o.id for o in config.observers],
@@ -236,5 +245,8 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
         actor=actor.id if actor else None,
         goal=config.goal,
         max_steps=config.max_steps,
-        on_step=announce,
+        on_step=hold,
     )
+    for held in pending:  # the last step's plan had no commands to follow
+        announce(*held)
+    return run
