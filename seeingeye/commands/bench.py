@@ -254,7 +254,18 @@ def auto_choice(console: Console, sides: list[int]) -> dict[str, object]:
     return {"rows": rows, "right": right, "total": total}
 
 
-def step_cycle(console: Console, big_side: int, big_steps: int, repeats: int) -> dict[str, object]:
+def _paused(teams: list[Team], pause: float) -> list[float]:
+    """Seconds per plan_step, each run once right after sleeping `pause` seconds."""
+    times = []
+    for team in teams:
+        time.sleep(pause)
+        times.append(_best_of(1, plan_step, team, Policy())[0])
+    return times
+
+
+def step_cycle(
+    console: Console, big_side: int, big_steps: int, repeats: int, pauses: tuple[float, ...] = ()
+) -> dict[str, object]:
     """The whole step (frontier, assignment, every path): navlab with the actor, and a big map."""
     rows: list[tuple[str, list[float]]] = []
     navlab = read_map(MAPS / "navlab.txt")
@@ -263,6 +274,8 @@ def step_cycle(console: Console, big_side: int, big_steps: int, repeats: int) ->
     for method in ("auto", "heap", "bidir-heap", "astar", "csgraph"):
         policy = Policy(method=method)
         rows.append((f"navlab, 3 obs + MA actor, {method}", _cycle_times(teams, policy, repeats)))
+    for pause in pauses:  # a loop that sleeps between steps, as the coordinator process does
+        rows.append((f"navlab, auto, one run after a {pause:g} s pause", _paused(teams, pause)))
     big = tiled(navlab, big_side, big_side)
     starts = tuple(
         (int(r), int(c))
@@ -318,7 +331,11 @@ def bench(args: argparse.Namespace) -> int:
     figures["scaling"] = scaling(console, shapes, repeats)
     figures["auto"] = auto_choice(console, [27, 100] if quick else [27, 100, 400, 1000])
     figures["step_cycle"] = step_cycle(
-        console, 200 if quick else 1000, 30 if quick else 300, repeats
+        console,
+        200 if quick else 1000,
+        30 if quick else 300,
+        repeats,
+        () if quick else (0.01, 0.2),
     )
     if not quick:
         figures["experiment"] = experiment_wall(console)
