@@ -34,6 +34,33 @@ def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     )
 
 
+def start(*args: str) -> subprocess.Popen:
+    """The launcher as a child whose output the test reads line by line."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "seeingeye", "launch", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "seeingeye", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+
+
+def assert_all_gone(pids: list[int]) -> None:
+    for pid in pids:  # every child is gone: no orphan keeps running
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
 def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
     out = tmp_path / "run.json"
     done = launch(str(LAUNCH / "navlab.toml"), "--speed", SPEED, "--json", str(out))
@@ -63,21 +90,7 @@ def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
 
 
 def test_kill_minus_9_from_outside_mid_mission():
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "launch",
-            str(LAUNCH / "navlab.toml"),
-            "--speed",
-            "150",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = start(str(LAUNCH / "navlab.toml"), "--speed", "150")
     lines: list[str] = []
     try:
         pid = None
@@ -99,21 +112,7 @@ def test_kill_minus_9_from_outside_mid_mission():
 
 
 def test_garbage_on_every_key_never_stops_the_mission():
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "launch",
-            str(LAUNCH / "navlab.toml"),
-            "--speed",
-            SPEED,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = start(str(LAUNCH / "navlab.toml"), "--speed", SPEED)
     stop = threading.Event()
     sent = [0]
     try:
@@ -223,13 +222,7 @@ def test_bad_bytes_namespaces_and_outputs_are_refused_before_anything_starts(tmp
 
 
 def test_sigterm_while_the_launcher_is_starting_leaves_nothing_behind():
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "seeingeye", "launch", str(LAUNCH / "navlab-6.toml")],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = start(str(LAUNCH / "navlab-6.toml"))
     pids = []
     try:
         for line in proc.stdout:
@@ -241,9 +234,7 @@ def test_sigterm_while_the_launcher_is_starting_leaves_nothing_behind():
     finally:
         proc.kill()
     assert pids
-    for pid in pids:
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+    assert_all_gone(pids)
 
 
 def test_record_info_and_recover_on_files_cut_anywhere(tmp_path):
@@ -257,22 +248,10 @@ def test_record_info_and_recover_on_files_cut_anywhere(tmp_path):
         piece = tmp_path / f"cut{cut}.mcap"
         piece.write_bytes(data[:cut])
         for verb in ("info", "recover"):
-            done = subprocess.run(
-                [sys.executable, "-m", "seeingeye", "record", verb, str(piece)],
-                capture_output=True,
-                text=True,
-                cwd=ROOT,
-                timeout=60,
-            )
+            done = cli("record", verb, str(piece))
             assert done.returncode in (0, 2), (cut, verb, done.stderr)
             assert "Traceback" not in done.stderr
-    same = subprocess.run(
-        [sys.executable, "-m", "seeingeye", "record", "recover", str(out), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=60,
-    )
+    same = cli("record", "recover", str(out), "--out", str(out))
     assert same.returncode == 2 and out.read_bytes() == data  # the input is never destroyed
 
 
@@ -318,35 +297,13 @@ def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
         assert counts[topic] == counts[f"raw{topic}"], topic
     assert counts["/views/map"] == counts["/map"] > 50
     assert counts["/views/robots"] > 10
-    info = subprocess.run(
-        [sys.executable, "-m", "seeingeye", "record", "info", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=60,
-    )
+    info = cli("record", "info", str(out))
     assert info.returncode == 0 and "foxglove.Grid" in info.stdout
 
 
 def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     out = tmp_path / "cut.mcap"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "launch",
-            str(LAUNCH / "navlab.toml"),
-            "--speed",
-            "100",
-            "--record",
-            str(out),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = start(str(LAUNCH / "navlab.toml"), "--speed", "100", "--record", str(out))
     try:
         pid = None
         for line in proc.stdout:
@@ -361,25 +318,13 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     finally:
         proc.kill()
     assert proc.returncode == 0, rest[-2000:]  # the mission does not care
-    info = subprocess.run(
-        [sys.executable, "-m", "seeingeye", "record", "info", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=60,
-    )
+    info = cli("record", "info", str(out))
     assert info.returncode == 0, info.stderr
     assert "the file was cut" in info.stdout
     total = int(re.search(r"(\d+) messages", info.stdout).group(1))
     assert total > 500
     fixed = tmp_path / "fixed.mcap"
-    done = subprocess.run(
-        [sys.executable, "-m", "seeingeye", "record", "recover", str(out), "--out", str(fixed)],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=60,
-    )
+    done = cli("record", "recover", str(out), "--out", str(fixed))
     assert done.returncode == 0, done.stderr
     from mcap.reader import make_reader
 
@@ -389,13 +334,7 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
 
 
 def test_sigterm_to_the_launcher_stops_every_process_it_started():
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "seeingeye", "launch", str(LAUNCH / "navlab.toml"), "--speed", "30"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
-    )
+    proc = start(str(LAUNCH / "navlab.toml"), "--speed", "30")
     pids = []
     try:
         for line in proc.stdout:
@@ -409,9 +348,7 @@ def test_sigterm_to_the_launcher_stops_every_process_it_started():
     finally:
         proc.kill()
     assert proc.returncode != 0
-    for pid in pids:  # every child is gone: no orphan keeps running
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+    assert_all_gone(pids)
 
 
 def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on():
