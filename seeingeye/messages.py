@@ -9,9 +9,11 @@ ill-typed field — with a MessageError that says why; receivers drop and count 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
@@ -194,59 +196,95 @@ def decode(payload: bytes, kind: type[M]) -> M:
         raise MessageError(f"expected kind {kind.KIND!r}, got {body.get('kind')!r}")  # type: ignore[attr-defined]
     if body.get("v") != VERSION:
         raise MessageError(f"schema version {body.get('v')!r}, this build reads {VERSION}")
-    fields = {f.name: f for f in dataclasses.fields(kind)}  # type: ignore[arg-type]
-    hints = typing.get_type_hints(kind)
-    extra = set(body) - set(fields) - {"kind", "v"}
+    fields = _fields(kind)
+    extra = body.keys() - fields.keys() - {"kind", "v"}
     if extra:
         raise MessageError(f"{kind.KIND}: unknown fields {sorted(extra)}")  # type: ignore[attr-defined]
     values = {}
-    for name, field in fields.items():
+    for name, (check, required) in fields.items():
         if name not in body:
-            if field.default is dataclasses.MISSING:
+            if required:
                 raise MessageError(f"{kind.KIND}: missing field {name!r}")  # type: ignore[attr-defined]
             continue
         try:
-            values[name] = _check(body[name], hints[name])
+            values[name] = check(body[name])
         except MessageError as err:
             raise MessageError(f"{kind.KIND}.{name}: {err}") from None  # type: ignore[attr-defined]
     return kind(**values)
 
 
-def _check(value: Any, hint: Any) -> Any:
-    """`value` as the annotated type, or MessageError; msgpack lists become tuples for cells."""
+Check = Callable[[Any], Any]
+
+
+@functools.cache
+def _fields(kind: type) -> dict[str, tuple[Check, bool]]:
+    """Each field's checker and whether it is required, built once per kind (get_type_hints
+    evaluates every annotation: doing it per message cost 60 µs a pose)."""
+    hints = typing.get_type_hints(kind)
+    return {
+        f.name: (_checker(hints[f.name]), f.default is dataclasses.MISSING)
+        for f in dataclasses.fields(kind)
+    }
+
+
+def _checker(hint: Any) -> Check:
+    """A function giving `value` as the annotated type, or raising MessageError; msgpack lists
+    become tuples for cells."""
     origin = typing.get_origin(hint)
     if origin in (types.UnionType, typing.Union):
-        options = typing.get_args(hint)
-        if value is None and type(None) in options:
-            return None
-        (inner,) = [o for o in options if o is not type(None)]
-        return _check(value, inner)
+        (inner,) = [o for o in typing.get_args(hint) if o is not type(None)]
+        some = _checker(inner)
+        return lambda value: None if value is None else some(value)
     if hint is bool:
-        if not isinstance(value, bool):
-            raise MessageError(f"expected a boolean, got {value!r}")
-        return value
+        return _boolean
     if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise MessageError(f"expected an integer, got {value!r}")
-        return value
+        return _integer
     if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise MessageError(f"expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise MessageError(f"expected a finite number, got {value!r}")
-        return float(value)
+        return _number
     if hint is str:
-        if not isinstance(value, str):
-            raise MessageError(f"expected a string, got {value!r}")
-        return value
+        return _string
     if origin is tuple:
-        items = typing.get_args(hint)
-        if not isinstance(value, list | tuple) or len(value) != len(items):
-            raise MessageError(f"expected {len(items)} items, got {value!r}")
-        return tuple(_check(v, h) for v, h in zip(value, items, strict=True))
+        items = [_checker(h) for h in typing.get_args(hint)]
+
+        def fixed(value: Any) -> tuple[Any, ...]:
+            if not isinstance(value, list | tuple) or len(value) != len(items):
+                raise MessageError(f"expected {len(items)} items, got {value!r}")
+            return tuple(check(v) for check, v in zip(items, value, strict=True))
+
+        return fixed
     if origin is list:
-        (item,) = typing.get_args(hint)
-        if not isinstance(value, list | tuple):
-            raise MessageError(f"expected a list, got {type(value).__name__}")
-        return [_check(v, item) for v in value]
+        (item,) = [_checker(h) for h in typing.get_args(hint)]
+
+        def some_list(value: Any) -> list[Any]:
+            if not isinstance(value, list | tuple):
+                raise MessageError(f"expected a list, got {type(value).__name__}")
+            return [item(v) for v in value]
+
+        return some_list
     raise TypeError(f"no check for {hint!r}")  # a programming error in this module
+
+
+def _boolean(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise MessageError(f"expected a boolean, got {value!r}")
+    return value
+
+
+def _integer(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MessageError(f"expected an integer, got {value!r}")
+    return value
+
+
+def _number(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise MessageError(f"expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise MessageError(f"expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _string(value: Any) -> str:
+    if not isinstance(value, str):
+        raise MessageError(f"expected a string, got {value!r}")
+    return value
