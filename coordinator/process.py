@@ -105,9 +105,16 @@ def main(argv: list[str] | None = None) -> int:
     latency: list[float] = []
     with Bus(args.namespace, connect=[args.connect]) as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
-        run = coordinate(bus, config, latency)
+        stuck: set[str] = set()
+        run = coordinate(bus, config, latency, stuck)
         final = Mission(
-            run.steps, run.status, run.eta[-1], [], run.lost, actor_moves=run.actor_moves
+            run.steps,
+            run.status,
+            run.eta[-1],
+            [],
+            run.lost,
+            actor_moves=run.actor_moves,
+            stuck=sorted(stuck),
         )
         for _ in range(5):  # the launcher and the agents stop on this; say it more than once
             bus.publish("mission", final)
@@ -129,11 +136,13 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if run.status in SUCCESS else 1
 
 
-def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
+def coordinate(bus: Bus, config: LaunchConfig, latency: list[float], stuck: set[str]) -> Run:
     """Gather the first reports, then run the mission loop with commands and reports.
 
     `latency` collects, per step, the milliseconds from the last report of the previous step
-    arriving to the last command of this one being sent."""
+    arriving to the last command of this one being sent; `stuck` collects the robots declared
+    stuck."""
+    lost: set[str] = set()
     shape = config.truth().shape
     reports = Reports(shape)
     bus.subscribe("robot/*/report", Report, reports.on_report)
@@ -189,9 +198,10 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
                 step,
                 "running",
                 explored_percent(team.known),
-                sorted(reports.alive & set(robots)),
-                sorted(reports.gone & set(robots)),
+                sorted(reports.alive & set(robots) - lost),
+                sorted((reports.gone & set(robots)) | lost),
                 actor_distance=distance,
+                stuck=sorted(stuck),
             ),
         )
 
@@ -232,8 +242,10 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> Run:
             not_reached[robot] = not_reached[robot] + 1 if moving and not report.reached else 0
             if not_reached[robot] >= STUCK_AFTER:
                 outcome.lost.append(robot)
+                stuck.add(robot)
                 log.warning("step %d: %s failed to move %d times: stuck", step, robot, STUCK_AFTER)
         cells.update(outcome.cells)
+        lost.update(outcome.lost)
         return outcome
 
     run = run_mission(

@@ -51,8 +51,9 @@ class Robot:
 
 @dataclass(frozen=True)
 class Fault:
-    """From step `at_step` on: SIGKILL the robot's process (`kill`), or trap the robot in
-    place (`trap`: the world stops moving it, an obstacle no sensor sees)."""
+    """During step `at_step` (once its commands are out): SIGKILL the robot's process
+    (`kill`); or from that step's command on, trap the robot in place (`trap`: the world stops
+    moving it, an obstacle no sensor sees)."""
 
     at_step: int
     kill: str = ""

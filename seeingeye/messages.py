@@ -129,8 +129,10 @@ class Log:
 class Mission:
     """The mission's state, published by the coordinator every step and at the end.
 
-    `status` is "running" or one of the step simulator's end statuses; `actor_distance` is
-    the actor's Manhattan distance to the goal in cells (−1 without an actor).
+    `status` is "running" or one of the step simulator's end statuses; `lost` names every robot
+    the mission gave up on (process gone, silent or stuck) and `stuck` those of them whose
+    process is alive but whose robot would not move; `actor_distance` is the actor's Manhattan
+    distance to the goal in cells (−1 without an actor).
     """
 
     KIND: ClassVar[str] = "mission"
@@ -141,6 +143,7 @@ class Mission:
     lost: list[str]
     actor_distance: int = -1
     actor_moves: int = 0
+    stuck: list[str] = dataclasses.field(default_factory=list)
 
 
 MESSAGES: dict[str, type] = {
@@ -221,10 +224,11 @@ def _fields(kind: type) -> dict[str, tuple[Check, bool]]:
     """Each field's checker and whether it is required, built once per kind (get_type_hints
     evaluates every annotation: doing it per message cost 60 µs a pose)."""
     hints = typing.get_type_hints(kind)
-    return {
-        f.name: (_checker(hints[f.name]), f.default is dataclasses.MISSING)
-        for f in dataclasses.fields(kind)
-    }
+    return {f.name: (_checker(hints[f.name]), _required(f)) for f in dataclasses.fields(kind)}
+
+
+def _required(f: dataclasses.Field) -> bool:
+    return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
 
 
 def _checker(hint: Any) -> Check:

@@ -155,13 +155,22 @@ def plan_view(plan: Plan, ns: int) -> dict:
     return {"deletions": [], "entities": [_entity("plan", ns, cubes=cubes, lines=lines)]}
 
 
-def scene_view(poses: dict[str, Pose], roles: dict[str, str], lost: set[str], ns: int) -> dict:
-    """foxglove.SceneUpdate: a disc per robot, coloured by role, red once lost."""
+STUCK_COLOUR = (0.7, 0.2, 0.9)  # purple: alive, but its robot would not move
+LOST_COLOUR = (0.9, 0.1, 0.1)  # red: its process died or went silent
+
+
+def scene_view(
+    poses: dict[str, Pose], roles: dict[str, str], lost: set[str], stuck: set[str], ns: int
+) -> dict:
+    """foxglove.SceneUpdate: a disc per robot, coloured by role, purple once stuck, red once
+    lost otherwise."""
     spheres = []
     for robot, pose in sorted(poses.items()):
         r, g, b = _ROLE_COLOUR.get(roles.get(robot, ""), (0.6, 0.6, 0.6))
-        if robot in lost:
-            r, g, b = 0.9, 0.1, 0.1
+        if robot in stuck:
+            r, g, b = STUCK_COLOUR
+        elif robot in lost:
+            r, g, b = LOST_COLOUR
         pose_at = {
             "position": {"x": pose.x, "y": pose.y, "z": 0.025},
             "orientation": _IDENTITY["orientation"],
@@ -189,6 +198,7 @@ class Recorder:
         self.dropped = 0
         self.poses: dict[str, Pose] = {}
         self.lost: set[str] = set()
+        self.stuck: set[str] = set()
         self.last_scene = 0
 
     def _channel(
@@ -266,11 +276,12 @@ class Recorder:
                 )
             elif isinstance(message, Mission):
                 self.lost = set(message.lost)
+                self.stuck = set(message.stuck)
             elif isinstance(message, Pose):
                 self.poses[message.robot] = message
                 if ns - self.last_scene > 50_000_000:  # 20 scenes a second at most
                     self.last_scene = ns
-                    scene = scene_view(self.poses, self.roles, self.lost, ns)
+                    scene = scene_view(self.poses, self.roles, self.lost, self.stuck, ns)
                     self._write(
                         "/views/robots",
                         "json",

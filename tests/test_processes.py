@@ -87,6 +87,9 @@ def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
     assert done.returncode == 0, done.stdout[-2000:]
     assert "fault: step 20: SIGKILL obs2" in done.stdout
     assert "robots lost: obs2" in done.stdout
+    # it dies while step 20 is carried out; a slow launcher may land it one step later
+    gone = re.search(r"step (\d+): obs2 is gone", done.stdout)
+    assert gone and int(gone.group(1)) in (20, 21), done.stdout[-2000:]
 
 
 def test_kill_minus_9_from_outside_mid_mission():
@@ -351,11 +354,33 @@ def test_sigterm_to_the_launcher_stops_every_process_it_started():
     assert_all_gone(pids)
 
 
-def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on():
-    done = launch(str(LAUNCH / "navlab-trap.toml"), "--speed", SPEED)
+def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(tmp_path):
+    from mcap.reader import make_reader
+
+    from seeingeye.recorder import STUCK_COLOUR
+
+    out = tmp_path / "trap.mcap"
+    done = launch(str(LAUNCH / "navlab-trap.toml"), "--speed", SPEED, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
     assert "robots lost: obs1" in done.stdout
+    missions, scene = [], None
+    with out.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(
+            topics=["/mission", "/views/robots"]
+        ):
+            if channel.topic == "/mission":
+                missions.append(json.loads(message.data))
+            else:
+                scene = json.loads(message.data)
+    running = [m for m in missions if m["status"] == "running" and m["stuck"]]
+    assert running and all(m["stuck"] == ["obs1"] and "obs1" in m["lost"] for m in running)
+    assert all("obs1" not in m["alive"] for m in running)  # its process lives, the robot is lost
+    assert missions[-1]["stuck"] == ["obs1"]
+    assert scene is not None  # the last scene shows obs1 in the stuck colour
+    colours = [s["color"] for s in scene["entities"][0]["spheres"]]
+    stuck = {"r": STUCK_COLOUR[0], "g": STUCK_COLOUR[1], "b": STUCK_COLOUR[2]}
+    assert sum(all(c[k] == v for k, v in stuck.items()) for c in colours) == 1
 
 
 def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):

@@ -190,11 +190,14 @@ def supervise(
             if not last:
                 continue
             mission = last[0]
-            while pending and mission.step >= pending[0].at_step:
+            # the state after step N is announced right after step N + 1's commands went out:
+            # a kill now lands while step N + 1 is carried out
+            while pending and mission.step + 1 >= pending[0].at_step:
                 fault = pending.pop(0)
                 victim = by_name[fault.kill]
                 print(
-                    f"fault: step {mission.step}: SIGKILL {victim.name} (pid {victim.popen.pid})",
+                    f"fault: step {mission.step + 1}: SIGKILL {victim.name} "
+                    f"(pid {victim.popen.pid})",
                     flush=True,
                 )
                 victim.kill()
