@@ -1,0 +1,30 @@
+"""The e-puck's mechanics and the floor's cells: what the robot, the world and the camera share.
+
+Coordinates follow SPEC §2: metres, x along the map's rows, y along its columns, θ from the
+x axis; cell ⟨k, j⟩ (0-based) spans [k, k + 1) × [j, j + 1) tenths of a metre.
+"""
+
+from __future__ import annotations
+
+import math
+
+from seeingeye.grid import Cell
+
+CELL = 0.10  # metres per cell side
+WHEEL_DIAMETER = 0.041
+WHEEL_BASE = 0.053  # between the wheels
+STEPS_PER_TURN = 1000
+STEP_LENGTH = math.pi * WHEEL_DIAMETER / STEPS_PER_TURN  # metres of floor per wheel step
+MAX_WHEEL = 1000  # steps/s, the firmware's clamp
+V_MAX = MAX_WHEEL * STEP_LENGTH  # m/s, about 0.129
+RADIUS = 0.035  # the body's
+
+
+def centre(cell: Cell) -> tuple[float, float]:
+    """Cell ⟨k, j⟩'s centre."""
+    return (cell[0] + 0.5) * CELL, (cell[1] + 0.5) * CELL
+
+
+def cell_at(x: float, y: float) -> Cell:
+    """The cell a point falls in."""
+    return math.floor(x / CELL), math.floor(y / CELL)

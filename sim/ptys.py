@@ -1,0 +1,65 @@
+"""Virtual e-pucks behind pseudo-terminals: the world's end of each robot's serial link.
+
+`EpuckPort` opens a pseudo-terminal, puts it in raw mode (no echo, no line editing), links a
+stable path to it (`<run>/obs1.tty` → `/dev/pts/N`, the simulation's `/dev/rfcomm0`) and
+feeds what the agent writes to a `VirtualEpuck`. The world keeps its own handle on the
+terminal's slave side, so an agent that closes the port or dies does not turn the master
+into an error, and a restarted agent finds the same robot, still driving. Writes never block
+the world: an answer nobody reads is dropped and counted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tty
+from pathlib import Path
+
+from sim.firmware import VirtualEpuck
+
+
+class EpuckPort:
+    def __init__(self, link: Path | None = None, epuck: VirtualEpuck | None = None) -> None:
+        self.epuck = epuck or VirtualEpuck()
+        self.master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        os.set_blocking(self.master, False)
+        self.device = os.ttyname(self._slave)
+        self.link = link
+        self.dropped = 0  # answer bytes nobody read
+        if link is not None:
+            link.unlink(missing_ok=True)
+            link.symlink_to(self.device)
+        self.write(self.epuck.boot())
+
+    @property
+    def path(self) -> str:
+        return str(self.link or self.device)
+
+    def fileno(self) -> int:
+        return self.master
+
+    def pump(self) -> int:
+        """Answer whatever the client has sent; the bytes read."""
+        try:
+            data = os.read(self.master, 4096)
+        except (BlockingIOError, OSError):
+            return 0
+        self.write(self.epuck.feed(data))
+        return len(data)
+
+    def write(self, data: bytes) -> None:
+        while data:
+            try:
+                sent = os.write(self.master, data)
+            except (BlockingIOError, OSError):
+                self.dropped += len(data)
+                return
+            data = data[sent:]
+
+    def close(self) -> None:
+        if self.link is not None:
+            self.link.unlink(missing_ok=True)
+        for fd in (self.master, self._slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)

@@ -1,0 +1,165 @@
+"""Unicycle physics and the DFL controller in closed loop, with the firmware's quantisation
+between them: the reference reached within 1 cm at T, straight, turning and in reverse."""
+
+import math
+import random
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.dfl import Dfl, Gains, Reference, wheel_speeds
+from seeingeye.epuck import CELL, MAX_WHEEL, RADIUS, STEP_LENGTH, centre
+from sim.firmware import VirtualEpuck
+from sim.physics import Body, Floor, arc, footprint
+
+
+def off_segment(x, y, a, b):
+    (ax, ay), (bx, by) = a, b
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((x - ax) * dx + (y - ay) * dy) / length2))
+    return math.hypot(x - ax - t * dx, y - ay - t * dy)
+
+
+def drive(start, heading, goal, *, noise=0.0, seed=0, T=6.0, Tc=0.2, truth=None):
+    """One step in closed loop; (end error, largest distance from the reference segment)."""
+    rnd = random.Random(seed)
+    truth = np.zeros((10, 10), dtype=np.int8) if truth is None else truth
+    floor = Floor(truth, {"r": Body(*centre(start), heading)})
+    robot, firmware = floor.bodies["r"], VirtualEpuck()
+
+    def measure():
+        jitter = noise / RADIUS  # the heading from LEDs one body radius apart
+        return (
+            robot.x + rnd.uniform(-noise, noise),
+            robot.y + rnd.uniform(-noise, noise),
+            robot.theta + rnd.uniform(-jitter, jitter),
+        )
+
+    x0, y0, _ = measure()
+    reference, control = Reference((x0, y0), centre(goal), T, Tc), Dfl()
+    worst = 0.0
+    for _ in range(round(T / Tc)):
+        v, omega = control.update(measure(), reference.p, reference.v, Tc)
+        firmware.feed(b"D,%d,%d\r" % wheel_speeds(v, omega))
+        for _ in range(40):
+            floor.roll("r", *firmware.advance(Tc / 40))
+            worst = max(worst, off_segment(robot.x, robot.y, (x0, y0), centre(goal)))
+        reference.advance()
+    g = centre(goal)
+    return math.hypot(robot.x - g[0], robot.y - g[1]), worst
+
+
+MOVES = {
+    "straight ahead": ((5, 5), 0.0, (6, 5)),
+    "90° left": ((5, 5), 0.0, (5, 6)),
+    "90° right": ((5, 5), 0.0, (5, 4)),
+    "reverse": ((5, 5), 0.0, (4, 5)),
+    "from an odd heading": ((5, 5), 2.3, (6, 5)),
+    "stay": ((5, 5), 1.0, (5, 5)),
+}
+
+
+@pytest.mark.parametrize("move", MOVES)
+def test_the_next_cells_centre_is_reached_within_1_cm_at_T_with_pose_noise(move):
+    start, heading, goal = MOVES[move]
+    for seed in range(5):
+        end, worst = drive(start, heading, goal, noise=0.002, seed=seed)
+        assert end < 0.01, (move, seed, end)
+        assert worst < 0.02, (move, seed, worst)  # never near the neighbouring cells
+
+
+def test_without_noise_the_end_error_is_under_a_millimetre():
+    for start, heading, goal in MOVES.values():
+        assert drive(start, heading, goal)[0] < 0.001
+
+
+def test_the_reference_is_straight_and_ends_at_the_goal_at_T():
+    ref = Reference((0.0, 0.0), (0.1, 0.0), 6.0, 0.2)
+    points = [ref.p]
+    for _ in range(30):
+        ref.advance()
+        points.append(ref.p)
+    assert points[-1] == (0.1, 0.0) and ref.v == (0.0, 0.0)
+    assert all(y == 0.0 for _, y in points)
+    assert points[15][0] == pytest.approx(0.05)
+
+
+def test_reverse_drives_backwards_not_round():
+    control = Dfl()
+    v, _ = control.update((0.05, 0.05, 0.0), (0.04, 0.05), (-0.02, 0.0), 0.2)
+    assert v < 0  # the goal is behind: ξ goes negative
+
+
+def test_at_rest_beside_the_goal_the_robot_turns_on_the_spot():
+    control = Dfl(Gains())
+    v, omega = control.update((0.05, 0.05, 0.0), (0.05, 0.06), (0.0, 0.0166), 0.2)
+    assert abs(v) < 1e-9 and omega == Gains().omega_max
+
+
+@given(st.floats(-0.5, 0.5), st.floats(-20, 20))
+@settings(max_examples=200, deadline=None)
+def test_wheel_speeds_stay_within_the_firmwares_clamp_and_keep_the_turn(v, omega):
+    left, right = wheel_speeds(v, omega)
+    assert abs(left) <= MAX_WHEEL and abs(right) <= MAX_WHEEL
+    wanted = ((v - omega * 0.053 / 2) / STEP_LENGTH, (v + omega * 0.053 / 2) / STEP_LENGTH)
+    k = min(1.0, MAX_WHEEL / max(abs(wanted[0]), abs(wanted[1]), 1e-12))
+    # scaled together past the clamp: the wheels' ratio, the turn's radius, is kept
+    assert abs(left - k * wanted[0]) <= 0.5 + 1e-6 and abs(right - k * wanted[1]) <= 0.5 + 1e-6
+
+
+def test_an_arc_of_opposite_wheels_turns_in_place():
+    x, y, theta = arc(0.5, 0.5, 0.0, -0.01, 0.01)
+    assert (x, y) == pytest.approx((0.5, 0.5)) and theta == pytest.approx(0.02 / 0.053)
+
+
+def test_a_robot_driven_at_a_wall_stops_at_it_and_the_collision_is_counted():
+    truth = np.zeros((5, 5), dtype=np.int8)
+    truth[3, :] = 1  # a wall along row 3
+    floor = Floor(truth, {"r": Body(*centre((1, 2)), 0.0)})
+    for _ in range(100):
+        floor.roll("r", 100, 100)
+    body = floor.bodies["r"]
+    assert 3 * CELL - RADIUS - 0.001 < body.x <= 3 * CELL - RADIUS  # touching, not inside
+    assert floor.collisions["r"] == 1
+    assert floor.roll("r", -100, -100) and body.x < 3 * CELL - RADIUS  # it can back off
+
+
+def test_robots_do_not_drive_through_each_other_or_off_the_floor():
+    floor = Floor(
+        np.zeros((3, 6), dtype=np.int8),
+        {"a": Body(*centre((1, 1)), 0.0), "b": Body(*centre((1, 3)), math.pi)},
+    )
+    floor.bodies["a"].theta = math.pi / 2  # a faces b along y
+    for _ in range(200):
+        floor.roll("a", 50, 50)
+    a, b = floor.bodies["a"], floor.bodies["b"]
+    assert math.hypot(a.x - b.x, a.y - b.y) >= 2 * RADIUS - 1e-9
+    for _ in range(400):
+        floor.roll("b", -50, -50)  # b backs towards the floor's edge
+    assert b.y <= 6 * CELL - RADIUS + 1e-9
+    assert floor.collisions == {"a": 1, "b": 1}
+
+
+def test_a_trapped_robot_turns_its_wheels_and_stays():
+    floor = Floor(np.zeros((3, 3), dtype=np.int8), {"r": Body(0.15, 0.15, 0.0, trapped=True)})
+    floor.roll("r", 500, 500)
+    assert (floor.bodies["r"].x, floor.bodies["r"].y) == (0.15, 0.15)
+
+
+def test_slip_shortens_the_move():
+    free = Floor(np.zeros((3, 9), dtype=np.int8), {"r": Body(0.15, 0.15, math.pi / 2)})
+    slippy = Floor(np.zeros((3, 9), dtype=np.int8), {"r": Body(0.15, 0.15, math.pi / 2)}, slip=0.2)
+    free.roll("r", 1000, 1000)
+    slippy.roll("r", 1000, 1000)
+    moved = free.bodies["r"].y - 0.15
+    assert moved == pytest.approx(1000 * STEP_LENGTH)
+    assert slippy.bodies["r"].y - 0.15 == pytest.approx(0.8 * moved)
+
+
+def test_the_footprint_is_every_cell_the_body_overlaps():
+    assert footprint(*centre((2, 2))) == [(2, 2)]  # 70 mm in a 100 mm cell
+    assert sorted(footprint(0.2, 0.25)) == [(1, 2), (2, 2)]  # on the line between two rows
+    assert len(footprint(0.2, 0.2)) == 4  # on a corner
