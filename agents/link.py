@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import termios
 import time
 from collections import Counter
 
@@ -22,6 +23,8 @@ from seeingeye.epuck import MAX_WHEEL
 
 log = logging.getLogger("link")
 BAUD = 115200
+# what a failing port raises: pyserial's own, the OS's, and termios' (not an OSError)
+PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
 
 class LinkError(Exception):
@@ -65,7 +68,7 @@ class EpuckLink:
             self._serial = serial.Serial(
                 self.port, BAUD, timeout=self.timeout, write_timeout=self.timeout
             )
-        except (serial.SerialException, OSError, ValueError) as err:
+        except (*PORT_ERRORS, ValueError) as err:
             self.trouble["open failed"] += 1
             self._next_try = now + self._wait
             self._wait = min(self._wait * 2, self.backoff[1])
@@ -84,7 +87,7 @@ class EpuckLink:
 
     def close(self) -> None:
         if self._serial is not None:
-            with contextlib.suppress(serial.SerialException, OSError):
+            with contextlib.suppress(*PORT_ERRORS):
                 self._serial.close()
             self._serial = None
 
@@ -115,7 +118,7 @@ class EpuckLink:
                         return reply
                     self.trouble["garbage"] += 1
                 self.trouble["timeout"] += 1
-            except (serial.SerialException, OSError) as err:
+            except PORT_ERRORS as err:
                 self._drop(err)
         raise LinkError(f"no answer to {line!r} from {self.port} after {self.retries} tries")
 
