@@ -1,39 +1,43 @@
 """A robot's process: take the step's command, drive there, sense (observers), report.
 
-    python -m agents --id obs2 --role observer --config run.json --namespace NS --connect EP
+    python -m agents --id obs2 --role observer --config run.json --namespace NS --connect EP \
+        [--port /dev/rfcomm0]
 
-Motion is grid-level for now: the agent asks the world to drive its robot to the commanded
-cell (`Goto`) and waits for the camera's poses to show it there, or for the step to run out;
-the cell it reports is the one its last pose falls in. Observers read their SV from the
-world's map (the simulated radar). A report is repeated until the next command comes, so a
-coordinator that joined late, or a lost message, costs a little time and never a step.
+With real motion (`world = "physics"`, or a robot with a `port`) the agent drives its e-puck
+over the serial link with the DFL loop of `agents.drive`, on the camera's poses, and stops it
+at the end of every step and on every exit it can catch (SIGTERM, SIGINT, errors). With grid
+motion it asks the world to move its robot (`Goto`) and waits for the poses to show it there.
+Either way the cell it reports is the one its measured pose falls in. Observers read their
+SV from the world's map (the simulated radar). A report is repeated until the next command
+comes, so a coordinator that joined late, or a lost message, costs time and never a step.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-import math
 import queue
 import signal
 import sys
 import threading
 import time
 
+from agents.drive import Clock, Driver
+from agents.link import EpuckLink, LinkError
 from seeingeye.bus import Bus
+from seeingeye.epuck import cell_at
 from seeingeye.grid import Cell, sv_states
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import parse_map
-from seeingeye.messages import Command, Goto, Mission, Pose, Report, WorldMap
+from seeingeye.messages import Command, Drive, Goto, Mission, Pose, Report, WorldMap
 
-CELL = 0.10
-START_TIMEOUT = 30.0  # seconds to find the world and the first pose
+START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 
 log = logging.getLogger("agent")
 
 
 def cell_of(pose: Pose) -> Cell:
-    return math.floor(pose.x / CELL), math.floor(pose.y / CELL)
+    return cell_at(pose.x, pose.y)
 
 
 class Agent:
@@ -42,6 +46,7 @@ class Agent:
     def __init__(self, robot: str) -> None:
         self.robot = robot
         self.pose: Pose | None = None
+        self.arrived = 0.0  # monotonic seconds
         self.moved = threading.Condition()
         self.commands: queue.Queue[Command] = queue.Queue()
         self.over = threading.Event()
@@ -50,7 +55,12 @@ class Agent:
         if pose.robot == self.robot:
             with self.moved:
                 self.pose = pose
+                self.arrived = time.monotonic()
                 self.moved.notify_all()
+
+    def latest(self) -> tuple[Pose | None, float]:
+        with self.moved:
+            return self.pose, self.arrived
 
     def on_command(self, _key: str, command: Command) -> None:
         if command.robot == self.robot:
@@ -77,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
+    parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"{args.id}: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
@@ -85,6 +96,26 @@ def main(argv: list[str] | None = None) -> int:
     if not mine or mine[0].role != args.role:
         log.error("%s (%s) is not a robot of %s", args.id, args.role, config.name)
         return 2
+    port = args.port or mine[0].port
+    if config.world == "physics" and not port:
+        log.error("%s: real motion needs the robot's serial port (--port)", args.id)
+        return 2
+    link = EpuckLink(port) if port else None
+    try:
+        if link is not None and not link.connect(time.monotonic() + START_TIMEOUT):
+            log.error("cannot open %s within %.0f s", port, START_TIMEOUT)
+            return 1
+        return run(args, config, link)
+    finally:
+        if link is not None:
+            try:
+                link.stop()  # no watchdog on the robot: never leave it driving
+            except LinkError as err:
+                log.warning("could not stop the robot on exit: %s", err)
+            link.close()
+
+
+def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) -> int:
     agent = Agent(args.id)
     resend = max(config.wall_step, 0.1)
     with Bus(args.namespace, connect=[args.connect]) as bus:
@@ -104,6 +135,15 @@ def main(argv: list[str] | None = None) -> int:
         if here is None:
             log.error("no pose for %s within %.0f s", args.id, START_TIMEOUT)
             return 1
+        driver = None
+        if link is not None:
+            clock = Clock(config.step_time, config.control_period, config.speed)
+
+            def telemetry(sample: Drive) -> None:
+                bus.publish(f"robot/{args.id}/drive", sample, block=False)
+
+            driver = Driver(link, clock, agent.latest, telemetry)
+            driver.halt()
         bus.token(args.id)
         observer = args.role == "observer"
         # every robot's SV is known at the start, the blind actor's too (SPEC §1)
@@ -116,9 +156,14 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             if command.step <= report.step:
                 continue  # a repeat of a command already carried out
-            bus.publish(f"robot/{args.id}/goto", Goto(args.id, command.step, command.cell))
-            cell = agent.wait_cell(command.cell, 2 * config.wall_step + 0.5) or report.cell
+            if driver is not None:
+                cell = driver.step(command.step, command.cell, args.id) or report.cell
+            else:
+                bus.publish(f"robot/{args.id}/goto", Goto(args.id, command.step, command.cell))
+                cell = agent.wait_cell(command.cell, 2 * config.wall_step + 0.5) or report.cell
             sensed = sv_states(truth, cell) if observer else []
             report = Report(args.id, command.step, cell, cell == command.cell, sensed)
+        if driver is not None and driver.trouble:
+            log.info("link trouble: %s", dict(driver.trouble + link.trouble))
         log.info("mission over")
     return 0

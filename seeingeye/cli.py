@@ -87,6 +87,7 @@ def _parser() -> argparse.ArgumentParser:
     la = sub.add_parser("launch", help="run a mission as processes over Zenoh")
     la.add_argument("file", help="launch file (TOML), e.g. launch/navlab.toml")
     la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
+    la.add_argument("--world", choices=("physics", "grid"), help="override the launch file's world")
     la.add_argument("--namespace", help="the run's key prefix (default: a fresh one)")
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")

@@ -6,12 +6,18 @@
     alpha = 30.0
     actor = "MA"                      # MA or NMA
     step_time = 6.0                   # T, seconds of world time per step
-    speed = 60.0                      # world time runs this many times faster than the wall
+    speed = 30.0                      # world time runs this many times faster than the wall
     max_steps = 1000
+    control_period = 0.2              # Tc, world seconds
+    world = "physics"                 # or "grid": cell hops, no wheels
+    pose_noise = 0.002                # metres, ± per axis of the camera's poses
+    slip = 0.0                        # share of each wheel step lost
+    speed_noise = 0.0                 # relative σ of the wheel speeds
     [[robot]]
     id = "obs1"
     role = "observer"                 # observer or actor
     start = [4, 3]
+    port = "/dev/rfcomm0"             # a real e-puck; leave out to have the world simulate it
     [[fault]]
     at_step = 20
     kill = "obs1"
@@ -39,6 +45,7 @@ from sim.scenario import Scenario
 
 ROLES = ("observer", "actor")
 RESERVED = ("world", "coordinator", "recorder", "launcher")
+WORLDS = ("physics", "grid")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
 
@@ -47,6 +54,7 @@ class Robot:
     id: str
     role: str
     start: Cell  # 0-based
+    port: str = ""  # a real e-puck's serial port (/dev/rfcomm0); "": the world simulates it
 
 
 @dataclass(frozen=True)
@@ -70,11 +78,14 @@ class LaunchConfig:
     goal: Cell | None = None
     policy: Policy = field(default_factory=Policy)
     step_time: float = 6.0
-    speed: float = 60.0
+    speed: float = 30.0
     max_steps: int = 1000
     report_timeout: float = 2.0
     control_period: float = 0.2  # Tc, world seconds: the camera's (and later the controller's)
-    world: str = "grid"  # grid-level motion; physics comes with issue 4
+    world: str = "physics"  # "physics": virtual e-pucks, wheels and DFL; "grid": cell hops
+    pose_noise: float = 0.0  # metres, ± on each axis of a camera pose (and ±noise/R on θ)
+    slip: float = 0.0  # the share of every wheel step lost on the floor
+    speed_noise: float = 0.0  # relative σ of each wheel's speed
     port: int = 0  # the world's loopback port; 0: a free one
     faults: list[Fault] = field(default_factory=list)
 
@@ -105,7 +116,9 @@ class LaunchConfig:
     @staticmethod
     def read_json(path: str | Path) -> LaunchConfig:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
-        data["robots"] = [Robot(r["id"], r["role"], tuple(r["start"])) for r in data["robots"]]
+        data["robots"] = [
+            Robot(r["id"], r["role"], tuple(r["start"]), r["port"]) for r in data["robots"]
+        ]
         data["faults"] = [Fault(**f) for f in data["faults"]]
         if data["goal"] is not None:
             data["goal"] = tuple(data["goal"])
@@ -129,6 +142,9 @@ _TOP = {
     "report_timeout",
     "control_period",
     "world",
+    "pose_noise",
+    "slip",
+    "speed_noise",
     "port",
     "robot",
     "fault",
@@ -205,7 +221,24 @@ def load(path: str | Path) -> LaunchConfig:
     observers = tuple(r.start for r in robots if r.role == "observer")
     actor = actors[0].start if actors else None
     Scenario(truth, observers, actor, goal, name=where).check()
+    check_clock(config, where)
     return config
+
+
+#: The shortest wall-clock Tc the DFL loop is run at: below it, a pose's ~1–2 ms trip over
+#: the bus is a large share of a sample, and the loop falls behind its reference.
+MIN_WALL_TC = 0.004
+
+
+def check_clock(config: LaunchConfig, where: str) -> None:
+    """Refuse a physics clock the control loop cannot keep."""
+    wall = config.control_period / config.speed
+    if config.world == "physics" and wall < MIN_WALL_TC:
+        raise InputError(
+            f"{where}: with physics, Tc / speed = {1e3 * wall:.2f} ms of wall time per control "
+            f"sample, under the {1e3 * MIN_WALL_TC:g} ms the loop can keep; lower the speed "
+            f'(at most {config.control_period / MIN_WALL_TC:g}) or use world = "grid"'
+        )
 
 
 def _tables(where: str, data: dict, key: str) -> list[dict]:
@@ -216,9 +249,10 @@ def _tables(where: str, data: dict, key: str) -> list[dict]:
 
 
 def _robot(where: str, index: int, table: dict) -> Robot:
-    if set(table) != {"id", "role", "start"}:
+    if not {"id", "role", "start"} <= set(table) <= {"id", "role", "start", "port"}:
         raise InputError(
-            f"{where}: robot {index} needs exactly id, role and start, got {sorted(table)}"
+            f"{where}: robot {index} needs id, role and start (and may have port), "
+            f"got {sorted(table)}"
         )
     rid, role = table["id"], table["role"]
     if not isinstance(rid, str) or not _ID.fullmatch(rid):
@@ -229,7 +263,10 @@ def _robot(where: str, index: int, table: dict) -> Robot:
         raise InputError(f"{where}: robot id {rid!r} is the name of a process; choose another")
     if role not in ROLES:
         raise InputError(f"{where}: robot {rid}: role {role!r} is not one of {ROLES}")
-    return Robot(rid, role, _cell(where, f"robot {rid}'s start", table["start"]))
+    port = table.get("port", "")
+    if "port" in table and (not isinstance(port, str) or not port.strip()):
+        raise InputError(f"{where}: robot {rid}: port must be a device path like /dev/rfcomm0")
+    return Robot(rid, role, _cell(where, f"robot {rid}'s start", table["start"]), port)
 
 
 def _cell(where: str, what: str, value: object) -> Cell:
@@ -268,11 +305,18 @@ def _typed(where: str, settings: dict) -> dict:
                 raise InputError(f"{where}: port must be 0–65535, got {port}")
             out[key] = port
         elif key == "world":
-            if value != "grid":
-                raise InputError(
-                    f'{where}: world must be "grid" (physics comes later), got {value!r}'
-                )
+            if value not in WORLDS:
+                raise InputError(f"{where}: world must be one of {WORLDS}, got {value!r}")
             out[key] = value
+        elif key in ("pose_noise", "slip", "speed_noise"):
+            top = {"pose_noise": 0.02, "slip": 1.0, "speed_noise": 0.5}[key]
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (0 <= value <= top)
+            ):
+                raise InputError(f"{where}: {key} must be a number in [0, {top:g}], got {value!r}")
+            out[key] = float(value)
         else:
             number = not isinstance(value, bool) and isinstance(value, int | float)
             zero_ok = key in ("alpha", "penalty")

@@ -146,14 +146,37 @@ class Mission:
     stuck: list[str] = dataclasses.field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class Drive:
+    """One sample of a robot's inner loop (SPEC §6), for the record and Foxglove's plots:
+    the reference point, the controller's (v, ω), the wheel speeds sent (steps/s), how late
+    the sample ran (wall seconds) and whether it held the robot for want of a fresh pose."""
+
+    KIND: ClassVar[str] = "drive"
+    robot: str
+    step: int
+    k: int
+    x_ref: float
+    y_ref: float
+    v: float
+    omega: float
+    left: int
+    right: int
+    late: float
+    stale: bool
+    stamp: float
+
+
 MESSAGES: dict[str, type] = {
-    m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Plan, Log, Mission)
+    m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Plan, Log, Mission, Drive)
 }
 
 #: Which message type travels on which key (under the run's namespace), for receivers that
 #: take everything, such as the recorder.
 TOPICS: list[tuple[str, type]] = [
     ("robot/*/pose", Pose),
+    ("robot/*/truth", Pose),  # the simulated world's true pose, beside the camera's
+    ("robot/*/drive", Drive),
     ("robot/*/cmd", Command),
     ("robot/*/report", Report),
     ("robot/*/goto", Goto),

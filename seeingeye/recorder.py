@@ -277,7 +277,7 @@ class Recorder:
             elif isinstance(message, Mission):
                 self.lost = set(message.lost)
                 self.stuck = set(message.stuck)
-            elif isinstance(message, Pose):
+            elif isinstance(message, Pose) and relative.endswith("/pose"):
                 self.poses[message.robot] = message
                 if ns - self.last_scene > 50_000_000:  # 20 scenes a second at most
                     self.last_scene = ns

@@ -1,13 +1,14 @@
-"""The simulated world process: the ground truth, grid-level motion, a perfect camera.
+"""The simulated world process: the ground truth, the robots' motion, a perfect camera.
 
-    python -m sim.world --config run.json --listen tcp/127.0.0.1:PORT
+    python -m sim.world --config run.json --namespace NS --listen tcp/127.0.0.1:PORT [--links DIR]
 
-It holds the true map and every robot's true cell. An agent's `Goto` moves its robot from cell
-centre to cell centre, arriving one step time T later (in wall time, T / speed); a move into an
-obstacle, out of the map or onto another robot leaves the robot where it is. Every Tc it
-publishes each robot's pose as a camera would, and it answers `world/map` queries with the
-true map, which the agents' simulated radar reads. Physics and the camera replace this later
-behind the same messages.
+It holds the true map and answers `world/map` queries with it (the agents' simulated radar
+reads it). With `world = "physics"` (`sim.physics_world`) every simulated robot is a virtual
+e-puck behind a pseudo-terminal linked at `DIR/<id>.tty`, driven by its agent's wheel speeds.
+With `world = "grid"` (`GridWorld` below) an agent's `Goto` moves its robot from cell centre
+to cell centre, arriving one step time T later (in wall time, T / speed); a move into an
+obstacle, out of the map or onto another robot leaves the robot where it is. Either way, every
+Tc it publishes each robot's pose as a camera would.
 """
 
 from __future__ import annotations
@@ -19,26 +20,22 @@ import signal
 import sys
 import threading
 import time
+from pathlib import Path
 
 import zenoh
 
 from seeingeye.bus import Bus, watch_end
+from seeingeye.epuck import centre
 from seeingeye.grid import FREE, Cell, inside
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
-from seeingeye.messages import Goto, Pose, WorldMap, encode
-
-CELL = 0.10  # metres
+from seeingeye.messages import Command, Goto, Pose, WorldMap, encode
 
 log = logging.getLogger("world")
+LINGER = 1.0  # wall seconds the links stay up after the mission's end
 
 
-def centre(cell: Cell) -> tuple[float, float]:
-    """Cell ⟨k, j⟩'s centre: x along rows, y along columns (SPEC §2)."""
-    return (cell[0] + 0.5) * CELL, (cell[1] + 0.5) * CELL
-
-
-class World:
+class GridWorld:
     """Robots on the true map; thread-safe, since Zenoh calls `goto` from its own thread."""
 
     def __init__(self, config: LaunchConfig) -> None:
@@ -90,31 +87,57 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--listen", required=True)
+    parser.add_argument("--links", type=Path, help="folder for the virtual e-pucks' ports")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     config = LaunchConfig.read_json(args.config)
-    world = World(config)
-    period = config.wall_period  # the camera's Tc
-    rows = format_map(world.truth)
-    with Bus(args.namespace, listen=args.listen) as bus:
-        logging.getLogger().addHandler(bus.log_handler("world"))
-        bus.subscribe("robot/*/goto", Goto, lambda _k, m: world.goto(m, time.monotonic()))
+    truth = config.truth()
+    rows = format_map(truth)
+    physics = None
+    if config.world == "physics":
+        from sim.physics_world import PhysicsWorld
 
-        def serve(query: zenoh.Query) -> None:
-            query.reply(bus.key("world/map"), encode(WorldMap(rows)))
+        physics = PhysicsWorld(config, args.links or Path(args.config).parent)
+    try:
+        with Bus(args.namespace, listen=args.listen) as bus:
+            logging.getLogger().addHandler(bus.log_handler("world"))
 
-        bus.serve("world/map", serve)
-        bus.token("world")
-        log.info("serving %s × %s cells, %d robots", *world.truth.shape, len(world.cells))
-        ended = threading.Event()
-        watch_end(bus, ended)
-        while not ended.is_set():
-            now = time.monotonic()
-            world.advance(now)
-            for pose in world.poses(time.time()):  # wall-clock stamps compare across processes
-                bus.publish(f"robot/{pose.robot}/pose", pose, block=False)
-            time.sleep(period)
+            def serve(query: zenoh.Query) -> None:
+                query.reply(bus.key("world/map"), encode(WorldMap(rows)))
+
+            bus.serve("world/map", serve)
+            ended = threading.Event()
+            if physics is not None:
+                bus.subscribe("robot/*/cmd", Command, lambda _k, m: physics.on_command(m))
+                bus.token("world")
+                log.info(
+                    "physics on %s × %s cells: %s",
+                    *truth.shape,
+                    ", ".join(f"{r} on {p.device}" for r, p in physics.ports.items()) or "no robot",
+                )
+                watch_end(bus, ended)
+                physics.run(bus, ended)
+                physics.linger(LINGER)
+            else:
+                grid_loop(bus, GridWorld(config), config.wall_period, ended)
+    finally:
+        if physics is not None:
+            physics.close()
+    return 0
+
+
+def grid_loop(bus: Bus, world: GridWorld, period: float, ended: threading.Event) -> None:
+    bus.subscribe("robot/*/goto", Goto, lambda _k, m: world.goto(m, time.monotonic()))
+    bus.token("world")
+    log.info("grid motion on %s × %s cells, %d robots", *world.truth.shape, len(world.cells))
+    watch_end(bus, ended)
+    while not ended.is_set():
+        now = time.monotonic()
+        world.advance(now)
+        for pose in world.poses(time.time()):  # wall-clock stamps compare across processes
+            bus.publish(f"robot/{pose.robot}/pose", pose, block=False)
+        time.sleep(period)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,9 @@ from sim.stepsim import run
 
 LAUNCH = ROOT / "launch"
 SPEED = "300"  # 6 s steps in 20 ms of wall time
+# the distributed machinery, fast: cell hops instead of physics (tests of real motion run at
+# the launch files' own speed, further down)
+FAST = ("--world", "grid", "--speed", SPEED)
 
 
 def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -63,7 +66,7 @@ def assert_all_gone(pids: list[int]) -> None:
 
 def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
     out = tmp_path / "run.json"
-    done = launch(str(LAUNCH / "navlab.toml"), "--speed", SPEED, "--json", str(out))
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--json", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "mission reached" in done.stdout
     for name in ("world", "obs1", "obs2", "obs3", "actor", "coordinator"):
@@ -83,7 +86,7 @@ def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
 
 
 def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
-    done = launch(str(LAUNCH / "navlab-fault.toml"), "--speed", SPEED)
+    done = launch(str(LAUNCH / "navlab-fault.toml"), *FAST)
     assert done.returncode == 0, done.stdout[-2000:]
     assert "fault: step 20: SIGKILL obs2" in done.stdout
     assert "robots lost: obs2" in done.stdout
@@ -93,7 +96,7 @@ def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
 
 
 def test_kill_minus_9_from_outside_mid_mission():
-    proc = start(str(LAUNCH / "navlab.toml"), "--speed", "150")
+    proc = start(str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "150")
     lines: list[str] = []
     try:
         pid = None
@@ -115,7 +118,7 @@ def test_kill_minus_9_from_outside_mid_mission():
 
 
 def test_garbage_on_every_key_never_stops_the_mission():
-    proc = start(str(LAUNCH / "navlab.toml"), "--speed", SPEED)
+    proc = start(str(LAUNCH / "navlab.toml"), *FAST)
     stop = threading.Event()
     sent = [0]
     try:
@@ -159,7 +162,7 @@ def test_a_mission_whose_observers_all_die_ends_with_a_clear_status(tmp_path):
     text = (LAUNCH / "navlab-1.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
     path = tmp_path / "doomed.toml"
     path.write_text(text + '\n[[fault]]\nat_step = 3\nkill = "obs1"\n')
-    done = launch(str(path), "--speed", SPEED)
+    done = launch(str(path), *FAST)
     assert done.returncode == 1
     assert "mission no-observers" in done.stdout
 
@@ -174,7 +177,9 @@ BAD = [
     ("infinite step", "step_time = inf\n", "step_time must be a number in (0, 3600]"),
     ("Tc above T", "step_time = 1.0\ncontrol_period = 2.0\n", "must not exceed step_time"),
     ("reserved id", "", "robot id 'coordinator' is the name of a process"),
-    ("bad world", "world = 'physics'\n", 'world must be "grid"'),
+    ("bad world", "world = 'moon'\n", "world must be one of ('physics', 'grid')"),
+    ("physics too fast", "speed = 300.0\n", "lower the speed (at most 50)"),
+    ("bad noise", "pose_noise = -1\n", "pose_noise must be a number in [0, 0.02]"),
 ]
 
 
@@ -242,10 +247,7 @@ def test_sigterm_while_the_launcher_is_starting_leaves_nothing_behind():
 
 def test_record_info_and_recover_on_files_cut_anywhere(tmp_path):
     out = tmp_path / "run.mcap"
-    assert (
-        launch(str(LAUNCH / "navlab-1.toml"), "--speed", SPEED, "--record", str(out)).returncode
-        == 0
-    )
+    assert launch(str(LAUNCH / "navlab-1.toml"), *FAST, "--record", str(out)).returncode == 0
     data = out.read_bytes()
     for cut in (8, 50, 700, 5000, len(data) // 3, len(data) // 2, len(data) - 7):
         piece = tmp_path / f"cut{cut}.mcap"
@@ -280,7 +282,7 @@ def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
     from seeingeye.messages import kind_of
 
     out = tmp_path / "run.mcap"
-    done = launch(str(LAUNCH / "navlab.toml"), "--speed", SPEED, "--record", str(out))
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     counts: dict[str, int] = {}
     checked = 0
@@ -306,7 +308,9 @@ def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
 
 def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     out = tmp_path / "cut.mcap"
-    proc = start(str(LAUNCH / "navlab.toml"), "--speed", "100", "--record", str(out))
+    proc = start(
+        str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "100", "--record", str(out)
+    )
     try:
         pid = None
         for line in proc.stdout:
@@ -360,7 +364,7 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(tmp_path):
     from seeingeye.recorder import STUCK_COLOUR
 
     out = tmp_path / "trap.mcap"
-    done = launch(str(LAUNCH / "navlab-trap.toml"), "--speed", SPEED, "--record", str(out))
+    done = launch(str(LAUNCH / "navlab-trap.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
     assert "robots lost: obs1" in done.stdout
@@ -386,8 +390,7 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(tmp_path):
 def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):
     done = launch(
         str(LAUNCH / "navlab-1.toml"),
-        "--speed",
-        SPEED,
+        *FAST,
         "--record",
         str(tmp_path / "new" / "folder" / "run.mcap"),
     )

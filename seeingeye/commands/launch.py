@@ -23,7 +23,7 @@ from pathlib import Path
 
 from seeingeye.bus import NAMESPACE, Bus
 from seeingeye.errors import InputError
-from seeingeye.launchfile import LaunchConfig, describe, load
+from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
 from seeingeye.messages import Mission
 
 STOP_GRACE = 5.0
@@ -87,6 +87,9 @@ def launch(args: argparse.Namespace) -> int:
     config = load(args.file)
     if args.speed is not None:
         config = replace(config, speed=args.speed)
+    if args.world is not None:
+        config = replace(config, world=args.world)
+    check_clock(config, args.file)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
     if not NAMESPACE.fullmatch(namespace):
         raise InputError(
@@ -114,7 +117,8 @@ def launch(args: argparse.Namespace) -> int:
             config.write_json(run_file)
             common = ["--config", str(run_file), "--namespace", namespace]
             py = [sys.executable, "-m"]
-            procs.append(Process("world", [*py, "sim.world", *common, "--listen", endpoint]))
+            world = [*py, "sim.world", *common, "--listen", endpoint, "--links", folder]
+            procs.append(Process("world", world))
             if args.record:
                 roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
                 procs.append(
@@ -135,6 +139,9 @@ def launch(args: argparse.Namespace) -> int:
                     )
                 )
             for robot in config.robots:
+                # a real e-puck's port, or the world's pseudo-terminal for a simulated one
+                port = robot.port or str(Path(folder) / f"{robot.id}.tty")
+                serial = ["--port", port] if config.world == "physics" else []
                 procs.append(
                     Process(
                         robot.id,
@@ -148,6 +155,7 @@ def launch(args: argparse.Namespace) -> int:
                             *common,
                             "--connect",
                             endpoint,
+                            *serial,
                         ],
                     )
                 )
@@ -235,15 +243,19 @@ def progress(mission: Mission) -> None:
 
 
 def shutdown(procs: list[Process]) -> None:
-    """SIGTERM every child, then SIGKILL what is left after a grace period."""
-    for p in procs:
-        p.stop()
+    """SIGTERM every child, then SIGKILL what is left after a grace period. The agents and the
+    coordinator go first: an agent stops its robot on the way out, through the world's link,
+    and the recorder keeps their last words."""
+    last = [p for p in procs if p.name in ("world", "recorder")]
     end = time.monotonic() + STOP_GRACE
-    for p in procs:
-        try:
-            p.popen.wait(max(0.0, end - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.popen.wait()
+    for group in ([p for p in procs if p not in last], last):
+        for p in group:
+            p.stop()
+        for p in group:
+            try:
+                p.popen.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.popen.wait()
     for p in procs:
         p.pump.join(timeout=1.0)

@@ -1,0 +1,137 @@
+"""One step of real motion: the DFL loop at Tc over the serial link, on the camera's poses.
+
+The reference runs from the last measured position to the commanded cell's centre, reached
+at T (world seconds; the wall clock runs `speed` times slower). Each sample takes the newest
+pose; one older than `stale_after` stops the robot until poses return. The robot is stopped
+at the end of every step; the cell it then stands in, by its measured pose, is the one
+reported. Link failures never escape: the sample is lost, counted and the loop goes on.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from agents.dfl import Dfl, Gains, Reference, wheel_speeds
+from agents.link import EpuckLink, LinkError
+from seeingeye.epuck import cell_at, centre
+from seeingeye.grid import Cell
+from seeingeye.messages import Drive, Pose
+
+log = logging.getLogger("drive")
+
+
+@dataclass
+class Clock:
+    """World time against the wall: T and Tc in world seconds, `speed` world s per wall s."""
+
+    T: float
+    Tc: float
+    speed: float
+
+    @property
+    def samples(self) -> int:
+        return max(1, round(self.T / self.Tc))
+
+    def wall(self, world_seconds: float) -> float:
+        return world_seconds / self.speed
+
+
+@dataclass
+class Driver:
+    link: EpuckLink
+    clock: Clock
+    latest: Callable[[], tuple[Pose | None, float]]  # newest pose, its arrival (monotonic)
+    publish: Callable[[Drive], None] = lambda _d: None
+    gains: Gains = field(default_factory=Gains)
+    stale_after: float = 0.0  # world seconds; 0: three samples
+    trouble: Counter[str] = field(default_factory=Counter)
+    lateness: list[float] = field(default_factory=list)  # wall seconds, every sample
+
+    def _fresh(self) -> Pose | None:
+        pose, arrived = self.latest()
+        bound = self.clock.wall(self.stale_after or 3 * self.clock.Tc)
+        if pose is None or time.monotonic() - arrived > bound:
+            return None
+        return pose
+
+    def halt(self) -> bool:
+        """Stop the wheels; False when the robot could not be told."""
+        try:
+            self.link.stop()
+            return True
+        except LinkError as err:
+            self.trouble["stop failed"] += 1
+            log.warning("could not stop the robot: %s", err)
+            return False
+
+    def step(self, step: int, cell: Cell, robot: str) -> Cell | None:
+        """Drive to `cell` over one step; the cell the robot ends in (None: no pose)."""
+        Tc, wall_Tc = self.clock.Tc, self.clock.wall(self.clock.Tc)
+        start = self._fresh()
+        if start is None:
+            self.trouble["no pose at start"] += 1
+            self.halt()
+            time.sleep(self.clock.wall(self.clock.T))
+            pose, _ = self.latest()
+            return None if pose is None else cell_at(pose.x, pose.y)
+        reference = Reference((start.x, start.y), centre(cell), self.clock.T, Tc)
+        control = Dfl(self.gains)
+        t0 = time.monotonic()
+        for k in range(self.clock.samples):
+            due = t0 + k * wall_Tc
+            pause = due - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+            late = max(0.0, time.monotonic() - due)
+            self.lateness.append(late)
+            pose = self._fresh()
+            left = right = 0
+            v = omega = 0.0
+            if pose is None:
+                self.trouble["stale pose"] += 1
+                self.halt()
+            else:
+                v, omega = control.update(
+                    (pose.x, pose.y, pose.theta), reference.p, reference.v, Tc
+                )
+                left, right = wheel_speeds(v, omega)
+                try:
+                    self.link.speed(left, right)
+                except LinkError as err:
+                    self.trouble["link"] += 1
+                    if self.trouble["link"] == 1:
+                        log.warning("step %d: %s", step, err)
+            x_ref, y_ref = reference.p
+            self.publish(
+                Drive(
+                    robot,
+                    step,
+                    k,
+                    x_ref,
+                    y_ref,
+                    v,
+                    omega,
+                    left,
+                    right,
+                    late,
+                    pose is None,
+                    time.time(),
+                )
+            )
+            reference.advance()
+        end = t0 + self.clock.samples * wall_Tc
+        time.sleep(max(0.0, end - time.monotonic()))
+        self.halt()
+        stopped = time.monotonic()
+        # the pose the report uses is one taken after the stop
+        for _ in range(20):
+            pose, arrived = self.latest()
+            if pose is not None and arrived > stopped:
+                break
+            time.sleep(wall_Tc / 2)
+        pose, _ = self.latest()
+        return None if pose is None else cell_at(pose.x, pose.y)

@@ -1,0 +1,126 @@
+"""The simulated floor with physics: virtual e-pucks behind pseudo-terminals, unicycle motion,
+a camera that sees the true poses (with optional noise).
+
+One thread does it all, in wall-clock ticks: it rolls every robot on by the wheel steps its
+firmware made since the last tick (world time runs `speed` times faster than the wall), then
+answers what the agents wrote on their serial links (so new speeds apply from now on), and
+every Tc it publishes each robot's camera pose (`robot/<id>/pose`, noisy when asked) and true
+pose (`robot/<id>/truth`). Nothing here knows about steps or cells except the trap faults,
+which it learns from the coordinator's commands. A robot whose agent died keeps its last
+wheel speeds and drives on until it touches something, as a real e-puck would.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import random
+import select
+import threading
+import time
+from pathlib import Path
+
+from seeingeye.bus import Bus
+from seeingeye.epuck import RADIUS, centre
+from seeingeye.launchfile import LaunchConfig
+from seeingeye.messages import Command, Pose
+from sim.physics import Body, Floor
+from sim.ptys import EpuckPort
+
+log = logging.getLogger("world")
+MAX_ROLL = 0.05  # world seconds: a longer gap between ticks is rolled in pieces
+TICK = 0.002  # wall seconds between ticks when no link has anything to say
+
+
+class PhysicsWorld:
+    def __init__(self, config: LaunchConfig, links: Path, seed: int = 0) -> None:
+        self.config = config
+        simulated = [r for r in config.robots if not r.port]
+        for robot in config.robots:
+            if robot.port:
+                log.info(
+                    "%s is a real e-puck on %s: its poses must come from a camera",
+                    robot.id,
+                    robot.port,
+                )
+        bodies = {r.id: Body(*centre(r.start), 0.0) for r in simulated}
+        self.floor = Floor(
+            config.truth(), bodies, slip=config.slip, speed_noise=config.speed_noise, seed=seed
+        )
+        self.ports = {r.id: EpuckPort(links / f"{r.id}.tty") for r in simulated}
+        self.traps = {f.trap: f.at_step for f in config.faults if f.trap and f.trap in bodies}
+        self.random = random.Random(seed)
+        self.noise = config.pose_noise
+        self.speed = config.speed
+
+    def on_command(self, command: Command) -> None:
+        at = self.traps.get(command.robot)
+        if at is not None and command.step >= at and not self.floor.bodies[command.robot].trapped:
+            self.floor.bodies[command.robot].trapped = True  # a bool: safe across threads
+            log.info("step %d: %s is trapped", command.step, command.robot)
+
+    def roll(self, world_seconds: float) -> None:
+        """Every robot on by what its wheels did in `world_seconds`."""
+        while world_seconds > 1e-12:
+            dt = min(world_seconds, MAX_ROLL)
+            world_seconds -= dt
+            for robot, port in self.ports.items():
+                left, right = port.epuck.advance(dt)
+                before = self.floor.collisions[robot]
+                if (
+                    not self.floor.roll(robot, left, right)
+                    and self.floor.collisions[robot] > before
+                ):
+                    body = self.floor.bodies[robot]
+                    log.warning("%s touched something at (%.3f, %.3f) m", robot, body.x, body.y)
+
+    def poses(self, stamp: float) -> list[tuple[Pose, Pose]]:
+        """(camera, truth) for every simulated robot."""
+        out = []
+        jitter = self.noise / RADIUS  # the heading comes from LEDs about a body radius apart
+        for robot, b in self.floor.bodies.items():
+            truth = Pose(robot, b.x, b.y, b.theta, stamp)
+            seen = truth
+            if self.noise:
+                seen = Pose(
+                    robot,
+                    b.x + self.random.uniform(-self.noise, self.noise),
+                    b.y + self.random.uniform(-self.noise, self.noise),
+                    math.remainder(b.theta + self.random.uniform(-jitter, jitter), math.tau),
+                    stamp,
+                )
+            out.append((seen, truth))
+        return out
+
+    def run(self, bus: Bus, ended: threading.Event) -> None:
+        period = self.config.wall_period
+        last = time.monotonic()
+        next_pose = last
+        ports = list(self.ports.values())
+        while not ended.is_set():
+            wait = max(0.0, min(TICK, next_pose - time.monotonic()))
+            ready, _, _ = select.select(ports, [], [], wait)
+            now = time.monotonic()
+            self.roll((now - last) * self.speed)
+            last = now
+            for port in ready:
+                port.pump()
+            if now >= next_pose:
+                next_pose = max(next_pose + period, now)
+                for seen, truth in self.poses(time.time()):
+                    bus.publish(f"robot/{seen.robot}/pose", seen, block=False)
+                    bus.publish(f"robot/{seen.robot}/truth", truth, block=False)
+
+    def linger(self, seconds: float) -> None:
+        """Keep answering the links for a while after the mission's end: the agents stop their
+        robots on their way out, and a stop nobody answers is a robot left driving."""
+        end = time.monotonic() + seconds
+        ports = list(self.ports.values())
+        while (left := end - time.monotonic()) > 0:
+            ready, _, _ = select.select(ports, [], [], min(left, TICK))
+            for port in ready:
+                port.pump()
+
+    def close(self) -> None:
+        for port in self.ports.values():
+            port.close()
