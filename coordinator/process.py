@@ -5,7 +5,9 @@
 Each step it publishes one `Command` per live robot and waits, up to a bound, for every live
 robot's `Report`. A robot whose liveliness token vanishes (its process died) is lost at once;
 one that reports "not reached" `STUCK_AFTER` steps in a row is stuck, and lost too; one that
-misses `MISSES_ALLOWED` reports in a row is lost. Lost robots' cells become obstacles.
+misses `MISSES_ALLOWED` reports in a row is lost. Lost robots' cells become obstacles; so does
+every cell a lost robot's measured pose touches afterwards (`Wrecks`): a real e-puck whose
+agent died keeps its last wheel speeds and drives on until it hits something.
 """
 
 from __future__ import annotations
@@ -22,10 +24,11 @@ import numpy as np
 from coordinator.mission import SUCCESS, Outcome, Run, run_mission
 from coordinator.step import StepPlan, Team
 from seeingeye.bus import Bus
+from seeingeye.epuck import RADIUS, footprint
 from seeingeye.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
-from seeingeye.messages import Command, KnownMap, Mission, Plan, Report
+from seeingeye.messages import Command, KnownMap, Mission, Plan, Pose, Report
 
 START_TIMEOUT = 30.0
 STUCK_AFTER = 5
@@ -87,6 +90,42 @@ class Reports:
         with self.changed:
             self.changed.wait_for(ready, timeout)
             return dict(self.by_step.get(step, {}))
+
+
+class Wrecks:
+    """The cells lost robots' bodies have touched, from their poses, since they were lost."""
+
+    def __init__(self, bus: Bus, shape: tuple[int, int]) -> None:
+        self.bus = bus
+        self.shape = shape
+        self.cells: set[Cell] = set()
+        self.fresh: set[Cell] = set()  # not yet handed to the mission loop
+        self.watched: set[str] = set()
+        self.lock = threading.Lock()
+
+    def watch(self, robot: str) -> None:
+        if robot not in self.watched:
+            self.watched.add(robot)
+            self.bus.subscribe(f"robot/{robot}/pose", Pose, self.on_pose)
+
+    def on_pose(self, _key: str, pose: Pose) -> None:
+        rows, cols = self.shape
+        touched = {
+            c
+            for c in footprint(pose.x, pose.y, RADIUS)
+            if 0 <= c[0] < rows and 0 <= c[1] < cols and c not in self.cells
+        }
+        if touched:
+            with self.lock:
+                self.cells |= touched
+                self.fresh |= touched
+
+    def take(self, keep_clear: set[Cell]) -> list[Cell]:
+        """The cells touched since the last call, except those live robots stand in."""
+        with self.lock:
+            new = sorted(self.fresh - keep_clear)
+            self.fresh &= keep_clear  # a cell a live robot leaves later still counts
+        return new
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -160,6 +199,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float], stuck: set[
     misses: dict[str, int] = dict.fromkeys(robots, 0)
     bound = 3 * config.wall_step + config.report_timeout
     actor = config.actor_robot
+    wrecks = Wrecks(bus, shape)
 
     explored = [0]
 
@@ -246,6 +286,13 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float], stuck: set[
                 log.warning("step %d: %s failed to move %d times: stuck", step, robot, STUCK_AFTER)
         cells.update(outcome.cells)
         lost.update(outcome.lost)
+        for robot in lost:
+            wrecks.watch(robot)
+        alive_cells = {c for r, c in cells.items() if r not in lost}
+        touched = wrecks.take(alive_cells)
+        if touched:
+            log.info("step %d: lost robots touched %s: obstacles", step, touched)
+        outcome.blocked.extend(touched)
         return outcome
 
     run = run_mission(

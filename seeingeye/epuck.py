@@ -28,3 +28,15 @@ def centre(cell: Cell) -> tuple[float, float]:
 def cell_at(x: float, y: float) -> Cell:
     """The cell a point falls in."""
     return math.floor(x / CELL), math.floor(y / CELL)
+
+
+def footprint(x: float, y: float, radius: float = RADIUS) -> list[Cell]:
+    """Every cell the disc at (x, y) overlaps."""
+    cells = []
+    for r in range(math.floor((x - radius) / CELL), math.floor((x + radius) / CELL) + 1):
+        for c in range(math.floor((y - radius) / CELL), math.floor((y + radius) / CELL) + 1):
+            dx = max(r * CELL - x, 0.0, x - (r + 1) * CELL)
+            dy = max(c * CELL - y, 0.0, y - (c + 1) * CELL)
+            if dx * dx + dy * dy < radius * radius:
+                cells.append((r, c))
+    return cells

@@ -59,7 +59,7 @@ class Robot:
 
 @dataclass(frozen=True)
 class Fault:
-    """During step `at_step` (once its commands are out): SIGKILL the robot's process
+    """Halfway through step `at_step`, with the robots moving: SIGKILL the robot's process
     (`kill`); or from that step's command on, trap the robot in place (`trap`: the world stops
     moving it, an obstacle no sensor sees)."""
 

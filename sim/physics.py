@@ -17,21 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from seeingeye.epuck import CELL, RADIUS, STEP_LENGTH, WHEEL_BASE
-from seeingeye.grid import FREE, Cell
+from seeingeye.grid import FREE
 
 MIN_GAP = 0.0005  # metres: closer than this, each piece of a move is checked
-
-
-def footprint(x: float, y: float, radius: float = RADIUS) -> list[Cell]:
-    """Every cell the disc at (x, y) overlaps."""
-    cells = []
-    for r in range(math.floor((x - radius) / CELL), math.floor((x + radius) / CELL) + 1):
-        for c in range(math.floor((y - radius) / CELL), math.floor((y + radius) / CELL) + 1):
-            dx = max(r * CELL - x, 0.0, x - (r + 1) * CELL)
-            dy = max(c * CELL - y, 0.0, y - (c + 1) * CELL)
-            if dx * dx + dy * dy < radius * radius:
-                cells.append((r, c))
-    return cells
 
 
 def arc(x: float, y: float, theta: float, left: float, right: float) -> tuple[float, float, float]:

@@ -122,5 +122,14 @@ class PhysicsWorld:
                 port.pump()
 
     def close(self) -> None:
+        driving = [
+            f"{r} at ({p.epuck.left}, {p.epuck.right}) steps/s"
+            for r, p in self.ports.items()
+            if p.epuck.left or p.epuck.right
+        ]
+        if driving:
+            log.warning("at the end, still driving: %s", ", ".join(driving))
+        else:
+            log.info("at the end, every robot stopped")
         for port in self.ports.values():
             port.close()

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.dfl import Dfl, Gains, Reference, wheel_speeds
-from seeingeye.epuck import CELL, MAX_WHEEL, RADIUS, STEP_LENGTH, centre
+from seeingeye.epuck import CELL, MAX_WHEEL, RADIUS, STEP_LENGTH, centre, footprint
 from sim.firmware import VirtualEpuck
-from sim.physics import Body, Floor, arc, footprint
+from sim.physics import Body, Floor, arc
 
 
 def off_segment(x, y, a, b):

@@ -64,9 +64,12 @@ def assert_all_gone(pids: list[int]) -> None:
             os.kill(pid, 0)
 
 
-def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
+@pytest.mark.parametrize("world", ["grid", "physics"])
+def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
+    """With physics too: every robot reaches every commanded cell, so the plan is the same."""
     out = tmp_path / "run.json"
-    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--json", str(out))
+    clock = FAST if world == "grid" else ()  # physics at the launch file's own speed
+    done = launch(str(LAUNCH / "navlab.toml"), *clock, "--json", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "mission reached" in done.stdout
     for name in ("world", "obs1", "obs2", "obs3", "actor", "coordinator"):
@@ -83,6 +86,23 @@ def test_the_processes_follow_the_step_simulator_step_by_step(tmp_path):
     assert processes["steps"] == alone["steps"]
     assert processes["NA"] == alone["NA"] and processes["PA"] == alone["PA"]
     assert processes["known"] == alone["known"]
+    if world == "physics":
+        assert "[world] world: physics on 20 × 27 cells" in done.stdout
+        assert "at the end, every robot stopped" in done.stdout
+        assert "link trouble" not in done.stdout
+
+
+def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends():
+    """No watchdog on an e-puck: SIGKILL leaves its wheels turning; the coordinator makes
+    every cell its pose touches an obstacle, and the mission reaches the goal."""
+    done = launch(str(LAUNCH / "navlab-fault.toml"))  # physics, the file's speed
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "fault: step 20: SIGKILL obs2" in done.stdout
+    assert "robots lost: obs2" in done.stdout
+    assert "lost robots touched" in done.stdout
+    assert re.search(r"at the end, still driving: obs2 at \(-?\d+, -?\d+\)", done.stdout), (
+        done.stdout[-2000:]
+    )
 
 
 def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
@@ -358,13 +378,15 @@ def test_sigterm_to_the_launcher_stops_every_process_it_started():
     assert_all_gone(pids)
 
 
-def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(tmp_path):
+@pytest.mark.parametrize("world", ["grid", "physics"])
+def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(world, tmp_path):
     from mcap.reader import make_reader
 
     from seeingeye.recorder import STUCK_COLOUR
 
     out = tmp_path / "trap.mcap"
-    done = launch(str(LAUNCH / "navlab-trap.toml"), *FAST, "--record", str(out))
+    clock = FAST if world == "grid" else ()
+    done = launch(str(LAUNCH / "navlab-trap.toml"), *clock, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
     assert "robots lost: obs1" in done.stdout

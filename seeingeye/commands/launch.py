@@ -178,6 +178,7 @@ def supervise(
     pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
     last: list[Mission] = []
     got = threading.Event()
+    armed: list[tuple[float, int, Process]] = []  # (when, step, victim) of kills under way
 
     def on_mission(_key: str, mission: Mission) -> None:
         last[:] = [mission]
@@ -193,22 +194,24 @@ def supervise(
             if time.monotonic() > deadline:
                 print("launch: the mission overran its time bound; stopping", flush=True)
                 return 1
-            got.wait(0.1)
+            got.wait(0.1 if not armed else max(0.0, min(0.1, armed[0][0] - time.monotonic())))
             got.clear()
+            while armed and time.monotonic() >= armed[0][0]:
+                _, step, victim = armed.pop(0)
+                print(
+                    f"fault: step {step}: SIGKILL {victim.name} (pid {victim.popen.pid})",
+                    flush=True,
+                )
+                victim.kill()
             if not last:
                 continue
             mission = last[0]
             # the state after step N is announced right after step N + 1's commands went out:
-            # a kill now lands while step N + 1 is carried out
+            # the kill is armed to land halfway through step N + 1, with the robots moving
             while pending and mission.step + 1 >= pending[0].at_step:
                 fault = pending.pop(0)
-                victim = by_name[fault.kill]
-                print(
-                    f"fault: step {mission.step + 1}: SIGKILL {victim.name} "
-                    f"(pid {victim.popen.pid})",
-                    flush=True,
-                )
-                victim.kill()
+                due = time.monotonic() + config.wall_step / 2
+                armed.append((due, mission.step + 1, by_name[fault.kill]))
             if mission.step != shown and mission.status == "running":
                 shown = mission.step
                 progress(mission)
