@@ -48,6 +48,7 @@ class EpuckLink:
         self._serial: serial.Serial | None = None
         self._wait = backoff[0]
         self._next_try = 0.0
+        self.last_error = ""
 
     # --- the port ---------------------------------------------------------------------
     def connect(self, deadline: float) -> bool:
@@ -70,6 +71,7 @@ class EpuckLink:
             )
         except (*PORT_ERRORS, ValueError) as err:
             self.trouble["open failed"] += 1
+            self.last_error = str(err)
             self._next_try = now + self._wait
             self._wait = min(self._wait * 2, self.backoff[1])
             if self.trouble["open failed"] == 1:

@@ -97,6 +97,23 @@ def _parser() -> argparse.ArgumentParser:
     rec.add_argument("file", help="an MCAP file written by --record (layout: where to write)")
     rec.add_argument("--out", help="recover: the rebuilt file (FILE.recovered.mcap)")
 
+    ep = sub.add_parser("epuck", help="talk to one e-puck over its serial port (a diagnostic)")
+    ep.add_argument("--port", required=True, help="/dev/rfcomm0, or a virtual one's device")
+    ep.add_argument("--timeout", type=_number(float, 0.01, 60), default=0.5, help="seconds (0.5)")
+    ep_sub = ep.add_subparsers(dest="action", required=True, metavar="ACTION")
+    ep_sub.add_parser("ping", help="version, round trip, step counters")
+    ep_sub.add_parser("stop", help="wheels to zero")
+    dr = ep_sub.add_parser("drive", help="drive, then stop")
+    dr.add_argument("--left", type=_number(int, -1000, 1000), required=True, help="steps/s")
+    dr.add_argument("--right", type=_number(int, -1000, 1000), required=True, help="steps/s")
+    dr.add_argument("--seconds", type=_number(float, 0, 60), default=1.0)
+    le = ep_sub.add_parser("leds", help="ring, body and front LEDs")
+    for name in ("ring", "body", "front"):
+        le.add_argument(f"--{name}", choices=("on", "off", "toggle"))
+
+    si = sub.add_parser("sim", help="simulated parts on their own")
+    si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
+
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument("which", choices=("planning", "mission"))
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
@@ -130,6 +147,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.launch import launch
 
             return launch(args)
+        if args.command == "epuck":
+            from seeingeye.commands.epuck import epuck
+
+            return epuck(args)
+        if args.command == "sim":
+            from seeingeye.commands.epuck import sim_epuck
+
+            return sim_epuck(args)
         if args.which == "mission":
             from seeingeye.commands.bench_mission import bench_mission
 

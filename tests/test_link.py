@@ -140,3 +140,106 @@ def test_connect_gives_up_at_its_deadline_when_no_port_appears(tmp_path):
     assert not link.connect(t0 + 0.3)
     assert 0.2 < time.monotonic() - t0 < 1.0
     assert link.trouble["open failed"] >= 3
+
+
+def test_the_diagnostic_command_against_a_standalone_virtual_epuck():
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    served = subprocess.Popen(
+        [sys.executable, "-m", "seeingeye", "sim", "epuck"],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        device = served.stdout.readline().split()[-1]
+
+        def epuck(*args):
+            return subprocess.run(
+                [sys.executable, "-m", "seeingeye", "epuck", "--port", device, *args],
+                capture_output=True,
+                text=True,
+                cwd=ROOT,
+                timeout=30,
+            )
+
+        ping = epuck("ping")
+        assert ping.returncode == 0 and "virtual e-puck" in ping.stdout, ping.stderr
+        drive = epuck("drive", "--left", "500", "--right", "-500", "--seconds", "0.4")
+        moved = re.search(r"made (-?\d+), (-?\d+) steps", drive.stdout)
+        assert moved and 150 < int(moved.group(1)) < 260 and int(moved.group(2)) < -150
+        assert epuck("leds", "--ring", "on").returncode == 0
+        bad = epuck("drive", "--left", "5000", "--right", "0")
+        assert bad.returncode == 2 and "expected from -1000 to 1000" in bad.stderr
+    finally:
+        served.send_signal(signal.SIGTERM)
+        rest = served.communicate(timeout=10)[0]
+    assert "served" in rest
+    gone = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "epuck", "--port", "/dev/no-such-robot", "ping"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=30,
+    )
+    assert gone.returncode == 2 and gone.stderr.count("\n") == 1
+    assert "cannot open /dev/no-such-robot" in gone.stderr
+
+
+def _driver(server, latest, **kw):
+    from agents.drive import Clock, Driver
+
+    link = EpuckLink(server.port.device, timeout=0.1, retries=2, backoff=(0.02, 0.1))
+    assert link.connect(time.monotonic() + 2)
+    return Driver(link, Clock(T=6.0, Tc=0.2, speed=60.0), latest, **kw), link
+
+
+def test_a_stale_pose_holds_the_robot_and_the_step_still_ends(server):
+    from seeingeye.messages import Pose
+
+    pose = Pose("r", 0.15, 0.15, 0.0, 0.0)
+    calls = []
+
+    def latest():  # fresh for the step's start, then never again: the camera lost it
+        calls.append(1)
+        return pose, time.monotonic() if len(calls) == 1 else 0.0
+
+    driver, link = _driver(server, latest)
+    try:
+        server.port.epuck.left = server.port.epuck.right = 400
+        cell = driver.step(1, (1, 2), "r")
+        assert cell == (1, 1)  # where the last pose put it
+        assert driver.trouble["stale pose"] > 0
+        assert (server.port.epuck.left, server.port.epuck.right) == (0, 0)
+    finally:
+        link.close()
+
+
+def test_a_link_lost_mid_step_never_escapes_the_driver(tmp_path):
+    from seeingeye.messages import Pose
+
+    path = tmp_path / "r.tty"
+    s = Server(path)
+    sent = []
+    pose = Pose("r", 0.15, 0.15, 0.0, 0.0)
+    driver, link = _driver(s, lambda: (pose, time.monotonic()), publish=sent.append)
+    try:
+        timer = threading.Timer(0.03, s.stop)  # the port vanishes during the step
+        timer.start()
+        cell = driver.step(1, (1, 2), "r")
+        timer.join()
+        assert cell == (1, 1)
+        assert driver.trouble["link"] > 0 and len(sent) == 30  # every sample ran
+        s = Server(path)  # the robot is back: the next step reconnects and drives
+        link._next_try = 0.0
+        driver.step(2, (1, 2), "r")
+        assert link.trouble["opened"] == 2
+        assert (s.port.epuck.left, s.port.epuck.right) == (0, 0)  # stopped at the step's end
+    finally:
+        link.close()
+        s.stop()

@@ -360,8 +360,10 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     assert stats.message_count == total  # indexed now, nothing readable lost
 
 
-def test_sigterm_to_the_launcher_stops_every_process_it_started():
-    proc = start(str(LAUNCH / "navlab.toml"), "--speed", "30")
+def test_sigterm_to_the_launcher_stops_every_process_and_every_robot():
+    """Mid-mission, with physics: the agents stop their robots on SIGTERM before the world
+    goes, so no virtual e-puck is left driving."""
+    proc = start(str(LAUNCH / "navlab.toml"))
     pids = []
     try:
         for line in proc.stdout:
@@ -370,12 +372,14 @@ def test_sigterm_to_the_launcher_stops_every_process_it_started():
             if line.startswith("step 10:"):
                 break
         assert len(pids) == 6
+        time.sleep(0.1)  # halfway through a step: the robots are moving
         proc.send_signal(signal.SIGTERM)
-        proc.communicate(timeout=60)
+        rest = proc.communicate(timeout=60)[0]
     finally:
         proc.kill()
     assert proc.returncode != 0
     assert_all_gone(pids)
+    assert "at the end, every robot stopped" in rest, rest[-2000:]
 
 
 @pytest.mark.parametrize("world", ["grid", "physics"])
