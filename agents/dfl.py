@@ -10,7 +10,10 @@ u = a_r + Kp (p_r − p) + Kd (v_r − ṗ), ṗ = ξ (cos θ, sin θ), ξ̇ = u
 The paper holds ω = 0 while |ξ| is under its lower bound. A robot at rest whose next cell is
 beside it (a 90° turn) would then never start: the projection of u on its heading is zero,
 so ξ never grows. We divide by the bound instead (ω saturates: the robot turns on the spot
-until the cell is ahead or behind), which is what the paper's robots were seen to do.
+until the cell is ahead or behind), which is what the paper's robots were seen to do. While
+|ξ| is under the bound the direction (forward or reverse) chosen at rest is kept: with the
+cell square to the wheels' axis, pose noise flipped the sign of a near-zero ξ every sample
+and the robot rocked on the spot for a whole step (seen in `bench motion`).
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ class Dfl:
 
     gains: Gains = Gains()
     xi: float = 0.0
+    direction: float = 0.0  # +1 forward, −1 reverse: kept while |ξ| is under its bound
 
     def update(
         self,
@@ -73,8 +77,11 @@ class Dfl:
         u2 = g.kp * (p_ref[1] - y) + g.kd * (v_ref[1] - self.xi * s)
         along = u1 * c + u2 * s
         self.xi = max(-V_MAX, min(V_MAX, self.xi + along * Tc))
-        sign = 1.0 if (self.xi > 0 or (self.xi == 0 and along >= 0)) else -1.0
-        omega = (u2 * c - u1 * s) / (sign * max(abs(self.xi), g.xi_min))
+        if abs(self.xi) >= g.xi_min:
+            self.direction = 1.0 if self.xi > 0 else -1.0
+        elif not self.direction:  # chosen once from rest: noise must not flip it each sample
+            self.direction = 1.0 if along >= 0 else -1.0
+        omega = (u2 * c - u1 * s) / (self.direction * max(abs(self.xi), g.xi_min))
         omega = max(-g.omega_max, min(g.omega_max, omega))
         return self.xi, omega
 

@@ -2,7 +2,8 @@
 
 The reference runs from the last measured position to the commanded cell's centre, reached
 at T (world seconds; the wall clock runs `speed` times slower). Each sample takes the newest
-pose; one older than `stale_after` stops the robot until poses return. The robot is stopped
+pose, carried forward over its age at the speeds last sent (`predict`); one older than
+`stale_after` stops the robot until poses return. The robot is stopped
 at the end of every step; the cell it then stands in, by its measured pose, is the one
 reported. Link failures never escape: the sample is lost, counted and the loop goes on.
 """
@@ -10,6 +11,7 @@ reported. Link failures never escape: the sample is lost, counted and the loop g
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -40,6 +42,22 @@ class Clock:
         return world_seconds / self.speed
 
 
+def predict(
+    pose: Pose, moving: tuple[float, float], now: float, clock: Clock, Tc: float
+) -> tuple[float, float, float]:
+    """The pose carried forward over its age (camera and bus lag) at the (v, ω) last sent:
+    a pose a sample old lags a robot on its reference by v·Tc, 3 mm at the lab's pace.
+    The age is bounded to [0, 2 Tc]: clocks of two hosts may disagree."""
+    age = min(max(0.0, (now - pose.stamp) * clock.speed), 2 * Tc)
+    v, omega = moving
+    theta = pose.theta + omega * age / 2  # the mean heading over the interval
+    return (
+        pose.x + v * age * math.cos(theta),
+        pose.y + v * age * math.sin(theta),
+        pose.theta + omega * age,
+    )
+
+
 @dataclass
 class Driver:
     link: EpuckLink
@@ -47,13 +65,13 @@ class Driver:
     latest: Callable[[], tuple[Pose | None, float]]  # newest pose, its arrival (monotonic)
     publish: Callable[[Drive], None] = lambda _d: None
     gains: Gains = field(default_factory=Gains)
-    stale_after: float = 0.0  # world seconds; 0: three samples
+    stale_after: float = 0.0  # world seconds; 0: five samples
     trouble: Counter[str] = field(default_factory=Counter)
     lateness: list[float] = field(default_factory=list)  # wall seconds, every sample
 
     def _fresh(self) -> Pose | None:
         pose, arrived = self.latest()
-        bound = self.clock.wall(self.stale_after or 3 * self.clock.Tc)
+        bound = self.clock.wall(self.stale_after or 5 * self.clock.Tc)
         if pose is None or time.monotonic() - arrived > bound:
             return None
         return pose
@@ -72,6 +90,10 @@ class Driver:
         """Drive to `cell` over one step; the cell the robot ends in (None: no pose)."""
         Tc, wall_Tc = self.clock.Tc, self.clock.wall(self.clock.Tc)
         start = self._fresh()
+        waited = time.monotonic() + self.clock.wall(self.clock.T / 4)
+        while start is None and time.monotonic() < waited:  # a late pose costs a little time
+            time.sleep(wall_Tc / 4)
+            start = self._fresh()
         if start is None:
             self.trouble["no pose at start"] += 1
             self.halt()
@@ -80,6 +102,7 @@ class Driver:
             return None if pose is None else cell_at(pose.x, pose.y)
         reference = Reference((start.x, start.y), centre(cell), self.clock.T, Tc)
         control = Dfl(self.gains)
+        moving = (0.0, 0.0)  # the (v, ω) last sent
         t0 = time.monotonic()
         for k in range(self.clock.samples):
             due = t0 + k * wall_Tc
@@ -95,10 +118,10 @@ class Driver:
                 self.trouble["stale pose"] += 1
                 self.halt()
             else:
-                v, omega = control.update(
-                    (pose.x, pose.y, pose.theta), reference.p, reference.v, Tc
-                )
+                now_pose = predict(pose, moving, time.time(), self.clock, Tc)
+                v, omega = control.update(now_pose, reference.p, reference.v, Tc)
                 left, right = wheel_speeds(v, omega)
+                moving = (v, omega)
                 try:
                     self.link.speed(left, right)
                 except LinkError as err:

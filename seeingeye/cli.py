@@ -115,10 +115,17 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
-    be.add_argument("which", choices=("planning", "mission"))
+    be.add_argument("which", choices=("planning", "mission", "motion"))
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
+    be.add_argument("--plots", metavar="DIR", help="motion: write the trajectory figures here")
+    be.add_argument(
+        "--speed", type=_number(float, 0.5, 50), default=15.0, help="motion: world speed (15)"
+    )
+    be.add_argument(
+        "--steps", type=_COUNT, default=15, help="motion: steps of the 7-agent run (15)"
+    )
     return top
 
 
@@ -155,6 +162,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.epuck import sim_epuck
 
             return sim_epuck(args)
+        if args.which == "motion":
+            from seeingeye.commands.bench_motion import bench_motion
+
+            return bench_motion(args)
         if args.which == "mission":
             from seeingeye.commands.bench_mission import bench_mission
 

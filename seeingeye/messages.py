@@ -149,8 +149,9 @@ class Mission:
 @dataclass(frozen=True)
 class Drive:
     """One sample of a robot's inner loop (SPEC §6), for the record and Foxglove's plots:
-    the reference point, the controller's (v, ω), the wheel speeds sent (steps/s), how late
-    the sample ran (wall seconds) and whether it held the robot for want of a fresh pose."""
+    the reference point, the controller's (v, ω) as `speed` and `omega`, the wheel speeds
+    sent (steps/s), how late the sample ran (wall seconds) and whether it held the robot for
+    want of a fresh pose."""
 
     KIND: ClassVar[str] = "drive"
     robot: str
@@ -158,7 +159,7 @@ class Drive:
     k: int
     x_ref: float
     y_ref: float
-    v: float
+    speed: float  # v, m/s (`v` on the wire is the schema version)
     omega: float
     left: int
     right: int

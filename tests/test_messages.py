@@ -95,3 +95,12 @@ def test_random_bytes_never_raise_anything_but_message_error(payload):
 def test_only_bus_messages_encode():
     with pytest.raises(TypeError):
         encode({"kind": "command"})
+
+
+def test_no_message_has_a_field_named_like_the_envelope():
+    import dataclasses
+
+    from seeingeye.messages import MESSAGES
+
+    for kind in MESSAGES.values():  # `kind` and `v` on the wire are the kind and the version
+        assert not {f.name for f in dataclasses.fields(kind)} & {"kind", "v"}, kind

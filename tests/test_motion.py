@@ -23,19 +23,23 @@ def off_segment(x, y, a, b):
     return math.hypot(x - ax - t * dx, y - ay - t * dy)
 
 
-def drive(start, heading, goal, *, noise=0.0, seed=0, T=6.0, Tc=0.2, truth=None):
-    """One step in closed loop; (end error, largest distance from the reference segment)."""
+def drive(start, heading, goal, *, noise=0.0, seed=0, T=6.0, Tc=0.2, truth=None, delay=0):
+    """One step in closed loop; (end error, largest distance from the reference segment).
+    `delay`: how many fortieths of Tc old each pose is (the camera's and the bus's lag)."""
     rnd = random.Random(seed)
     truth = np.zeros((10, 10), dtype=np.int8) if truth is None else truth
     floor = Floor(truth, {"r": Body(*centre(start), heading)})
     robot, firmware = floor.bodies["r"], VirtualEpuck()
 
+    history = [(robot.x, robot.y, robot.theta)] * (delay + 1)
+
     def measure():
+        x, y, theta = history[-1 - delay]
         jitter = noise / RADIUS  # the heading from LEDs one body radius apart
         return (
-            robot.x + rnd.uniform(-noise, noise),
-            robot.y + rnd.uniform(-noise, noise),
-            robot.theta + rnd.uniform(-jitter, jitter),
+            x + rnd.uniform(-noise, noise),
+            y + rnd.uniform(-noise, noise),
+            theta + rnd.uniform(-jitter, jitter),
         )
 
     x0, y0, _ = measure()
@@ -46,6 +50,7 @@ def drive(start, heading, goal, *, noise=0.0, seed=0, T=6.0, Tc=0.2, truth=None)
         firmware.feed(b"D,%d,%d\r" % wheel_speeds(v, omega))
         for _ in range(40):
             floor.roll("r", *firmware.advance(Tc / 40))
+            history.append((robot.x, robot.y, robot.theta))
             worst = max(worst, off_segment(robot.x, robot.y, (x0, y0), centre(goal)))
         reference.advance()
     g = centre(goal)
@@ -97,6 +102,20 @@ def test_at_rest_beside_the_goal_the_robot_turns_on_the_spot():
     control = Dfl(Gains())
     v, omega = control.update((0.05, 0.05, 0.0), (0.05, 0.06), (0.0, 0.0166), 0.2)
     assert abs(v) < 1e-9 and omega == Gains().omega_max
+
+
+def test_from_rest_with_the_goal_square_to_the_axle_noise_does_not_rock_the_robot():
+    """ξ near zero flips sign with every noisy pose; the turn must not."""
+    control = Dfl()
+    turns = []
+    for k in range(10):
+        wobble = 0.002 * (-1) ** k  # the camera's ±2 mm, alternating
+        _, omega = control.update(
+            (0.35 + wobble, 0.45, math.pi / 2), (0.35, 0.45), (-0.0167, 0.0), 0.2
+        )
+        turns.append(omega > 0)
+        control.xi = 1e-4 * (-1) ** k  # as if the robot crept one way, then the other
+    assert all(turns) or not any(turns)
 
 
 @given(st.floats(-0.5, 0.5), st.floats(-20, 20))
