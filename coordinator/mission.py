@@ -23,7 +23,8 @@ from seeingeye.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy
 EXPLORED = "explored"  # no frontier left (exploration without an actor)
 REACHED = "reached"  # the actor is on the goal
 UNREACHABLE = "goal-unreachable"  # no frontier left and no known route to the goal
-STALLED = "stalled"  # a state came back with nothing new seen: the steps would cycle forever
+STALLED = "stalled"  # a state came back with nothing new seen and every move carried out:
+# the plan is deterministic, so the steps would cycle forever
 MAX_STEPS = "max-steps"  # the step guard
 NO_OBSERVERS = "no-observers"  # every observer was lost
 ACTOR_LOST = "actor-lost"  # the actor was lost
@@ -150,11 +151,13 @@ def run_mission(
             if robot not in lost:
                 lost.append(robot)
                 wrecks.append(cells[robot])
-        wrecks.extend(outcome.blocked)
+        wrecks.extend(c for c in outcome.blocked if c not in wrecks)
         team_ids = [o for o in team_ids if o not in lost]
         eta.append(explored_percent(known))
         gamma.append(redundancy_percent(step, new, len(team_ids)))
         positions.append({r: c for r, c in cells.items() if r not in lost})
-        if new or outcome.lost:
+        failed = any(outcome.cells.get(r, cells[r]) != c for r, c in commands.items())
+        if new or outcome.lost or outcome.blocked or failed:
+            # the map changed (a wreck drove on), or a move failed: not a cycle of the plan
             recent.clear()
     return Run(status, step, eta, gamma, positions, known, actor_moves, lost)

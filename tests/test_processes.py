@@ -94,9 +94,15 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
 
 def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends():
     """No watchdog on an e-puck: SIGKILL leaves its wheels turning; the coordinator makes
-    every cell its pose touches an obstacle, and the mission reaches the goal."""
+    every cell its pose touches an obstacle, and the mission still ends. Where the wreck
+    goes depends on the moment of the kill: it may sweep a corridor shut, so the mission ends
+    at the goal or, with the goal cut off, as stalled or goal-unreachable, never hung."""
     done = launch(str(LAUNCH / "navlab-fault.toml"))  # physics, the file's speed
-    assert done.returncode == 0, done.stdout[-2000:]
+    summary = re.search(r"^mission (\S+):", done.stdout, re.M)
+    assert summary, done.stdout[-2000:]
+    status = summary.group(1)
+    assert status in ("reached", "stalled", "goal-unreachable"), done.stdout[-2000:]
+    assert done.returncode == (0 if status == "reached" else 1)
     assert "fault: step 20: SIGKILL obs2" in done.stdout
     assert "robots lost: obs2" in done.stdout
     assert "lost robots touched" in done.stdout

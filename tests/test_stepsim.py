@@ -117,3 +117,23 @@ def test_runs_are_deterministic(navlab):
     a, b = run(scenario, Policy()), run(scenario, Policy())
     assert a.positions == b.positions and a.steps == b.steps
     assert np.array_equal(a.known, b.known)
+
+
+def test_a_failed_move_is_not_taken_for_a_cycle_of_the_plan():
+    """With real motion a move can fail (a late pose, a bump); the state comes back with
+    nothing new seen, and the mission must go on, not end as stalled."""
+    from coordinator.mission import Outcome, run_mission
+    from seeingeye.grid import sv_states
+
+    truth = grid("......")
+
+    def execute(step, commands, plan):
+        cells = dict(commands)
+        if step == 2:
+            cells["obs1"] = (0, 1)  # the second move fails: the robot stays where it was
+        return Outcome(cells, [s for c in cells.values() for s in sv_states(truth, c)])
+
+    start = Outcome({"obs1": (0, 0)}, sv_states(truth, (0, 0)))
+    result = run_mission(truth.shape, start, ["obs1"], Policy(), execute)
+    assert result.status == EXPLORED
+    assert result.positions[2]["obs1"] == result.positions[1]["obs1"] == (0, 1)
