@@ -1,13 +1,13 @@
-"""The simulated floor with physics: virtual e-pucks behind pseudo-terminals, unicycle motion,
-a camera that sees the true poses (with optional noise).
+"""The simulated floor with physics: virtual e-pucks behind pseudo-terminals, unicycle motion, a
+camera that sees the true poses (with optional noise).
 
 One thread does it all, in wall-clock ticks: it rolls every robot on by the wheel steps its
 firmware made since the last tick (world time runs `speed` times faster than the wall), then
-answers what the agents wrote on their serial links (so new speeds apply from now on), and
-every Tc it publishes each robot's camera pose (`robot/<id>/pose`, noisy when asked) and true
-pose (`robot/<id>/truth`). Nothing here knows about steps or cells except the trap faults,
-which it learns from the coordinator's commands. A robot whose agent died keeps its last
-wheel speeds and drives on until it touches something, as a real e-puck would.
+answers what the agents wrote on their serial links (so new speeds apply from now on), and every
+Tc it publishes each robot's camera pose (`robot/<id>/pose`) and, when the camera is noisy, its
+true pose (`robot/<id>/truth`). Nothing here knows about steps or cells except the trap faults,
+which it learns from the coordinator's commands. A robot whose agent died keeps its last wheel
+speeds and drives on until it touches something, as a real e-puck would.
 """
 
 from __future__ import annotations
@@ -109,7 +109,8 @@ class PhysicsWorld:
                 next_pose = max(next_pose + period, now)
                 for seen, truth in self.poses(time.time()):
                     bus.publish(f"robot/{seen.robot}/pose", seen, block=False)
-                    bus.publish(f"robot/{seen.robot}/truth", truth, block=False)
+                    if self.noise:  # without noise the camera's pose is the truth
+                        bus.publish(f"robot/{seen.robot}/truth", truth, block=False)
 
     def linger(self, seconds: float) -> None:
         """Keep answering the links for a while after the mission's end: the agents stop their

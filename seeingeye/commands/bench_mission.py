@@ -103,7 +103,7 @@ def bench_mission(args: argparse.Namespace) -> int:
             fanout.append(1e3 * (time.time() - pose.stamp))
 
         with Bus(namespace, connect=[endpoint]) as bus:
-            bus.subscribe("robot/*/pose", Pose, on_pose)
+            bus.subscribe("robot/obs1/pose", Pose, on_pose)  # one robot's: a light observer
             lines += proc.stdout.readlines()
             proc.wait(timeout=600)
         wall = time.perf_counter() - t0

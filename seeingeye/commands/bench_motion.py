@@ -2,13 +2,13 @@
 
 Runs the navlab mission through the launcher with physics and recording, once with a perfect
 camera and once with ±2 mm pose noise, and reads back every robot's true poses
-(`robot/<id>/truth`), its control samples (`robot/<id>/drive`) and its commands. Per robot
-and step: the largest distance of the true centre from the step's reference segment (from
-the measured start to the commanded cell's centre; target ≤ 2 cm), whether the centre ever
-left the union of the current and the next cell, and the error at the step's end (target
-≤ 1 cm). Then seven agents at Tc = 50 ms of wall time (the paper ran 0.2 s) for the control
-loop's lateness (target p99 ≤ 10 ms). `--plots DIR` draws the paper's Figures 12–14 from the
-noisy run: reference and true trajectory, θ over time, the end errors.
+(`robot/<id>/truth`, or the perfect camera's), its control samples (`robot/<id>/drive`) and its
+commands. Per robot and step: the largest distance of the true centre from the step's reference
+segment (from the measured start to the commanded cell's centre; target ≤ 2 cm), whether the
+centre ever left the union of the current and the next cell, and the error at the step's end
+(target ≤ 1 cm). Then seven agents at Tc = 50 ms of wall time (the paper ran 0.2 s) for the
+control loop's lateness (target p99 ≤ 10 ms). `--plots DIR` draws the paper's Figures 12–14 from
+the noisy run: reference and true trajectory, θ over time, the end errors.
 """
 
 from __future__ import annotations
@@ -64,6 +64,7 @@ def read_run(path: Path, wall_tc: float) -> Tracking:
     from mcap.reader import make_reader
 
     truth: dict[str, list[tuple[float, float, float, float]]] = defaultdict(list)
+    camera: dict[str, list[tuple[float, float, float, float]]] = defaultdict(list)
     drives: dict[tuple[str, int], list[dict]] = defaultdict(list)
     goals: dict[tuple[str, int], tuple[int, int]] = {}
     out = Tracking()
@@ -75,11 +76,14 @@ def read_run(path: Path, wall_tc: float) -> Tracking:
             body = json.loads(message.data)
             if topic.endswith("/truth"):
                 truth[body["robot"]].append((body["stamp"], body["x"], body["y"], body["theta"]))
+            elif topic.endswith("/pose"):  # the truth itself when the camera is perfect
+                camera[body["robot"]].append((body["stamp"], body["x"], body["y"], body["theta"]))
             elif topic.endswith("/drive"):
                 drives[body["robot"], body["step"]].append(body)
                 out.late.append(body["late"])
             elif topic.endswith("/cmd"):
                 goals[body["robot"], body["step"]] = tuple(body["cell"])
+    truth = truth or camera  # no truth channel: the world's camera had no noise
     for poses in truth.values():
         poses.sort()
     out.trajectories = dict(truth)
