@@ -23,7 +23,7 @@ import threading
 import time
 
 from agents.drive import Clock, Driver
-from agents.link import EpuckLink, LinkError
+from agents.link import EpuckLink
 from seeingeye.bus import Bus
 from seeingeye.epuck import cell_at
 from seeingeye.grid import Cell, sv_states
@@ -108,10 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         return run(args, config, link)
     finally:
         if link is not None:
-            try:
-                link.stop()  # no watchdog on the robot: never leave it driving
-            except LinkError as err:
-                log.warning("could not stop the robot on exit: %s", err)
+            if not link.halt(within=2.0):  # no watchdog on the robot: never leave it driving
+                log.warning("could not stop the robot on exit (%s)", port)
             link.close()
 
 

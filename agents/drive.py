@@ -76,15 +76,14 @@ class Driver:
             return None
         return pose
 
-    def halt(self) -> bool:
-        """Stop the wheels; False when the robot could not be told."""
-        try:
-            self.link.stop()
+    def halt(self, within: float = 0.0) -> bool:
+        """Stop the wheels, trying for up to `within` wall seconds (reconnecting if need be);
+        False when the robot could not be told."""
+        if self.link.halt(within):
             return True
-        except LinkError as err:
-            self.trouble["stop failed"] += 1
-            log.warning("could not stop the robot: %s", err)
-            return False
+        self.trouble["stop failed"] += 1
+        log.warning("could not stop the robot on %s", self.link.port)
+        return False
 
     def step(self, step: int, cell: Cell, robot: str) -> Cell | None:
         """Drive to `cell` over one step; the cell the robot ends in (None: no pose)."""
@@ -117,6 +116,7 @@ class Driver:
             if pose is None:
                 self.trouble["stale pose"] += 1
                 self.halt()
+                moving, control.xi = (0.0, 0.0), 0.0  # it is at rest now
             else:
                 now_pose = predict(pose, moving, time.time(), self.clock, Tc)
                 v, omega = control.update(now_pose, reference.p, reference.v, Tc)
@@ -125,6 +125,7 @@ class Driver:
                 try:
                     self.link.speed(left, right)
                 except LinkError as err:
+                    moving = (0.0, 0.0)  # the robot never got these speeds
                     self.trouble["link"] += 1
                     if self.trouble["link"] == 1:
                         log.warning("step %d: %s", step, err)
@@ -148,7 +149,7 @@ class Driver:
             reference.advance()
         end = t0 + self.clock.samples * wall_Tc
         time.sleep(max(0.0, end - time.monotonic()))
-        self.halt()
+        self.halt(within=self.clock.wall(self.clock.T) / 2)
         stopped = time.monotonic()
         # the pose the report uses is one taken after the stop
         for _ in range(20):

@@ -120,6 +120,9 @@ class EpuckLink:
                         return reply
                     self.trouble["garbage"] += 1
                 self.trouble["timeout"] += 1
+                # a stray byte ≥ 0x80 leaves the robot in binary mode, swallowing ASCII lines
+                # until a 0x00: end any such block before trying again
+                self._serial.write(b"\x00\r")
             except PORT_ERRORS as err:
                 self._drop(err)
         raise LinkError(f"no answer to {line!r} from {self.port} after {self.retries} tries")
@@ -132,6 +135,19 @@ class EpuckLink:
     def stop(self) -> None:
         """Wheels to zero (LEDs stay: the camera may be watching them)."""
         self.command("D,0,0")
+
+    def halt(self, within: float) -> bool:
+        """Stop the robot, reconnecting if need be, for up to `within` seconds: no watchdog on
+        the robot, so a stop that gives up is a robot left driving. True once it answered."""
+        deadline = time.monotonic() + within
+        while True:
+            try:
+                self.stop()
+                return True
+            except LinkError:
+                if time.monotonic() >= deadline:
+                    return False
+                self.connect(deadline)
 
     def speeds(self) -> tuple[int, int]:
         return _pair(self.command("E"))

@@ -95,9 +95,12 @@ class Reports:
 class Wrecks:
     """The cells lost robots' bodies have touched, from their poses, since they were lost."""
 
-    def __init__(self, bus: Bus, shape: tuple[int, int]) -> None:
+    def __init__(self, bus: Bus, shape: tuple[int, int], noise: float = 0.0) -> None:
         self.bus = bus
         self.shape = shape
+        # a noisy pose must not make a still robot touch its neighbours: the body is taken
+        # smaller by the camera's error bound
+        self.radius = max(RADIUS - noise, 0.005)
         self.cells: set[Cell] = set()
         self.fresh: set[Cell] = set()  # not yet handed to the mission loop
         self.watched: set[str] = set()
@@ -112,7 +115,7 @@ class Wrecks:
         rows, cols = self.shape
         touched = {
             c
-            for c in footprint(pose.x, pose.y, RADIUS)
+            for c in footprint(pose.x, pose.y, self.radius)
             if 0 <= c[0] < rows and 0 <= c[1] < cols and c not in self.cells
         }
         if touched:
@@ -199,7 +202,7 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float], stuck: set[
     misses: dict[str, int] = dict.fromkeys(robots, 0)
     bound = 3 * config.wall_step + config.report_timeout
     actor = config.actor_robot
-    wrecks = Wrecks(bus, shape)
+    wrecks = Wrecks(bus, shape, config.pose_noise)
 
     explored = [0]
 

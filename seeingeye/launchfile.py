@@ -228,11 +228,19 @@ def load(path: str | Path) -> LaunchConfig:
 #: The shortest wall-clock Tc the DFL loop is run at: below it, a pose's ~1–2 ms trip over
 #: the bus is a large share of a sample, and the loop falls behind its reference.
 MIN_WALL_TC = 0.004
+#: The longest Tc the DFL loop is stable at with its gains: ξ's Euler update diverges past
+#: 2 / Kd = 0.71 s, and pose lag lowers that; half a second keeps a margin.
+MAX_TC = 0.5
 
 
 def check_clock(config: LaunchConfig, where: str) -> None:
     """Refuse a physics clock the control loop cannot keep."""
     wall = config.control_period / config.speed
+    if config.world == "physics" and config.control_period > MAX_TC:
+        raise InputError(
+            f"{where}: with physics, control_period (Tc) must be at most {MAX_TC:g} s: the "
+            f"DFL loop's gains are stable only below that (the lab ran 0.2 s)"
+        )
     if config.world == "physics" and wall < MIN_WALL_TC:
         raise InputError(
             f"{where}: with physics, Tc / speed = {1e3 * wall:.2f} ms of wall time per control "

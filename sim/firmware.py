@@ -103,7 +103,7 @@ class VirtualEpuck:
                     out += self._block
                 continue
             first = self._buffer[0]
-            if first in b"\r\n":
+            if first in b"\r\n\x00":  # a NUL between commands is skipped, as Asercom does
                 del self._buffer[0]
             elif first >= 0x80:
                 self._binary = bytearray()
@@ -235,7 +235,7 @@ def _ints(text: str) -> list[int]:
         digits = part.lstrip("+-")
         number = ""
         for ch in digits:
-            if not ch.isdigit():
+            if ch not in "0123456789":  # not isdigit(): '²' is a digit to Python
                 break
             number += ch
         if not number:

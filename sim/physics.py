@@ -83,7 +83,7 @@ class Floor:
         for other, body in self.bodies.items():
             if other != robot:
                 gap = min(gap, math.hypot(body.x - x, body.y - y) - 2 * RADIUS)
-        return gap
+        return min(gap, CELL)  # obstacles were searched only this far
 
     def roll(self, robot: str, left_steps: int, right_steps: int) -> bool:
         """Move `robot` by its wheels' whole steps; False when a collision stopped it."""
@@ -98,6 +98,8 @@ class Floor:
         # sphere tracing: each piece moves no further than the clearance, so it cannot hit
         # anything; only within MIN_GAP of contact is a piece tried and checked
         total = max(abs(left), abs(right))
+        if total == 0.0:  # every step slipped
+            return True
         remaining = 1.0
         while remaining > 1e-9:
             gap = self.clearance(robot, body.x, body.y)

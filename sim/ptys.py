@@ -11,11 +11,14 @@ the world: an answer nobody reads is dropped and counted.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import tty
 from pathlib import Path
 
 from sim.firmware import VirtualEpuck
+
+log = logging.getLogger("world")
 
 
 class EpuckPort:
@@ -27,6 +30,7 @@ class EpuckPort:
         self.device = os.ttyname(self._slave)
         self.link = link
         self.dropped = 0  # answer bytes nobody read
+        self.faults = 0  # inputs the firmware failed on
         if link is not None:
             link.unlink(missing_ok=True)
             link.symlink_to(self.device)
@@ -45,7 +49,14 @@ class EpuckPort:
             data = os.read(self.master, 4096)
         except (BlockingIOError, OSError):
             return 0
-        self.write(self.epuck.feed(data))
+        try:
+            answer = self.epuck.feed(data)
+        except Exception as err:  # a firmware bug must not take the whole world down
+            self.faults += 1
+            if self.faults == 1:
+                log.exception("virtual e-puck on %s failed on %r: %s", self.device, data, err)
+            return len(data)
+        self.write(answer)
         return len(data)
 
     def write(self, data: bytes) -> None:

@@ -144,3 +144,16 @@ def test_an_endless_line_is_cut_not_kept_for_ever():
     e = VirtualEpuck()
     out = e.feed(b"D" * 1000)
     assert out.count(NOT_FOUND) == 0 and len(e._buffer) < 100
+
+
+def test_a_nul_between_commands_is_skipped_as_the_firmware_does():
+    e = VirtualEpuck()
+    assert e.feed(b"\x00D,5,5\r") == b"d\r\n"
+    assert (e.left, e.right) == (5, 5)
+
+
+def test_digits_python_knows_but_the_firmware_does_not_are_not_numbers():
+    e = VirtualEpuck()
+    e.feed(b"D,7,8\r")
+    assert e.feed("D,²,³\r".encode("latin-1")) == b"d\r\n"  # no crash, nothing read
+    assert (e.left, e.right) == (7, 8)

@@ -243,3 +243,24 @@ def test_a_link_lost_mid_step_never_escapes_the_driver(tmp_path):
     finally:
         link.close()
         s.stop()
+
+
+def test_a_robot_left_in_binary_mode_by_a_stray_byte_is_brought_back(server):
+    with EpuckLink(server.port.device, timeout=0.1) as link:
+        assert link.connect(time.monotonic() + 2)
+        link.speed(16, 16)
+        link._serial.write(b"\xbc\x10\x00\x10\x00")  # -D 16,16 with no terminator
+        link.stop()  # times out once, ends the binary block, then gets through
+        assert (server.port.epuck.left, server.port.epuck.right) == (0, 0)
+        assert link.trouble["timeout"] >= 1
+
+
+def test_halt_reconnects_through_the_back_off_rather_than_give_up(server):
+    with EpuckLink(server.port.device, backoff=(0.05, 1.0)) as link:
+        assert link.connect(time.monotonic() + 2)
+        link.speed(500, 500)
+        link._drop(OSError("a blip"))  # closed, and the next open waits out the back-off
+        with pytest.raises(LinkError):
+            link.stop()  # a single try fails at once...
+        assert link.halt(within=2.0)  # ...a halt waits and gets through
+        assert (server.port.epuck.left, server.port.epuck.right) == (0, 0)

@@ -182,3 +182,32 @@ def test_the_footprint_is_every_cell_the_body_overlaps():
     assert footprint(*centre((2, 2))) == [(2, 2)]  # 70 mm in a 100 mm cell
     assert sorted(footprint(0.2, 0.25)) == [(1, 2), (2, 2)]  # on the line between two rows
     assert len(footprint(0.2, 0.2)) == 4  # on a corner
+
+
+def test_full_slip_turns_the_wheels_and_moves_nothing():
+    floor = Floor(np.zeros((3, 3), dtype=np.int8), {"r": Body(0.15, 0.15, 0.0)}, slip=1.0)
+    assert floor.roll("r", 500, 500)
+    assert (floor.bodies["r"].x, floor.bodies["r"].y) == (0.15, 0.15)
+
+
+def test_a_long_move_cannot_tunnel_through_a_wall_beyond_the_search_radius():
+    truth = np.zeros((8, 3), dtype=np.int8)
+    truth[5, :] = 1  # an obstacle row 11.5 cm ahead of the body's edge
+    floor = Floor(truth, {"r": Body(0.15, 0.15, 0.0)})
+    assert floor.clearance("r", 0.15, 0.15) <= CELL
+    floor.roll("r", int(0.25 / STEP_LENGTH), int(0.25 / STEP_LENGTH))  # a 25 cm roll
+    assert floor.bodies["r"].x <= 0.5 - RADIUS + 1e-9  # stopped at the wall, not inside
+
+
+def test_a_still_wreck_under_a_noisy_camera_touches_only_its_own_cell():
+    import random
+
+    from coordinator.process import Wrecks
+    from seeingeye.messages import Pose
+
+    wrecks = Wrecks(None, (10, 10), noise=0.02)  # the launch file's largest pose noise
+    rnd = random.Random(1)
+    for _ in range(200):
+        x, y = 0.45 + rnd.uniform(-0.02, 0.02), 0.45 + rnd.uniform(-0.02, 0.02)
+        wrecks.on_pose("k", Pose("obs2", x, y, 0.0, 0.0))
+    assert wrecks.take(set()) == [(4, 4)]

@@ -205,6 +205,7 @@ BAD = [
     ("reserved id", "", "robot id 'coordinator' is the name of a process"),
     ("bad world", "world = 'moon'\n", "world must be one of ('physics', 'grid')"),
     ("physics too fast", "speed = 300.0\n", "lower the speed (at most 50)"),
+    ("Tc too long", "control_period = 1.0\n", "Tc) must be at most 0.5 s"),
     ("bad noise", "pose_noise = -1\n", "pose_noise must be a number in [0, 0.02]"),
 ]
 
