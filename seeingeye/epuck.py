@@ -40,3 +40,11 @@ def footprint(x: float, y: float, radius: float = RADIUS) -> list[Cell]:
             if dx * dx + dy * dy < radius * radius:
                 cells.append((r, c))
     return cells
+
+
+def front_leds(x: float, y: float, theta: float, ring: float) -> list[tuple[float, float]]:
+    """The three front LEDs' floor positions: A ahead, B at +45°, C at −45° on the ring."""
+    return [
+        (x + ring * math.cos(theta + a), y + ring * math.sin(theta + a))
+        for a in (0.0, math.pi / 4, -math.pi / 4)
+    ]

@@ -1,0 +1,127 @@
+"""The camera GPS pipeline of SPEC §7, made robust: frames in, robot poses out. Pure, no I/O.
+
+1. `find_leds`: subtract the empty-floor frame, smooth with a 3 × 3 Gaussian, keep the bright
+   blobs (connected pixels above a threshold) and take each one's intensity-weighted centroid:
+   sub-pixel peaks, one per LED, where a raw maximum picks a wrong or ambiguous pixel.
+2. `to_floor`: pixels to floor metres through the camera model, then the paper's perspective
+   correction r′ = r (H − h) / H for points h above the floor.
+3. `triplets`: group the points three by three by the e-puck's fixed LED distances (A–B and
+   A–C 45° apart on the ring, B–C 90° apart); a point in no such triple (a reflection) is no
+   robot, and each point serves at most one robot (best-fitting triples first).
+4. `pose_of`: the centre from the real LED layout — on the line from A through M, the midpoint
+   of BC, at the ring's radius from A (SPEC §7's note: the paper's AM = MD is off by ~14 mm) —
+   and the heading from the centre to A.
+5. `associate`: new poses to the previous ones by an optimal assignment (scipy's Hungarian
+   method), with a gate: a detection too far from every track is nobody's.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import cv2
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from seeingeye.camera import LED_HEIGHT, LED_RING, Camera, led_spacing
+
+Pose2 = tuple[float, float, float]  # x, y, θ
+
+
+def find_leds(frame: np.ndarray, empty: np.ndarray, threshold: float = 60.0) -> np.ndarray:
+    """Sub-pixel (u, v) of every bright blob in `frame` that is not in `empty`."""
+    diff = cv2.subtract(frame, empty)  # saturating: what got darker is 0
+    smooth = cv2.GaussianBlur(diff, (3, 3), 0)
+    mask = (smooth > threshold).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    found = []
+    for label in range(1, count):
+        left, top, w, h, size = stats[label]
+        if size > 200:  # an LED is a few pixels; bigger is a lamp or the sun
+            continue
+        box = labels[top : top + h, left : left + w] == label
+        # only what rises above the threshold weighs: a blob half on the dark body, half on
+        # the floor, is cut unevenly below it and would be pulled towards the floor
+        weight = (smooth[top : top + h, left : left + w].astype(np.float64) - threshold) * box
+        v, u = np.indices(weight.shape)
+        total = weight.sum()
+        found.append((left + (weight * u).sum() / total, top + (weight * v).sum() / total))
+    return np.array(found, dtype=np.float64).reshape(-1, 2)
+
+
+def to_floor(points: np.ndarray, camera: Camera, h: float = LED_HEIGHT) -> np.ndarray:
+    """Pixels → floor metres (x, y) of points h above the floor."""
+    if len(points) == 0:
+        return np.zeros((0, 2))
+    x, y = camera.floor_point(points[:, 0], points[:, 1])
+    x, y = camera.lifted(x, y, h)
+    return np.column_stack([x, y])
+
+
+def triplets(points: np.ndarray, tolerance: float = 0.006) -> list[tuple[int, int, int]]:
+    """(A, B, C) index triples whose distances fit one e-puck's front LEDs."""
+    side, base = led_spacing()
+    n = len(points)
+    found = []
+    for i, j, k in itertools.combinations(range(n), 3):
+        for a, b, c in ((i, j, k), (j, i, k), (k, i, j)):
+            ab = math.dist(points[a], points[b])
+            ac = math.dist(points[a], points[c])
+            bc = math.dist(points[b], points[c])
+            error = max(abs(ab - side), abs(ac - side), abs(bc - base))
+            if error <= tolerance:
+                found.append((error, a, b, c))
+    found.sort()
+    used: set[int] = set()
+    chosen = []
+    for _, a, b, c in found:
+        if not {a, b, c} & used:
+            used |= {a, b, c}
+            chosen.append((a, b, c))
+    return chosen
+
+
+def pose_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, ring: float = LED_RING) -> Pose2:
+    """The robot's centre and heading from its front LEDs A (ahead), B and C."""
+    m = (b + c) / 2
+    ahead = a - m
+    ahead = ahead / np.linalg.norm(ahead)
+    centre = a - ring * ahead
+    return float(centre[0]), float(centre[1]), math.atan2(ahead[1], ahead[0])
+
+
+def poses(frame: np.ndarray, empty: np.ndarray, camera: Camera) -> list[Pose2]:
+    """Every robot seen in `frame`."""
+    points = to_floor(find_leds(frame, empty), camera)
+    return [pose_of(points[a], points[b], points[c]) for a, b, c in triplets(points)]
+
+
+def associate(previous: list[Pose2], seen: list[Pose2], gate: float = 0.05) -> dict[int, int]:
+    """Previous index → seen index, minimising the total distance; pairs beyond `gate`
+    metres are left out (that track was not seen; that detection is nobody's)."""
+    if not previous or not seen:
+        return {}
+    cost = np.array([[math.dist(p[:2], s[:2]) for s in seen] for p in previous])
+    rows, cols = linear_sum_assignment(cost)
+    return {int(r): int(c) for r, c in zip(rows, cols, strict=True) if cost[r, c] <= gate}
+
+
+def obstacle_grid(
+    empty: np.ndarray, camera: Camera, shape: tuple[int, int], share: float = 0.5
+) -> np.ndarray:
+    """The obstacle map from the empty-floor frame: a pixel is dark below half the frame's
+    mean brightness (the threshold follows the lighting), and a cell is an obstacle when at
+    least `share` of the pixels inside it are dark. 0 free, 1 obstacle, as map files."""
+    from seeingeye.epuck import CELL
+
+    dark = cv2.GaussianBlur(empty, (3, 3), 0) < 0.5 * float(empty.mean())
+    grid = np.zeros(shape, dtype=np.int8)
+    for r in range(shape[0]):
+        for c in range(shape[1]):
+            # the cell's inner 80 %: its edges blur into the neighbours
+            u0, v0 = camera.project((r + 0.1) * CELL, (c + 0.1) * CELL)
+            u1, v1 = camera.project((r + 0.9) * CELL, (c + 0.9) * CELL)
+            box = dark[int(v0) : int(np.ceil(v1)), int(u0) : int(np.ceil(u1))]
+            grid[r, c] = box.size > 0 and box.mean() >= share
+    return grid

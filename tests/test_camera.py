@@ -1,0 +1,112 @@
+"""The rendered camera and the camera GPS pipeline (SPEC §7): poses within the lab's ±2 mm,
+reflections that never become robots, the obstacle map from the empty floor."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from camera_gps.detect import associate, find_leds, obstacle_grid, pose_of, poses, triplets
+from seeingeye.camera import LED_HEIGHT, Camera, led_spacing
+from seeingeye.epuck import CELL, centre, front_leds
+from seeingeye.mapfile import read_map
+from sim.camera import Renderer, Seen
+
+NAVLAB = read_map(ROOT / "maps" / "navlab.txt")
+
+
+def camera_for(truth):
+    return Camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
+
+
+@pytest.fixture(scope="module")
+def navlab():
+    cam = camera_for(NAVLAB)
+    renderer = Renderer(cam, NAVLAB, seed=3)
+    return cam, renderer, renderer.empty()
+
+
+def nearest(found, robot):
+    return min(found, key=lambda p: math.dist(p[:2], (robot.x, robot.y)))
+
+
+def test_robots_anywhere_on_the_floor_are_found_within_2_mm(navlab):
+    cam, renderer, empty = navlab
+    rnd = np.random.default_rng(0)
+    free = np.argwhere(NAVLAB == 0)
+    for _ in range(5):
+        cells = free[rnd.choice(len(free), 6, replace=False)]
+        robots = [Seen(*centre(tuple(c)), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
+        found = poses(renderer.frame(robots), empty, cam)
+        assert len(found) == len(robots)
+        for robot in robots:
+            x, y, theta = nearest(found, robot)
+            assert math.dist((x, y), (robot.x, robot.y)) < 0.003
+            assert abs(math.remainder(theta - robot.theta, math.tau)) < 0.1
+
+
+def test_the_perspective_correction_matters_at_the_edge(navlab):
+    cam, _, _ = navlab
+    x, y = 0.05, 0.05  # a corner of the floor
+    u, v = cam.project(x, y, LED_HEIGHT)
+    seen = cam.floor_point(u, v)
+    assert math.dist(seen, (x, y)) > 0.02  # the paper: about 3 cm at the edges
+    assert math.dist(cam.lifted(*seen, LED_HEIGHT), (x, y)) < 1e-9
+
+
+def test_the_centre_comes_from_the_real_led_layout_not_am_equals_md():
+    a, b, c = (np.array(p) for p in front_leds(0.5, 0.5, 0.7, 0.034))
+    x, y, theta = pose_of(a, b, c)
+    assert (x, y, theta) == pytest.approx((0.5, 0.5, 0.7))
+    m = (b + c) / 2
+    paper = m + (m - a)  # AM = MD
+    assert math.dist(paper, (0.5, 0.5)) == pytest.approx(0.41 * 0.034, abs=0.001)
+
+
+def test_reflections_and_a_blocked_led_never_make_a_robot(navlab):
+    cam, _, _ = navlab
+    spots = [(0.62, 0.81), (1.33, 2.2), (0.9, 1.4), (0.915, 1.42)]
+    shiny = Renderer(cam, NAVLAB, reflections=spots, seed=4)
+    empty = shiny.empty()  # the reflections come later: the sun moved
+    robots = [Seen(*centre((3, 2)), 0.0), Seen(*centre((8, 9)), 1.0, leds=(True, False, True))]
+    frame = shiny.frame(robots)
+    assert len(find_leds(frame, empty)) == 3 + 2 + len(spots)
+    found = poses(frame, empty, cam)
+    assert len(found) == 1  # the robot with a blocked LED is not guessed, nor any spot
+    assert math.dist(found[0][:2], (robots[0].x, robots[0].y)) < 0.003
+
+
+def test_two_robots_in_adjacent_cells_are_told_apart(navlab):
+    cam, renderer, empty = navlab
+    a, b = Seen(*centre((5, 5)), 0.0), Seen(*centre((5, 6)), math.pi)
+    found = poses(renderer.frame([a, b]), empty, cam)
+    assert len(found) == 2
+    assert math.dist(nearest(found, a)[:2], (a.x, a.y)) < 0.003
+    assert math.dist(nearest(found, b)[:2], (b.x, b.y)) < 0.003
+
+
+def test_the_triplet_distances_are_the_ring_s():
+    side, base = led_spacing(0.034)
+    points = np.array(front_leds(0.0, 0.0, 0.0, 0.034))
+    assert math.dist(points[0], points[1]) == pytest.approx(side)
+    assert math.dist(points[1], points[2]) == pytest.approx(base)
+    assert triplets(points) == [(0, 1, 2)]
+
+
+def test_tracks_are_associated_optimally_not_greedily():
+    previous = [(0.0, 0.0, 0.0), (0.03, 0.0, 0.0)]
+    seen = [(0.02, 0.0, 0.0), (0.055, 0.0, 0.0)]
+    # greedy would give track 0 the nearest (seen 0, 2 cm) and track 1 seen 1 (2.5 cm)...
+    assert associate(previous, seen) == {0: 0, 1: 1}
+    # ...and a detection beyond the gate is nobody's
+    assert associate([(0.0, 0.0, 0.0)], [(0.2, 0.0, 0.0)]) == {}
+
+
+@pytest.mark.parametrize("name", ["navlab", "navlab-half", "navlab-double", "office", "open"])
+def test_the_obstacle_map_from_the_empty_floor_is_the_map_file(name):
+    truth = read_map(ROOT / "maps" / f"{name}.txt")
+    cam = camera_for(truth)
+    for lighting in (0.0, 0.4):  # with uneven lighting too
+        empty = Renderer(cam, truth, lighting=lighting, seed=1).empty()
+        assert (obstacle_grid(empty, cam, truth.shape) == truth).all(), (name, lighting)
