@@ -23,13 +23,13 @@ import threading
 import time
 
 from agents.drive import Clock, Driver
-from agents.link import EpuckLink
+from agents.link import EpuckLink, LinkError
 from seeingeye.bus import Bus
 from seeingeye.epuck import cell_at
 from seeingeye.grid import Cell, sv_states
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import parse_map
-from seeingeye.messages import Command, Drive, Goto, Mission, Pose, Report, WorldMap
+from seeingeye.messages import Command, Drive, Goto, Leds, Mission, Pose, Report, WorldMap
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 
@@ -47,16 +47,34 @@ class Agent:
         self.robot = robot
         self.pose: Pose | None = None
         self.arrived = 0.0  # monotonic seconds
+        self.leds_wanted: bool | None = None  # what the camera asked for
+        self.leds_shown: bool | None = None
         self.moved = threading.Condition()
         self.commands: queue.Queue[Command] = queue.Queue()
         self.over = threading.Event()
 
     def on_pose(self, _key: str, pose: Pose) -> None:
-        if pose.robot == self.robot:
+        if pose.robot == self.robot and not pose.stale:  # a stale pose is no measurement
             with self.moved:
                 self.pose = pose
                 self.arrived = time.monotonic()
                 self.moved.notify_all()
+
+    def on_leds(self, _key: str, message: Leds) -> None:
+        if message.robot == self.robot:
+            self.leds_wanted = message.on
+
+    def apply_leds(self, link: EpuckLink | None) -> None:
+        """Light or darken the front LEDs (A, B, C: ring LEDs 0, 1, 7) as the camera asked."""
+        wanted = self.leds_wanted
+        if link is None or wanted is None or wanted == self.leds_shown:
+            return
+        try:
+            for n in (0, 1, 7):
+                link.led(n, int(wanted))
+            self.leds_shown = wanted
+        except LinkError as err:
+            log.warning("could not set the LEDs: %s", err)
 
     def latest(self) -> tuple[Pose | None, float]:
         with self.moved:
@@ -129,7 +147,12 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
             log.error("no world answered on world/map within %.0f s", START_TIMEOUT)
             return 1
         truth = parse_map("\n".join(world.rows), "world/map")
-        here = agent.wait_cell(None, START_TIMEOUT)
+        bus.subscribe(f"robot/{args.id}/leds", Leds, agent.on_leds)
+        here = None
+        deadline = time.monotonic() + START_TIMEOUT
+        while here is None and time.monotonic() < deadline:  # the camera may need our LEDs
+            agent.apply_leds(link)
+            here = agent.wait_cell(None, 0.02)
         if here is None:
             log.error("no pose for %s within %.0f s", args.id, START_TIMEOUT)
             return 1
@@ -148,6 +171,7 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
         report = Report(args.id, 0, here, True, sv_states(truth, here))
         while not agent.over.is_set():
             bus.publish(f"robot/{args.id}/report", report)
+            agent.apply_leds(link)
             try:
                 command = agent.commands.get(timeout=resend)
             except queue.Empty:

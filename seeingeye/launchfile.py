@@ -44,8 +44,9 @@ from seeingeye.mapfile import read_map
 from sim.scenario import Scenario
 
 ROLES = ("observer", "actor")
-RESERVED = ("world", "coordinator", "recorder", "launcher")
+RESERVED = ("world", "camera", "coordinator", "recorder", "launcher")
 WORLDS = ("physics", "grid")
+CAMERAS = ("perfect", "rendered")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
 
@@ -83,6 +84,7 @@ class LaunchConfig:
     report_timeout: float = 2.0
     control_period: float = 0.2  # Tc, world seconds: the camera's (and later the controller's)
     world: str = "physics"  # "physics": virtual e-pucks, wheels and DFL; "grid": cell hops
+    camera: str = "perfect"  # "perfect": the world's poses; "rendered": camera_gps in the loop
     pose_noise: float = 0.0  # metres, ± on each axis of a camera pose (and ±noise/R on θ)
     slip: float = 0.0  # the share of every wheel step lost on the floor
     speed_noise: float = 0.0  # relative σ of each wheel's speed
@@ -142,6 +144,7 @@ _TOP = {
     "report_timeout",
     "control_period",
     "world",
+    "camera",
     "pose_noise",
     "slip",
     "speed_noise",
@@ -236,6 +239,8 @@ MAX_TC = 0.5
 def check_clock(config: LaunchConfig, where: str) -> None:
     """Refuse a physics clock the control loop cannot keep."""
     wall = config.control_period / config.speed
+    if config.camera == "rendered" and config.world != "physics":
+        raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
     if config.world == "physics" and config.control_period > MAX_TC:
         raise InputError(
             f"{where}: with physics, control_period (Tc) must be at most {MAX_TC:g} s: the "
@@ -315,6 +320,10 @@ def _typed(where: str, settings: dict) -> dict:
         elif key == "world":
             if value not in WORLDS:
                 raise InputError(f"{where}: world must be one of {WORLDS}, got {value!r}")
+            out[key] = value
+        elif key == "camera":
+            if value not in CAMERAS:
+                raise InputError(f"{where}: camera must be one of {CAMERAS}, got {value!r}")
             out[key] = value
         elif key in ("pose_noise", "slip", "speed_noise"):
             top = {"pose_noise": 0.02, "slip": 1.0, "speed_noise": 0.5}[key]

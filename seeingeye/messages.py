@@ -39,7 +39,17 @@ class Pose:
     y: float
     theta: float
     stamp: float
-    stale: bool = False
+    stale: bool = False  # the camera did not see the robot: x, y, θ are its last known pose
+    leds: int = 0  # on `truth`: the robot's LEDs (bit n ring LED n; 8 body, 9 front)
+
+
+@dataclass(frozen=True)
+class Leds:
+    """The camera asks a robot's agent to light (or darken) its three front LEDs."""
+
+    KIND: ClassVar[str] = "leds"
+    robot: str
+    on: bool
 
 
 @dataclass(frozen=True)
@@ -169,7 +179,8 @@ class Drive:
 
 
 MESSAGES: dict[str, type] = {
-    m.KIND: m for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Plan, Log, Mission, Drive)
+    m.KIND: m
+    for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Plan, Log, Mission, Drive, Leds)
 }
 
 #: Which message type travels on which key (under the run's namespace), for receivers that
@@ -178,6 +189,7 @@ TOPICS: list[tuple[str, type]] = [
     ("robot/*/pose", Pose),
     ("robot/*/truth", Pose),  # the simulated world's true pose, beside the camera's
     ("robot/*/drive", Drive),
+    ("robot/*/leds", Leds),
     ("robot/*/cmd", Command),
     ("robot/*/report", Report),
     ("robot/*/goto", Goto),

@@ -52,6 +52,7 @@ class PhysicsWorld:
         self.random = random.Random(seed)
         self.noise = config.pose_noise
         self.speed = config.speed
+        self.rendered = config.camera == "rendered"  # camera_gps renders from the truth
 
     def on_command(self, command: Command) -> None:
         at = self.traps.get(command.robot)
@@ -79,7 +80,7 @@ class PhysicsWorld:
         out = []
         jitter = self.noise / RADIUS  # the heading comes from LEDs about a body radius apart
         for robot, b in self.floor.bodies.items():
-            truth = Pose(robot, b.x, b.y, b.theta, stamp)
+            truth = Pose(robot, b.x, b.y, b.theta, stamp, leds=self.ports[robot].epuck.leds)
             seen = truth
             if self.noise:
                 seen = Pose(
@@ -108,8 +109,9 @@ class PhysicsWorld:
             if now >= next_pose:
                 next_pose = max(next_pose + period, now)
                 for seen, truth in self.poses(time.time()):
-                    bus.publish(f"robot/{seen.robot}/pose", seen, block=False)
-                    if self.noise:  # without noise the camera's pose is the truth
+                    if not self.rendered:  # the world is the (perfect or noisy) camera
+                        bus.publish(f"robot/{seen.robot}/pose", seen, block=False)
+                    if self.noise or self.rendered:  # else the camera's pose is the truth
                         bus.publish(f"robot/{seen.robot}/truth", truth, block=False)
 
     def linger(self, seconds: float) -> None:

@@ -119,6 +119,8 @@ def launch(args: argparse.Namespace) -> int:
             py = [sys.executable, "-m"]
             world = [*py, "sim.world", *common, "--listen", endpoint, "--links", folder]
             procs.append(Process("world", world))
+            if config.camera == "rendered":
+                procs.append(Process("camera", [*py, "camera_gps", *common, "--connect", endpoint]))
             if args.record:
                 roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
                 procs.append(
@@ -249,7 +251,7 @@ def shutdown(procs: list[Process]) -> None:
     """SIGTERM every child, then SIGKILL what is left after a grace period. The agents and the
     coordinator go first: an agent stops its robot on the way out, through the world's link,
     and the recorder keeps their last words."""
-    last = [p for p in procs if p.name in ("world", "recorder")]
+    last = [p for p in procs if p.name in ("world", "camera", "recorder")]
     end = time.monotonic() + STOP_GRACE
     for group in ([p for p in procs if p not in last], last):
         for p in group:

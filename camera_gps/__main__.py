@@ -1,0 +1,3 @@
+from camera_gps.process import main
+
+raise SystemExit(main())

@@ -1,0 +1,194 @@
+"""The camera GPS process: frames in, every robot's pose out on `robot/<id>/pose` (SPEC §7).
+
+    python -m camera_gps --config run.json --namespace NS --connect EP [--device N | --video F]
+
+Frames come from a real camera or video (`--device`, `--video`: OpenCV's VideoCapture) or,
+by default, are rendered (`sim.camera`) from the simulated world's true poses and LED states
+(`robot/<id>/truth`). At start-up it takes the empty-floor frame (every LED dark), derives
+the obstacle grid from it and says how it compares with the map file; then it binds each
+robot to a track by asking that robot's agent to light its front LEDs (`robot/<id>/leds`),
+one robot at a time, and taking the triplet that appears. Every Tc it finds the triplets,
+associates them with the tracks optimally, and publishes each robot's pose, marked stale
+when the robot was not seen (its agent then holds the robot).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+import threading
+import time
+
+import numpy as np
+
+from camera_gps.detect import Pose2, associate, obstacle_grid, poses
+from seeingeye.bus import Bus, watch_end
+from seeingeye.camera import Camera
+from seeingeye.epuck import CELL, V_MAX
+from seeingeye.launchfile import LaunchConfig
+from seeingeye.messages import Leds, Pose
+
+log = logging.getLogger("camera")
+BIND_TIMEOUT = 15.0  # wall seconds to see a robot light up
+
+
+class Rendered:
+    """Frames rendered from the world's true poses: the simulation's camera."""
+
+    def __init__(self, camera: Camera, truth: np.ndarray, seed: int = 0) -> None:
+        from sim.camera import Renderer
+
+        self.renderer = Renderer(camera, truth, seed=seed)
+        self.truths: dict[str, Pose] = {}
+        self.lock = threading.Lock()
+
+    def on_truth(self, _key: str, pose: Pose) -> None:
+        with self.lock:
+            self.truths[pose.robot] = pose
+
+    def empty(self) -> np.ndarray:
+        return self.renderer.empty()
+
+    def frame(self) -> np.ndarray:
+        from sim.camera import Seen
+
+        with self.lock:
+            seen = [
+                Seen(p.x, p.y, p.theta, (bool(p.leds & 1), bool(p.leds & 2), bool(p.leds & 128)))
+                for p in self.truths.values()
+            ]
+        return self.renderer.frame(seen)
+
+
+class Captured:
+    """Frames from a real camera or a video file, in grayscale."""
+
+    def __init__(self, source: int | str) -> None:
+        import cv2
+
+        self.capture = cv2.VideoCapture(source)
+        if not self.capture.isOpened():
+            raise SystemExit(f"camera: cannot open {source!r}")
+
+    def frame(self) -> np.ndarray | None:
+        import cv2
+
+        ok, image = self.capture.read()
+        if not ok:
+            return None
+        return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+
+    def empty(self) -> np.ndarray:
+        image = self.frame()
+        if image is None:
+            raise SystemExit("camera: no first frame for the empty floor")
+        return image
+
+
+class Tracker:
+    """Robots' tracks: bound by identity at start-up, then kept by optimal association."""
+
+    def __init__(self, period: float) -> None:
+        self.tracks: dict[str, Pose2] = {}
+        self.unseen: dict[str, float] = {}  # wall seconds since last seen
+        self.period = period
+
+    def bind(self, robot: str, found: list[Pose2]) -> bool:
+        """Bind `robot` to a triplet that is no bound track's; True when there was one."""
+        free = [
+            p for p in found if all(math.dist(p[:2], t[:2]) > 0.05 for t in self.tracks.values())
+        ]
+        if len(free) != 1:
+            return False  # none yet, or more than one new light: wait for a clear frame
+        self.tracks[robot] = free[0]
+        self.unseen[robot] = 0.0
+        return True
+
+    def update(self, found: list[Pose2], speed: float) -> dict[str, bool]:
+        """Move the tracks to this frame's triplets; robot → seen."""
+        robots = list(self.tracks)
+        seen = dict.fromkeys(robots, False)
+        # a track may have moved at most V_MAX (world m/s) since it was last seen
+        longest = max((self.unseen[r] for r in robots), default=0.0) + self.period
+        pairs = associate([self.tracks[r] for r in robots], found, 0.02 + V_MAX * longest * speed)
+        for index, match in pairs.items():
+            robot = robots[index]
+            self.tracks[robot] = found[match]
+            seen[robot] = True
+        for robot, ok in seen.items():
+            self.unseen[robot] = 0.0 if ok else self.unseen[robot] + self.period
+        return seen
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m camera_gps")
+    parser.add_argument("--config", required=True)
+    parser.add_argument("--namespace", required=True)
+    parser.add_argument("--connect", required=True)
+    parser.add_argument("--device", type=int, help="a camera's index (OpenCV VideoCapture)")
+    parser.add_argument("--video", help="a video file instead of a camera")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="camera: %(message)s")
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    config = LaunchConfig.read_json(args.config)
+    truth = config.truth()
+    camera = Camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
+    period = config.wall_period
+    with Bus(args.namespace, connect=[args.connect]) as bus:
+        logging.getLogger().addHandler(bus.log_handler("camera"))
+        if args.device is not None or args.video:
+            source: Rendered | Captured = Captured(
+                args.device if args.video is None else args.video
+            )
+        else:
+            source = Rendered(camera, truth)
+            bus.subscribe("robot/*/truth", Pose, source.on_truth)
+        empty = source.empty()
+        grid = obstacle_grid(empty, camera, truth.shape)
+        wrong = int(np.count_nonzero(grid != (truth != 0)))
+        log.info(
+            "empty floor: %d obstacle cells found, %d differ from the map file",
+            int(grid.sum()),
+            wrong,
+        )
+        tracker = Tracker(period)
+        ended = threading.Event()
+        watch_end(bus, ended)
+        for robot in config.robots:  # identity: one robot lights up at a time
+            deadline = time.monotonic() + BIND_TIMEOUT
+            while not ended.is_set() and time.monotonic() < deadline:
+                bus.publish(f"robot/{robot.id}/leds", Leds(robot.id, True))
+                time.sleep(period)
+                frame = source.frame()
+                if frame is not None and tracker.bind(robot.id, poses(frame, empty, camera)):
+                    log.info(
+                        "%s is the robot at (%.3f, %.3f) m", robot.id, *tracker.tracks[robot.id][:2]
+                    )
+                    break
+            else:
+                log.error("%s never lit up: it gets no pose", robot.id)
+        bus.token("camera")
+        lost_frames = 0
+        while not ended.is_set():
+            started = time.monotonic()
+            frame = source.frame()
+            if frame is None:
+                lost_frames += 1
+                if lost_frames == 1:
+                    log.warning("the camera delivers no frames: every pose is stale")
+                found: list[Pose2] = []
+            else:
+                if lost_frames:
+                    log.info("frames again after %d missed", lost_frames)
+                lost_frames = 0
+                found = poses(frame, empty, camera)
+            seen = tracker.update(found, config.speed)
+            stamp = time.time()
+            for robot, (x, y, theta) in tracker.tracks.items():
+                pose = Pose(robot, x, y, theta, stamp, stale=not seen[robot])
+                bus.publish(f"robot/{robot}/pose", pose, block=False)
+            time.sleep(max(0.0, period - (time.monotonic() - started)))
+    return 0
