@@ -23,6 +23,7 @@ BODY = 95.0
 LED_PEAK = 230.0
 LED_SIGMA = 1.6  # pixels
 BODY_HEIGHT = 0.05  # the top of the body, metres
+NOISE_BANK = 6
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class Renderer:
 
     def __post_init__(self) -> None:
         self.random = np.random.default_rng(self.seed)
+        self._bank: list[np.ndarray] = []
+        self._frames = 0
         cam = self.camera
         self.v, self.u = np.mgrid[0 : cam.height_px, 0 : cam.width_px].astype(np.float32)
         x, y = cam.floor_point(self.u, self.v)
@@ -59,8 +62,17 @@ class Renderer:
         self.base = base
 
     def _finish(self, image: np.ndarray) -> np.ndarray:
-        if self.noise:
-            image = image + self.random.normal(0.0, self.noise, image.shape).astype(np.float32)
+        if self.noise:  # a bank of noise fields, drawn once: drawing one per frame cost 12 ms
+            if not self._bank:
+                shape = image.shape
+                self._bank = [
+                    self.random.normal(0.0, self.noise, shape).astype(np.float32)
+                    for _ in range(NOISE_BANK)
+                ]
+            self._frames += 1
+            field_ = self._bank[self._frames % NOISE_BANK]
+            shift = int(self.random.integers(0, image.shape[1]))  # and rolled: never twice alike
+            image += np.roll(field_, shift, axis=1)
         return np.clip(image, 0, 255).astype(np.uint8)
 
     def empty(self) -> np.ndarray:

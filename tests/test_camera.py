@@ -110,3 +110,24 @@ def test_the_obstacle_map_from_the_empty_floor_is_the_map_file(name):
     for lighting in (0.0, 0.4):  # with uneven lighting too
         empty = Renderer(cam, truth, lighting=lighting, seed=1).empty()
         assert (obstacle_grid(empty, cam, truth.shape) == truth).all(), (name, lighting)
+
+
+def test_tracks_keep_their_robots_when_two_pass_close_and_go_stale_when_unseen(navlab):
+    from camera_gps.process import Tracker
+
+    cam, renderer, empty = navlab
+    tracker = Tracker(period=0.2 / 30)
+    a, b = Seen(*centre((5, 5)), 0.0), Seen(*centre((5, 6)), 0.0)
+    assert not tracker.bind("obs1", poses(renderer.frame([a, b]), empty, cam))  # two lights
+    assert tracker.bind("obs1", poses(renderer.frame([a]), empty, cam))
+    assert tracker.bind("obs2", poses(renderer.frame([a, b]), empty, cam))
+    for k in range(40):  # side by side, one cell apart, both moving along y
+        dy = 0.002 * k
+        a2, b2 = Seen(a.x, a.y + dy, 0.0), Seen(b.x, b.y + dy, 0.0)
+        seen = tracker.update(poses(renderer.frame([a2, b2]), empty, cam), speed=30)
+        assert seen == {"obs1": True, "obs2": True}
+        assert math.dist(tracker.tracks["obs1"][:2], (a2.x, a2.y)) < 0.003
+        assert math.dist(tracker.tracks["obs2"][:2], (b2.x, b2.y)) < 0.003
+    blocked = Seen(a2.x, a2.y, 0.0, leds=(True, False, True))  # obs1's LED is covered
+    seen = tracker.update(poses(renderer.frame([blocked, b2]), empty, cam), speed=30)
+    assert seen == {"obs1": False, "obs2": True}  # stale, never another robot's pose

@@ -434,3 +434,14 @@ def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):
     refused = launch(str(LAUNCH / "navlab-1.toml"), "--record", str(blocker / "run.mcap"))
     assert refused.returncode == 2 and "cannot write the recording" in refused.stderr
     assert "started" not in refused.stdout
+
+
+def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal():
+    """world → rendered frame → camera_gps → pose → DFL → serial link → world."""
+    done = launch(str(LAUNCH / "navlab-camera.toml"), timeout=400)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "empty floor: 89 obstacle cells found, 0 differ from the map file" in done.stdout
+    for robot in ("obs1", "obs2", "obs3", "actor"):  # identity, one robot lit at a time
+        assert re.search(rf"camera: {robot} is the robot at \(", done.stdout), robot
+    assert "mission reached" in done.stdout
+    assert "at the end, every robot stopped" in done.stdout
