@@ -29,10 +29,32 @@ from seeingeye.bus import Bus, watch_end
 from seeingeye.camera import Camera
 from seeingeye.epuck import CELL, V_MAX
 from seeingeye.launchfile import LaunchConfig
-from seeingeye.messages import Leds, Pose
+from seeingeye.messages import Frame, Leds, Pose
 
 log = logging.getLogger("camera")
 BIND_TIMEOUT = 15.0  # wall seconds to see a robot light up
+FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
+
+
+def snapshot(
+    frame: np.ndarray, camera: Camera, tracker: Tracker, seen: dict[str, bool], stamp: float
+) -> Frame:
+    """Half-size JPEG of the frame with each track drawn on it: green seen, red stale."""
+    import cv2
+
+    small = cv2.cvtColor(
+        cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2)), cv2.COLOR_GRAY2BGR
+    )
+    for robot, (x, y, _theta) in tracker.tracks.items():
+        u, v = camera.project(x, y)
+        at = (int(u) // 2, int(v) // 2)
+        colour = (0, 200, 0) if seen.get(robot) else (0, 0, 230)
+        cv2.circle(small, at, 12, colour, 2)
+        cv2.putText(
+            small, robot, (at[0] + 14, at[1] + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1
+        )
+    ok, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 70])
+    return Frame(stamp, small.shape[1], small.shape[0], "jpeg", jpeg.tobytes() if ok else b"")
 
 
 class Rendered:
@@ -172,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
                 log.error("%s never lit up: it gets no pose", robot.id)
         bus.token("camera")
         lost_frames = 0
+        next_frame = 0.0
         while not ended.is_set():
             started = time.monotonic()
             frame = source.frame()
@@ -187,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
                 found = poses(frame, empty, camera)
             seen = tracker.update(found, config.speed)
             stamp = time.time()
+            if frame is not None and started >= next_frame:  # for the record, once a second
+                next_frame = started + FRAME_EVERY
+                bus.publish("camera/frame", snapshot(frame, camera, tracker, seen, stamp))
             for robot, (x, y, theta) in tracker.tracks.items():
                 pose = Pose(robot, x, y, theta, stamp, stale=not seen[robot])
                 bus.publish(f"robot/{robot}/pose", pose, block=False)

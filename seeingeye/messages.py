@@ -178,9 +178,34 @@ class Drive:
     stamp: float
 
 
+@dataclass(frozen=True)
+class Frame:
+    """A camera frame for the record (reduced: smaller, JPEG, the detections drawn on it)."""
+
+    KIND: ClassVar[str] = "frame"
+    stamp: float
+    width: int
+    height: int
+    format: str  # "jpeg"
+    data: bytes
+
+
 MESSAGES: dict[str, type] = {
     m.KIND: m
-    for m in (Pose, Command, Report, Goto, WorldMap, KnownMap, Plan, Log, Mission, Drive, Leds)
+    for m in (
+        Pose,
+        Command,
+        Report,
+        Goto,
+        WorldMap,
+        KnownMap,
+        Plan,
+        Log,
+        Mission,
+        Drive,
+        Leds,
+        Frame,
+    )
 }
 
 #: Which message type travels on which key (under the run's namespace), for receivers that
@@ -190,6 +215,7 @@ TOPICS: list[tuple[str, type]] = [
     ("robot/*/truth", Pose),  # the simulated world's true pose, beside the camera's
     ("robot/*/drive", Drive),
     ("robot/*/leds", Leds),
+    ("camera/frame", Frame),
     ("robot/*/cmd", Command),
     ("robot/*/report", Report),
     ("robot/*/goto", Goto),
@@ -283,6 +309,8 @@ def _checker(hint: Any) -> Check:
         return _number
     if hint is str:
         return _string
+    if hint is bytes:
+        return _bytes
     if origin is tuple:
         items = [_checker(h) for h in typing.get_args(hint)]
 
@@ -322,6 +350,12 @@ def _number(value: Any) -> float:
     if not math.isfinite(value):
         raise MessageError(f"expected a finite number, got {value!r}")
     return float(value)
+
+
+def _bytes(value: Any) -> bytes:
+    if not isinstance(value, bytes):
+        raise MessageError(f"expected bytes, got {type(value).__name__}")
+    return value
 
 
 def _string(value: Any) -> str:

@@ -32,7 +32,17 @@ from mcap.writer import CompressionType, Writer
 
 from seeingeye.bus import Bus, watch_end
 from seeingeye.grid import FREE, OBSTACLE, Cell
-from seeingeye.messages import KnownMap, Log, MessageError, Mission, Plan, Pose, decode, kind_of
+from seeingeye.messages import (
+    Frame,
+    KnownMap,
+    Log,
+    MessageError,
+    Mission,
+    Plan,
+    Pose,
+    decode,
+    kind_of,
+)
 
 CELL = 0.10
 FLUSH_EVERY = 1.0
@@ -54,6 +64,8 @@ def _schema(hint: object) -> dict:
     if origin in (types.UnionType, typing.Union):
         (inner,) = [a for a in typing.get_args(hint) if a is not type(None)]
         return _schema(inner)
+    if hint is bytes:
+        return {"type": "string", "contentEncoding": "base64"}
     simple = {bool: "boolean", int: "integer", float: "number", str: "string"}
     if hint in simple:
         return {"type": simple[hint]}  # type: ignore[index]
@@ -65,7 +77,12 @@ def _schema(hint: object) -> dict:
 
 
 def as_json(message: object) -> dict:
-    return {k: ([] if v is None else v) for k, v in dataclasses.asdict(message).items()}
+    out = {}
+    for k, v in dataclasses.asdict(message).items():
+        if isinstance(v, bytes):
+            v = base64.b64encode(v).decode("ascii")
+        out[k] = [] if v is None else v
+    return out
 
 
 def _stamp(ns: int) -> dict:
@@ -251,6 +268,22 @@ class Recorder:
                 known = parse_map("\n".join(message.rows), "map")
                 view = json.dumps(grid_view(known, ns)).encode()
                 self._write("/views/map", "json", "foxglove.Grid", _VIEW_SCHEMA, key, view, ns)
+            elif isinstance(message, Frame):
+                view = {
+                    "timestamp": _stamp(ns),
+                    "frame_id": "camera",
+                    "data": base64.b64encode(message.data).decode("ascii"),
+                    "format": message.format,
+                }
+                self._write(
+                    "/views/camera",
+                    "json",
+                    "foxglove.CompressedImage",
+                    _VIEW_SCHEMA,
+                    key,
+                    json.dumps(view).encode(),
+                    ns,
+                )
             elif isinstance(message, Plan):
                 view = json.dumps(plan_view(message, ns)).encode()
                 self._write(

@@ -131,3 +131,26 @@ def test_tracks_keep_their_robots_when_two_pass_close_and_go_stale_when_unseen(n
     blocked = Seen(a2.x, a2.y, 0.0, leds=(True, False, True))  # obs1's LED is covered
     seen = tracker.update(poses(renderer.frame([blocked, b2]), empty, cam), speed=30)
     assert seen == {"obs1": False, "obs2": True}  # stale, never another robot's pose
+
+
+def test_a_video_file_is_a_camera_too_and_its_end_is_no_frame(navlab, tmp_path):
+    """The real-camera path (OpenCV VideoCapture), fed a video of rendered frames."""
+    import cv2
+
+    from camera_gps.process import Captured
+
+    cam, renderer, empty = navlab
+    path = tmp_path / "floor.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10, (1280, 960), False)
+    robot = Seen(*centre((6, 9)), 0.5)
+    writer.write(empty)
+    for _ in range(3):
+        writer.write(renderer.frame([robot]))
+    writer.release()
+    video = Captured(str(path))
+    floor = video.empty()
+    assert floor.shape == (960, 1280)
+    for _ in range(3):
+        found = poses(video.frame(), floor, cam)
+        assert len(found) == 1 and math.dist(found[0][:2], (robot.x, robot.y)) < 0.004
+    assert video.frame() is None  # the end: the process reports it and marks poses stale

@@ -66,7 +66,8 @@ def info(args: argparse.Namespace) -> int:
 
 
 def layout_json() -> str:
-    """The project's Foxglove layout: the floor in 3D (map, robots, plan), η, and the log."""
+    """The project's Foxglove layout: the floor in 3D (map, robots, plan), the camera's
+    frames (with camera = "rendered" or a real camera), η, and the log."""
     import foxglove.layouts as fl
 
     three = fl.ThreeDeePanel(
@@ -85,9 +86,17 @@ def layout_json() -> str:
         title="η", config=fl.PlotConfig(paths=[fl.PlotSeries(value="/mission.eta", label="η %")])
     )
     log = fl.LogPanel(title="log", config=fl.LogConfig(topic_to_render="/views/log"))
+    camera = fl.ImagePanel(
+        title="camera",
+        config=fl.ImageConfig(image_mode=fl.ImageModeConfig(image_topic="/views/camera")),
+    )
     side = fl.SplitContainer(
         direction="column",
-        items=[fl.SplitItem(proportion=1, content=eta), fl.SplitItem(proportion=1, content=log)],
+        items=[
+            fl.SplitItem(proportion=1, content=camera),
+            fl.SplitItem(proportion=1, content=eta),
+            fl.SplitItem(proportion=1, content=log),
+        ],
     )
     root = fl.SplitContainer(
         direction="row",
