@@ -5,7 +5,8 @@
 Frames come from a real camera or video (`--device`, `--video`: OpenCV's VideoCapture) or,
 by default, are rendered (`sim.camera`) from the simulated world's true poses and LED states
 (`robot/<id>/truth`). At start-up it takes the empty-floor frame (every LED dark), derives
-the obstacle grid from it and says how it compares with the map file; then it binds each
+the obstacle grid from it, says how it compares with the map file and serves it as the map
+(`world/map`: the agents' simulated radar reads it); then it binds each
 robot to a track by asking that robot's agent to light its front LEDs (`robot/<id>/leds`),
 one robot at a time, and taking the triplet that appears. Every Tc it finds the triplets,
 associates them with the tracks optimally, and publishes each robot's pose, marked stale
@@ -23,13 +24,15 @@ import threading
 import time
 
 import numpy as np
+import zenoh
 
 from camera_gps.detect import Pose2, associate, obstacle_grid, poses
 from seeingeye.bus import Bus, watch_end
 from seeingeye.camera import Camera
 from seeingeye.epuck import CELL, V_MAX
 from seeingeye.launchfile import LaunchConfig
-from seeingeye.messages import Frame, Leds, Pose
+from seeingeye.mapfile import format_map
+from seeingeye.messages import Frame, Leds, Pose, WorldMap, encode
 
 log = logging.getLogger("camera")
 BIND_TIMEOUT = 15.0  # wall seconds to see a robot light up
@@ -176,6 +179,12 @@ def main(argv: list[str] | None = None) -> int:
             int(grid.sum()),
             wrong,
         )
+        rows = format_map(grid)
+
+        def serve(query: zenoh.Query) -> None:  # the radar's and the world's map: what we saw
+            query.reply(bus.key("world/map"), encode(WorldMap(rows)))
+
+        bus.serve("world/map", serve)
         tracker = Tracker(period)
         ended = threading.Event()
         watch_end(bus, ended)

@@ -106,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
             def serve(query: zenoh.Query) -> None:
                 query.reply(bus.key("world/map"), encode(WorldMap(rows)))
 
-            bus.serve("world/map", serve)
+            if config.camera != "rendered":  # else the camera's obstacle grid is the map
+                bus.serve("world/map", serve)
             ended = threading.Event()
             if physics is not None:
                 bus.subscribe("robot/*/cmd", Command, lambda _k, m: physics.on_command(m))
