@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import cv2
@@ -62,16 +61,18 @@ def to_floor(points: np.ndarray, camera: Camera, h: float = LED_HEIGHT) -> np.nd
 def triplets(points: np.ndarray, tolerance: float = 0.006) -> list[tuple[int, int, int]]:
     """(A, B, C) index triples whose distances fit one e-puck's front LEDs."""
     side, base = led_spacing()
-    n = len(points)
+    if len(points) < 3:
+        return []
+    d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
+    near = np.abs(d - side) <= tolerance  # pairs a 45° step apart on some ring
     found = []
-    for i, j, k in itertools.combinations(range(n), 3):
-        for a, b, c in ((i, j, k), (j, i, k), (k, i, j)):
-            ab = math.dist(points[a], points[b])
-            ac = math.dist(points[a], points[c])
-            bc = math.dist(points[b], points[c])
-            error = max(abs(ab - side), abs(ac - side), abs(bc - base))
-            if error <= tolerance:
-                found.append((error, a, b, c))
+    for a in range(len(points)):
+        mates = np.flatnonzero(near[a])
+        for i, b in enumerate(mates):
+            for c in mates[i + 1 :]:
+                error = max(abs(d[a, b] - side), abs(d[a, c] - side), abs(d[b, c] - base))
+                if error <= tolerance:
+                    found.append((error, a, int(b), int(c)))
     found.sort()
     used: set[int] = set()
     chosen = []

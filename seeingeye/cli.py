@@ -115,7 +115,7 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
-    be.add_argument("which", choices=("planning", "mission", "motion"))
+    be.add_argument("which", choices=("planning", "mission", "motion", "camera"))
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
@@ -162,6 +162,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.epuck import sim_epuck
 
             return sim_epuck(args)
+        if args.which == "camera":
+            from seeingeye.commands.bench_camera import bench_camera
+
+            return bench_camera(args)
         if args.which == "motion":
             from seeingeye.commands.bench_motion import bench_motion
 
