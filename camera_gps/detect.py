@@ -32,7 +32,13 @@ def find_leds(frame: np.ndarray, empty: np.ndarray, threshold: float = 60.0) -> 
     """Sub-pixel (u, v) of every bright blob in `frame` that is not in `empty`."""
     diff = cv2.subtract(frame, empty)  # saturating: what got darker is 0
     smooth = cv2.GaussianBlur(diff, (3, 3), 0)
-    mask = (smooth > threshold).astype(np.uint8)
+    # an LED on a bright floor cannot rise more than 255 − floor: the threshold is capped at
+    # half of that headroom, pixel by pixel
+    level, bright = _levels(empty, threshold)
+    # and an LED outshines the floor itself: a grey body over a black strip rises above the
+    # empty frame too, but never above the bright floor
+    lit = cv2.compare(cv2.GaussianBlur(frame, (3, 3), 0), bright, cv2.CMP_GT)
+    mask = cv2.bitwise_and(cv2.compare(smooth, level, cv2.CMP_GT), lit)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     found = []
     for label in range(1, count):
@@ -42,11 +48,31 @@ def find_leds(frame: np.ndarray, empty: np.ndarray, threshold: float = 60.0) -> 
         box = labels[top : top + h, left : left + w] == label
         # only what rises above the threshold weighs: a blob half on the dark body, half on
         # the floor, is cut unevenly below it and would be pulled towards the floor
-        weight = (smooth[top : top + h, left : left + w].astype(np.float64) - threshold) * box
+        cut = level[top : top + h, left : left + w]
+        weight = (smooth[top : top + h, left : left + w].astype(np.float64) - cut) * box
         v, u = np.indices(weight.shape)
         total = weight.sum()
         found.append((left + (weight * u).sum() / total, top + (weight * v).sum() / total))
     return np.array(found, dtype=np.float64).reshape(-1, 2)
+
+
+_LEVELS: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, float]] = {}
+
+
+def _levels(empty: np.ndarray, threshold: float) -> tuple[np.ndarray, float]:
+    """For one empty frame (computed once: a process keeps one for its whole life): each
+    pixel's rise threshold, min(threshold, half its headroom), and the brightness an LED must
+    pass, half-way from the bright floor (its 95th percentile) to white."""
+    key = (id(empty), threshold)
+    held = _LEVELS.get(key)
+    if held is None or held[0] is not empty:
+        smooth = cv2.GaussianBlur(empty, (3, 3), 0)
+        headroom = 255.0 - smooth.astype(np.float32)
+        level = np.minimum(threshold, 0.5 * headroom).astype(np.uint8)
+        floor = float(np.percentile(smooth, 95))
+        _LEVELS.clear()
+        _LEVELS[key] = held = (empty, level, floor + 0.5 * (255.0 - floor))
+    return held[1], held[2]
 
 
 def to_floor(points: np.ndarray, camera: Camera, h: float = LED_HEIGHT) -> np.ndarray:
@@ -74,13 +100,34 @@ def triplets(points: np.ndarray, tolerance: float = 0.006) -> list[tuple[int, in
                 if error <= tolerance:
                     found.append((error, a, int(b), int(c)))
     found.sort()
-    used: set[int] = set()
-    chosen = []
-    for _, a, b, c in found:
+    return _most_triples(found[:MAX_CANDIDATES])
+
+
+MAX_CANDIDATES = 40  # triples considered for the packing; beyond, the rest go greedily
+
+
+def _most_triples(found: list[tuple[float, int, int, int]]) -> list[tuple[int, int, int]]:
+    """The set of disjoint triples with the most members, then the least total error: a
+    greedy best-first pick lets one triple mixing two robots' LEDs use up both robots."""
+    best: tuple[int, float, list[tuple[int, int, int]]] = (0, 0.0, [])
+
+    def search(i: int, used: frozenset[int], chosen: list, error: float) -> None:
+        nonlocal best
+        if len(chosen) > best[0] or (len(chosen) == best[0] and error < best[1]):
+            best = (len(chosen), error, list(chosen))
+        if i == len(found):
+            return
+        if len(chosen) + (len(found) - i) < best[0]:
+            return  # cannot beat the best even taking every remaining triple
+        e, a, b, c = found[i]
         if not {a, b, c} & used:
-            used |= {a, b, c}
             chosen.append((a, b, c))
-    return chosen
+            search(i + 1, used | {a, b, c}, chosen, error + e)
+            chosen.pop()
+        search(i + 1, used, chosen, error)
+
+    search(0, frozenset(), [], 0.0)
+    return best[2]
 
 
 def pose_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, ring: float = LED_RING) -> Pose2:
@@ -98,14 +145,20 @@ def poses(frame: np.ndarray, empty: np.ndarray, camera: Camera) -> list[Pose2]:
     return [pose_of(points[a], points[b], points[c]) for a, b, c in triplets(points)]
 
 
-def associate(previous: list[Pose2], seen: list[Pose2], gate: float = 0.05) -> dict[int, int]:
-    """Previous index → seen index, minimising the total distance; pairs beyond `gate`
-    metres are left out (that track was not seen; that detection is nobody's)."""
+def associate(
+    previous: list[Pose2], seen: list[Pose2], gate: float | list[float] = 0.05
+) -> dict[int, int]:
+    """Previous index → seen index, minimising the total distance; a pair beyond its track's
+    gate (metres; one for all or one per track) is impossible, not merely dropped afterwards
+    (that track was not seen; that detection is nobody's)."""
     if not previous or not seen:
         return {}
+    gates = np.broadcast_to(np.asarray(gate, dtype=float), (len(previous),))
     cost = np.array([[math.dist(p[:2], s[:2]) for s in seen] for p in previous])
-    rows, cols = linear_sum_assignment(cost)
-    return {int(r): int(c) for r, c in zip(rows, cols, strict=True) if cost[r, c] <= gate}
+    beyond = cost > gates[:, None]
+    big = 1e6
+    rows, cols = linear_sum_assignment(np.where(beyond, big, cost))
+    return {int(r): int(c) for r, c in zip(rows, cols, strict=True) if not beyond[r, c]}
 
 
 def obstacle_grid(

@@ -35,7 +35,7 @@ from seeingeye.mapfile import format_map
 from seeingeye.messages import Frame, Leds, Pose, WorldMap, encode
 
 log = logging.getLogger("camera")
-BIND_TIMEOUT = 15.0  # wall seconds to see a robot light up
+BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
 FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
 
 
@@ -102,9 +102,15 @@ class Captured:
         import cv2
 
         ok, image = self.capture.read()
-        if not ok:
+        if not ok or image is None:
             return None
-        return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        if image.ndim == 3 and image.shape[2] == 1:
+            image = image[:, :, 0]
+        elif image.ndim == 3:
+            image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        if image.dtype != np.uint8:  # 16-bit sensors: to 8 bits, as the pipeline expects
+            image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
+        return image
 
     def empty(self) -> np.ndarray:
         image = self.frame()
@@ -116,35 +122,56 @@ class Captured:
 class Tracker:
     """Robots' tracks: bound by identity at start-up, then kept by optimal association."""
 
+    CONFIRM = 3  # frames a newly lit triplet must hold still before it is bound
+
     def __init__(self, period: float) -> None:
         self.tracks: dict[str, Pose2] = {}
         self.unseen: dict[str, float] = {}  # wall seconds since last seen
         self.period = period
+        self._before: list[Pose2] = []  # triplets lit before the current robot was asked
+        self._candidate: list[Pose2] = []  # the new triplet, frame after frame
+
+    def _new(self, found: list[Pose2]) -> list[Pose2]:
+        taken = [*self.tracks.values(), *self._before]
+        return [p for p in found if all(math.dist(p[:2], t[:2]) > 0.05 for t in taken)]
+
+    def start_binding(self, found: list[Pose2]) -> None:
+        """What is lit before a robot is asked to light up is not that robot."""
+        self._before = self._new(found)
+        self._candidate = []
 
     def bind(self, robot: str, found: list[Pose2]) -> bool:
-        """Bind `robot` to a triplet that is no bound track's; True when there was one."""
-        free = [
-            p for p in found if all(math.dist(p[:2], t[:2]) > 0.05 for t in self.tracks.values())
-        ]
-        if len(free) != 1:
-            return False  # none yet, or more than one new light: wait for a clear frame
-        self.tracks[robot] = free[0]
+        """Bind `robot` to the one triplet that appeared since it was asked to light up and
+        has stayed put for `CONFIRM` frames; True once bound."""
+        new = self._new(found)
+        if len(new) != 1:
+            self._candidate = []  # none yet, or more than one new light: wait for a clear view
+            return False
+        if self._candidate and math.dist(self._candidate[-1][:2], new[0][:2]) > 0.01:
+            self._candidate = []
+        self._candidate.append(new[0])
+        if len(self._candidate) < self.CONFIRM:
+            return False
+        self.tracks[robot] = new[0]
         self.unseen[robot] = 0.0
+        self._before, self._candidate = [], []
         return True
 
-    def update(self, found: list[Pose2], speed: float) -> dict[str, bool]:
-        """Move the tracks to this frame's triplets; robot → seen."""
+    def update(self, found: list[Pose2], speed: float, dt: float | None = None) -> dict[str, bool]:
+        """Move the tracks to this frame's triplets (`dt` wall seconds after the last);
+        robot → seen. Each track's gate is how far its robot can have gone since it was last
+        seen, at the e-puck's top speed: one lost track never widens another's."""
+        dt = self.period if dt is None else dt
         robots = list(self.tracks)
         seen = dict.fromkeys(robots, False)
-        # a track may have moved at most V_MAX (world m/s) since it was last seen
-        longest = max((self.unseen[r] for r in robots), default=0.0) + self.period
-        pairs = associate([self.tracks[r] for r in robots], found, 0.02 + V_MAX * longest * speed)
+        gates = [0.02 + V_MAX * (self.unseen[r] + dt) * speed for r in robots]
+        pairs = associate([self.tracks[r] for r in robots], found, gates)
         for index, match in pairs.items():
             robot = robots[index]
             self.tracks[robot] = found[match]
             seen[robot] = True
         for robot, ok in seen.items():
-            self.unseen[robot] = 0.0 if ok else self.unseen[robot] + self.period
+            self.unseen[robot] = 0.0 if ok else self.unseen[robot] + dt
         return seen
 
 
@@ -172,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
             source = Rendered(camera, truth)
             bus.subscribe("robot/*/truth", Pose, source.on_truth)
         empty = source.empty()
+        if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
+            camera = Camera(camera.floor, width_px=empty.shape[1], height_px=empty.shape[0])
         grid = obstacle_grid(empty, camera, truth.shape)
         wrong = int(np.count_nonzero(grid != (truth != 0)))
         log.info(
@@ -190,6 +219,8 @@ def main(argv: list[str] | None = None) -> int:
         watch_end(bus, ended)
         for robot in config.robots:  # identity: one robot lights up at a time
             deadline = time.monotonic() + BIND_TIMEOUT
+            frame = source.frame()
+            tracker.start_binding(poses(frame, empty, camera) if frame is not None else [])
             while not ended.is_set() and time.monotonic() < deadline:
                 bus.publish(f"robot/{robot.id}/leds", Leds(robot.id, True))
                 time.sleep(period)
@@ -202,11 +233,20 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 log.error("%s never lit up: it gets no pose", robot.id)
         bus.token("camera")
-        lost_frames = 0
+        lost_frames = bad = 0
         next_frame = 0.0
+        last = time.monotonic()
         while not ended.is_set():
             started = time.monotonic()
+            stamp = time.time()  # the grab's time: the agents carry poses forward from it
             frame = source.frame()
+            if frame is not None and frame.shape != empty.shape:
+                bad += 1
+                if bad == 1:
+                    log.warning(
+                        "a %s frame, not %s like the empty floor: skipped", frame.shape, empty.shape
+                    )
+                frame = None
             if frame is None:
                 lost_frames += 1
                 if lost_frames == 1:
@@ -217,8 +257,8 @@ def main(argv: list[str] | None = None) -> int:
                     log.info("frames again after %d missed", lost_frames)
                 lost_frames = 0
                 found = poses(frame, empty, camera)
-            seen = tracker.update(found, config.speed)
-            stamp = time.time()
+            seen = tracker.update(found, config.speed, started - last)
+            last = started
             if frame is not None and started >= next_frame:  # for the record, once a second
                 next_frame = started + FRAME_EVERY
                 bus.publish("camera/frame", snapshot(frame, camera, tracker, seen, stamp))

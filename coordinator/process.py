@@ -282,7 +282,12 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float], stuck: set[
             outcome.cells[robot] = report.cell
             outcome.sensed.extend(report.sensed)
             moving = cell != cells[robot]
-            not_reached[robot] = not_reached[robot] + 1 if moving and not report.reached else 0
+            # a robot held up by another that stayed in its way is not itself stuck
+            blocked = any(r != robot and got[r].cell == cell for r in commands if r in got)
+            if not moving or report.reached:
+                not_reached[robot] = 0
+            elif not blocked:
+                not_reached[robot] += 1
             if not_reached[robot] >= STUCK_AFTER:
                 outcome.lost.append(robot)
                 stuck.add(robot)

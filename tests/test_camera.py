@@ -119,8 +119,10 @@ def test_tracks_keep_their_robots_when_two_pass_close_and_go_stale_when_unseen(n
     tracker = Tracker(period=0.2 / 30)
     a, b = Seen(*centre((5, 5)), 0.0), Seen(*centre((5, 6)), 0.0)
     assert not tracker.bind("obs1", poses(renderer.frame([a, b]), empty, cam))  # two lights
-    assert tracker.bind("obs1", poses(renderer.frame([a]), empty, cam))
-    assert tracker.bind("obs2", poses(renderer.frame([a, b]), empty, cam))
+    alone, both = poses(renderer.frame([a]), empty, cam), poses(renderer.frame([a, b]), empty, cam)
+    assert [tracker.bind("obs1", alone) for _ in range(3)] == [False, False, True]  # held still
+    tracker.start_binding(alone)
+    assert [tracker.bind("obs2", both) for _ in range(3)] == [False, False, True]
     for k in range(40):  # side by side, one cell apart, both moving along y
         dy = 0.002 * k
         a2, b2 = Seen(a.x, a.y + dy, 0.0), Seen(b.x, b.y + dy, 0.0)
@@ -154,3 +156,63 @@ def test_a_video_file_is_a_camera_too_and_its_end_is_no_frame(navlab, tmp_path):
         found = poses(video.frame(), floor, cam)
         assert len(found) == 1 and math.dist(found[0][:2], (robot.x, robot.y)) < 0.004
     assert video.frame() is None  # the end: the process reports it and marks poses stale
+
+
+def test_one_lost_track_does_not_let_another_steal_its_robot():
+    from camera_gps.process import Tracker
+
+    tracker = Tracker(period=0.033)
+    tracker.tracks = {"A": (0.5, 0.5, 0.0), "B": (1.5, 1.5, 0.0)}
+    tracker.unseen = {"A": 0.0, "B": 0.0}
+    for _ in range(90):  # A unseen for 3 s; B seen all along
+        tracker.update([(1.5, 1.5, 0.0)], speed=6.0)
+    tracker.update([(1.4, 1.5, 0.0)], speed=6.0)  # B missed once; A reappears beside it
+    tracker.update([(1.4, 1.5, 0.0), (1.5, 1.5, 0.0)], speed=6.0)
+    assert tracker.tracks["B"][:2] == (1.5, 1.5)  # B kept its robot
+
+
+def test_a_triplet_lit_before_the_request_is_not_bound_to_the_asked_robot():
+    from camera_gps.process import Tracker
+
+    tracker = Tracker(period=0.033)
+    stray = [(1.0, 1.0, 0.0)]  # a reflection triplet, or a robot whose agent lit early
+    tracker.start_binding(stray)
+    assert not any(tracker.bind("R1", stray) for _ in range(5))
+    both = [(1.0, 1.0, 0.0), (0.4, 0.4, 0.0)]
+    assert [tracker.bind("R1", both) for _ in range(3)] == [False, False, True]
+    assert tracker.tracks["R1"][:2] == (0.4, 0.4)
+
+
+def test_robots_close_together_get_no_phantom_pose():
+    """A triple mixing two robots' LEDs must not win over both robots' own triples."""
+    cam = camera_for(NAVLAB)
+    clean = Renderer(cam, NAVLAB, noise=0.0)
+    empty = clean.empty()
+    a, b = Seen(1.107, 1.970, 1.42), Seen(1.109, 2.044, -0.15)
+    found = poses(clean.frame([a, b]), empty, cam)
+    assert len(found) == 2
+    for robot in (a, b):  # touching, by a strip: a little less precise, never a phantom
+        assert math.dist(nearest(found, robot)[:2], (robot.x, robot.y)) < 0.004
+
+
+def test_a_bright_floor_still_shows_its_leds():
+    from sim import camera as rendered
+
+    cam = camera_for(NAVLAB)
+    old = rendered.FLOOR
+    try:
+        rendered.FLOOR = 215.0  # little headroom above the floor for an LED
+        bright = Renderer(cam, NAVLAB, seed=5)
+        robot = Seen(*centre((6, 9)), 0.5)
+        found = poses(bright.frame([robot]), bright.empty(), cam)
+    finally:
+        rendered.FLOOR = old
+    assert len(found) == 1 and math.dist(found[0][:2], (robot.x, robot.y)) < 0.004
+
+
+def test_gates_are_applied_before_the_assignment_not_after():
+    # the cheapest pairing puts track 1 on the far detection; with the gate inside the
+    # assignment, track 0 takes the near one instead of both going unmatched
+    previous = [(0.0, 0.0, 0.0), (0.1, 0.0, 0.0)]
+    seen = [(0.09, 0.0, 0.0)]
+    assert associate(previous, seen, [0.095, 0.005]) == {0: 0}

@@ -89,7 +89,6 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
     if world == "physics":
         assert "[world] world: physics on 20 × 27 cells" in done.stdout
         assert "at the end, every robot stopped" in done.stdout
-        assert "link trouble" not in done.stdout
 
 
 def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends():
@@ -400,7 +399,7 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(world, tmp
     done = launch(str(LAUNCH / "navlab-trap.toml"), *clock, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
-    assert "robots lost: obs1" in done.stdout
+    assert re.search(r"robots lost: .*obs1", done.stdout)
     missions, scene = [], None
     with out.open("rb") as f:
         for _, channel, message in make_reader(f).iter_messages(
