@@ -32,7 +32,7 @@ from seeingeye.camera import Camera
 from seeingeye.epuck import CELL, V_MAX
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
-from seeingeye.messages import Frame, Leds, Pose, WorldMap, encode
+from seeingeye.messages import Frame, Leds, Mission, Pose, WorldMap, encode
 
 log = logging.getLogger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
@@ -61,7 +61,8 @@ def snapshot(
 
 
 class Rendered:
-    """Frames rendered from the world's true poses: the simulation's camera."""
+    """Frames rendered from the world's true poses: the simulation's camera. A `blind` fault
+    makes it deliver nothing for a few steps, as an unplugged camera would."""
 
     def __init__(self, camera: Camera, truth: np.ndarray, seed: int = 0) -> None:
         from sim.camera import Renderer
@@ -69,6 +70,11 @@ class Rendered:
         self.renderer = Renderer(camera, truth, seed=seed)
         self.truths: dict[str, Pose] = {}
         self.lock = threading.Lock()
+        self.blind: list[tuple[int, int]] = []  # (from step, to step) without frames
+        self.step = 0
+
+    def on_mission(self, _key: str, mission: Mission) -> None:
+        self.step = mission.step + 1  # the step being carried out
 
     def on_truth(self, _key: str, pose: Pose) -> None:
         with self.lock:
@@ -77,8 +83,11 @@ class Rendered:
     def empty(self) -> np.ndarray:
         return self.renderer.empty()
 
-    def frame(self) -> np.ndarray:
+    def frame(self) -> np.ndarray | None:
         from sim.camera import Seen
+
+        if any(start <= self.step < end for start, end in self.blind):
+            return None
 
         with self.lock:
             seen = [
@@ -198,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             source = Rendered(camera, truth)
             bus.subscribe("robot/*/truth", Pose, source.on_truth)
+            bus.subscribe("mission", Mission, source.on_mission)
+            source.blind = [(f.at_step, f.at_step + f.blind) for f in config.faults if f.blind]
         empty = source.empty()
         if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
             camera = Camera(camera.floor, width_px=empty.shape[1], height_px=empty.shape[0])

@@ -67,6 +67,7 @@ class Fault:
     at_step: int
     kill: str = ""
     trap: str = ""
+    blind: int = 0  # the camera delivers no frames for this many steps (camera = "rendered")
 
 
 @dataclass(frozen=True)
@@ -186,10 +187,18 @@ def load(path: str | Path) -> LaunchConfig:
         raise InputError(f"{where}: an actor needs a goal, and a goal needs an actor")
     faults = []
     for f in _tables(where, data, "fault"):
-        if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}):
+        if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}, {"at_step", "blind"}):
             raise InputError(
-                f"{where}: a [[fault]] has at_step and kill (or trap), got {sorted(f)}"
+                f"{where}: a [[fault]] has at_step and kill, trap or blind, got {sorted(f)}"
             )
+        if "blind" in f:
+            faults.append(
+                Fault(
+                    _int(where, "at_step", f["at_step"], 0),
+                    blind=_int(where, "blind", f["blind"], 1),
+                )
+            )
+            continue
         what = "kill" if "kill" in f else "trap"
         if f[what] not in ids:
             raise InputError(f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot")
@@ -239,6 +248,8 @@ MAX_TC = 0.5
 def check_clock(config: LaunchConfig, where: str) -> None:
     """Refuse a physics clock the control loop cannot keep."""
     wall = config.control_period / config.speed
+    if any(f.blind for f in config.faults) and config.camera != "rendered":
+        raise InputError(f'{where}: a blind [[fault]] needs camera = "rendered"')
     if config.camera == "rendered" and config.world != "physics":
         raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
     if config.world == "physics" and config.control_period > MAX_TC:

@@ -471,3 +471,24 @@ def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal(tmp_path
         near = min(track[max(0, i - 2) : i + 2], key=lambda p: abs(p[0] - pose["stamp"]))
         worst = max(worst, ((near[1] - pose["x"]) ** 2 + (near[2] - pose["y"]) ** 2) ** 0.5)
     assert worst < 0.01  # another robot's pose would be at least a cell (10 cm) away
+
+
+def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns():
+    """No frames for three steps: every pose goes stale, every agent holds its robot, and
+    the mission resumes and ends at the goal when frames come back."""
+    text = (LAUNCH / "navlab-camera.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    path = ROOT / "out" / "test-blind.toml"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(text + "\n[[fault]]\nat_step = 10\nblind = 3\n")
+    try:
+        done = launch(str(path), timeout=400)
+    finally:
+        path.unlink()
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "the camera delivers no frames: every pose is stale" in done.stdout
+    assert re.search(r"frames again after \d+ missed", done.stdout)
+    # the robots held while blind: those steps moved nobody, so the mission took longer
+    # than the 85 steps it takes with the camera on throughout
+    steps = int(re.search(r"mission reached: (\d+) steps", done.stdout).group(1))
+    assert steps > 85
+    assert "mission reached" in done.stdout
