@@ -465,12 +465,15 @@ def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal(tmp_path
 
     worst = 0.0
     times = {robot: [t for t, _, _ in track] for robot, track in truth.items()}
-    for pose in seen:  # the true pose nearest in time: within a centimetre
+    for pose in seen:  # near the true pose nearest in time
         track = truth[pose["robot"]]
         i = min(bisect.bisect(times[pose["robot"]], pose["stamp"]), len(track) - 1)
         near = min(track[max(0, i - 2) : i + 2], key=lambda p: abs(p[0] - pose["stamp"]))
         worst = max(worst, ((near[1] - pose["x"]) ** 2 + (near[2] - pose["y"]) ** 2) ** 0.5)
-    assert worst < 0.01  # another robot's pose would be at least a cell (10 cm) away
+    # the frame was rendered from a true pose up to one Tc older than the stamp, so a robot
+    # at full speed may be 2.6 cm on; another robot's pose would be 7 cm away at least
+    # (two bodies touching)
+    assert worst < 0.035
 
 
 def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns():
