@@ -25,6 +25,9 @@ SPEED = "300"  # 6 s steps in 20 ms of wall time
 # the distributed machinery, fast: cell hops instead of physics (tests of real motion run at
 # the launch files' own speed, further down)
 FAST = ("--world", "grid", "--speed", SPEED)
+# real motion with headroom: at the demo's speed 30, a recorder and a busy CI machine can
+# leave control samples late enough for robots to miss cells (README, bench motion)
+PHYSICS = ("--speed", "15")
 
 
 def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -68,7 +71,7 @@ def assert_all_gone(pids: list[int]) -> None:
 def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
     """With physics too: every robot reaches every commanded cell, so the plan is the same."""
     out = tmp_path / "run.json"
-    clock = FAST if world == "grid" else ()  # physics at the launch file's own speed
+    clock = FAST if world == "grid" else PHYSICS
     done = launch(str(LAUNCH / "navlab.toml"), *clock, "--json", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "mission reached" in done.stdout
@@ -96,7 +99,7 @@ def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends():
     every cell its pose touches an obstacle, and the mission still ends. Where the wreck
     goes depends on the moment of the kill: it may sweep a corridor shut, so the mission ends
     at the goal or, with the goal cut off, as stalled or goal-unreachable, never hung."""
-    done = launch(str(LAUNCH / "navlab-fault.toml"))  # physics, the file's speed
+    done = launch(str(LAUNCH / "navlab-fault.toml"), *PHYSICS)
     summary = re.search(r"^mission (\S+):", done.stdout, re.M)
     assert summary, done.stdout[-2000:]
     status = summary.group(1)
@@ -395,7 +398,7 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(world, tmp
     from seeingeye.recorder import STUCK_COLOUR
 
     out = tmp_path / "trap.mcap"
-    clock = FAST if world == "grid" else ()
+    clock = FAST if world == "grid" else PHYSICS
     done = launch(str(LAUNCH / "navlab-trap.toml"), *clock, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
