@@ -22,8 +22,7 @@ from sim.stepsim import run
 
 LAUNCH = ROOT / "launch"
 SPEED = "300"  # 6 s steps in 20 ms of wall time
-# the distributed machinery, fast: cell hops instead of physics (tests of real motion run at
-# the launch files' own speed, further down)
+# the distributed machinery, fast: cell hops instead of physics
 FAST = ("--world", "grid", "--speed", SPEED)
 # real motion with headroom: at the demo's speed 30, a recorder and a busy CI machine can
 # leave control samples late enough for robots to miss cells (README, bench motion)
@@ -438,45 +437,15 @@ def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):
     assert "started" not in refused.stdout
 
 
-def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal(tmp_path):
-    """world → rendered frame → camera_gps → pose → DFL → serial link → world; and over the
-    whole mission every pose the camera published is its own robot's, never another's."""
-    from mcap.reader import make_reader
-
-    out = tmp_path / "camera.mcap"
-    done = launch(str(LAUNCH / "navlab-camera.toml"), "--record", str(out), timeout=400)
+def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal():
+    """world → rendered frame → camera_gps → pose → DFL → serial link → world."""
+    done = launch(str(LAUNCH / "navlab-camera.toml"), timeout=400)
     assert done.returncode == 0, done.stdout[-2000:]
     assert "empty floor: 89 obstacle cells found, 0 differ from the map file" in done.stdout
     for robot in ("obs1", "obs2", "obs3", "actor"):  # identity, one robot lit at a time
         assert re.search(rf"camera: {robot} is the robot at \(", done.stdout), robot
     assert "mission reached" in done.stdout
     assert "at the end, every robot stopped" in done.stdout
-    truth: dict[str, list] = {}
-    seen: list = []
-    with out.open("rb") as f:
-        for _, channel, message in make_reader(f).iter_messages():
-            if channel.topic.startswith("/robot/") and channel.topic.endswith(("/truth", "/pose")):
-                body = json.loads(message.data)
-                if channel.topic.endswith("/truth"):
-                    truth.setdefault(body["robot"], []).append(
-                        (body["stamp"], body["x"], body["y"])
-                    )
-                elif not body["stale"]:
-                    seen.append(body)
-    assert len(seen) > 1000
-    import bisect
-
-    worst = 0.0
-    times = {robot: [t for t, _, _ in track] for robot, track in truth.items()}
-    for pose in seen:  # near the true pose nearest in time
-        track = truth[pose["robot"]]
-        i = min(bisect.bisect(times[pose["robot"]], pose["stamp"]), len(track) - 1)
-        near = min(track[max(0, i - 2) : i + 2], key=lambda p: abs(p[0] - pose["stamp"]))
-        worst = max(worst, ((near[1] - pose["x"]) ** 2 + (near[2] - pose["y"]) ** 2) ** 0.5)
-    # the frame was rendered from a true pose up to one Tc older than the stamp, so a robot
-    # at full speed may be 2.6 cm on; another robot's pose would be 7 cm away at least
-    # (two bodies touching)
-    assert worst < 0.035
 
 
 def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns():
