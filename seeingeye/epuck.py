@@ -30,16 +30,21 @@ def cell_at(x: float, y: float) -> Cell:
     return math.floor(x / CELL), math.floor(y / CELL)
 
 
+def distance_to_cell(x: float, y: float, r: int, c: int) -> float:
+    """Metres from the point (x, y) to cell ⟨r, c⟩'s square (0 inside it)."""
+    dx = max(r * CELL - x, 0.0, x - (r + 1) * CELL)
+    dy = max(c * CELL - y, 0.0, y - (c + 1) * CELL)
+    return math.hypot(dx, dy)
+
+
 def footprint(x: float, y: float, radius: float = RADIUS) -> list[Cell]:
     """Every cell the disc at (x, y) overlaps."""
-    cells = []
-    for r in range(math.floor((x - radius) / CELL), math.floor((x + radius) / CELL) + 1):
-        for c in range(math.floor((y - radius) / CELL), math.floor((y + radius) / CELL) + 1):
-            dx = max(r * CELL - x, 0.0, x - (r + 1) * CELL)
-            dy = max(c * CELL - y, 0.0, y - (c + 1) * CELL)
-            if dx * dx + dy * dy < radius * radius:
-                cells.append((r, c))
-    return cells
+    return [
+        (r, c)
+        for r in range(math.floor((x - radius) / CELL), math.floor((x + radius) / CELL) + 1)
+        for c in range(math.floor((y - radius) / CELL), math.floor((y + radius) / CELL) + 1)
+        if distance_to_cell(x, y, r, c) < radius
+    ]
 
 
 def front_leds(x: float, y: float, theta: float, ring: float) -> list[tuple[float, float]]:

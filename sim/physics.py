@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seeingeye.epuck import CELL, RADIUS, STEP_LENGTH, WHEEL_BASE
+from seeingeye.epuck import CELL, RADIUS, STEP_LENGTH, WHEEL_BASE, distance_to_cell
 from seeingeye.grid import FREE
 
 MIN_GAP = 0.0005  # metres: closer than this, each piece of a move is checked
@@ -77,9 +77,7 @@ class Floor:
                     continue
                 if self.truth[r, c] == FREE:
                     continue
-                dx = max(r * CELL - x, 0.0, x - (r + 1) * CELL)
-                dy = max(c * CELL - y, 0.0, y - (c + 1) * CELL)
-                gap = min(gap, math.hypot(dx, dy) - RADIUS)
+                gap = min(gap, distance_to_cell(x, y, r, c) - RADIUS)
         for other, body in self.bodies.items():
             if other != robot:
                 gap = min(gap, math.hypot(body.x - x, body.y - y) - 2 * RADIUS)
