@@ -3,8 +3,9 @@
 Pure functions and one small class, no I/O. A robot is a disc of the e-puck's 70 mm body; its
 wheels (41 mm across, 53 mm apart, 1000 steps a turn) move it along an arc for each pair of
 whole steps (the stepper motors' quantisation). A move that would put the disc into an
-obstacle cell, off the floor or into another robot is refused: the robot stops there and the
-collision is counted. Wheel slip (a share of every step lost) and speed noise are optional.
+obstacle cell, off the floor or into another robot is refused: the robot stops there, its
+body still turning as its wheels skid (else a robot nosed against a wall could never turn away),
+and the collision is counted. Wheel slip (a share of every step lost) and speed noise are optional.
 Coordinates follow SPEC §2: x along the rows, y along the columns, metres, θ from the x axis.
 """
 
@@ -105,10 +106,14 @@ class Floor:
             x, y, theta = arc(body.x, body.y, body.theta, left * share, right * share)
             if gap < MIN_GAP:
                 after = self.clearance(robot, x, y)
-                if after < 0 and after < gap:  # into something: stop where it is
+                if after < 0 and after < gap:  # into something: it stops there, but turns
                     if not body.touching:
                         self.collisions[robot] += 1
                     body.touching = True
+                    # the wheels skid against the obstacle and the body pivots: a disc's
+                    # footprint does not change as it turns, so the rest of the turn is safe
+                    dtheta = (right - left) * remaining / WHEEL_BASE
+                    body.theta = _wrap(body.theta + dtheta)
                     return False
             body.x, body.y, body.theta = x, y, theta
             remaining -= share

@@ -30,6 +30,7 @@ from sim.ptys import EpuckPort
 log = logging.getLogger("world")
 MAX_ROLL = 0.05  # world seconds: a longer gap between ticks is rolled in pieces
 TICK = 0.002  # wall seconds between ticks when no link has anything to say
+TOUCH_QUIET = 5.0  # wall seconds after a logged contact in which further ones are not logged
 
 
 class PhysicsWorld:
@@ -53,6 +54,7 @@ class PhysicsWorld:
         self.noise = config.pose_noise
         self.speed = config.speed
         self.rendered = config.camera == "rendered"  # camera_gps renders from the truth
+        self.quiet: dict[str, float] = {}  # robot → when its next contact is logged
 
     def on_command(self, command: Command) -> None:
         at = self.traps.get(command.robot)
@@ -72,8 +74,23 @@ class PhysicsWorld:
                     not self.floor.roll(robot, left, right)
                     and self.floor.collisions[robot] > before
                 ):
-                    body = self.floor.bodies[robot]
-                    log.warning("%s touched something at (%.3f, %.3f) m", robot, body.x, body.y)
+                    self._touched(robot)
+
+    def _touched(self, robot: str) -> None:
+        """Log a contact, at most once every TOUCH_QUIET wall seconds per robot: a robot
+        rocking against a wall touches it anew at every sample."""
+        now = time.monotonic()
+        if now < self.quiet.get(robot, 0.0):
+            return
+        self.quiet[robot] = now + TOUCH_QUIET
+        body = self.floor.bodies[robot]
+        log.warning(
+            "%s touched something at (%.3f, %.3f) m (%d contacts so far)",
+            robot,
+            body.x,
+            body.y,
+            self.floor.collisions[robot],
+        )
 
     def poses(self, stamp: float) -> list[tuple[Pose, Pose]]:
         """(camera, truth) for every simulated robot."""

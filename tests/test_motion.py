@@ -146,6 +146,21 @@ def test_a_robot_driven_at_a_wall_stops_at_it_and_the_collision_is_counted():
     assert floor.roll("r", -100, -100) and body.x < 3 * CELL - RADIUS  # it can back off
 
 
+def test_a_robot_nosed_against_a_wall_turns_away_and_drives_off():
+    """Forward with a hard turn, the DFL's way out: the body pivots as its wheels skid, so it
+    can leave (a robot refused every move at contact stayed pinned there for whole steps)."""
+    truth = np.zeros((5, 5), dtype=np.int8)
+    truth[3, :] = 1
+    floor = Floor(truth, {"r": Body(3 * CELL - RADIUS, 0.25, 0.0)})  # touching, facing it
+    body = floor.bodies["r"]
+    assert not floor.roll("r", 20, 60)  # into the wall: stopped, but turned
+    assert body.x == 3 * CELL - RADIUS and body.theta > 0
+    for _ in range(40):
+        floor.roll("r", 20, 60)
+    assert body.y > 0.25 + 0.01 and body.x <= 3 * CELL - RADIUS  # away along it, never inside
+    assert floor.collisions["r"] == 1
+
+
 def test_robots_do_not_drive_through_each_other_or_off_the_floor():
     floor = Floor(
         np.zeros((3, 6), dtype=np.int8),
