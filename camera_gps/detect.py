@@ -166,16 +166,20 @@ def obstacle_grid(
 ) -> np.ndarray:
     """The obstacle map from the empty-floor frame: a pixel is dark below half the frame's
     mean brightness (the threshold follows the lighting), and a cell is an obstacle when at
-    least `share` of the pixels inside it are dark. 0 free, 1 obstacle, as map files."""
+    least `share` of the pixels that see its inner 80 % (its edges blur into the neighbours)
+    are dark. Every pixel is taken back to the floor, so any calibration works, a rotated or
+    tilted camera's too. 0 free, 1 obstacle, as map files."""
     from seeingeye.epuck import CELL
 
     dark = cv2.GaussianBlur(empty, (3, 3), 0) < 0.5 * float(empty.mean())
-    grid = np.zeros(shape, dtype=np.int8)
-    for r in range(shape[0]):
-        for c in range(shape[1]):
-            # the cell's inner 80 %: its edges blur into the neighbours
-            u0, v0 = camera.project((r + 0.1) * CELL, (c + 0.1) * CELL)
-            u1, v1 = camera.project((r + 0.9) * CELL, (c + 0.9) * CELL)
-            box = dark[int(v0) : int(np.ceil(v1)), int(u0) : int(np.ceil(u1))]
-            grid[r, c] = box.size > 0 and box.mean() >= share
-    return grid
+    v, u = np.mgrid[0 : empty.shape[0], 0 : empty.shape[1]]
+    x, y = camera.floor_point(u.ravel(), v.ravel())
+    r, c = np.floor(x / CELL), np.floor(y / CELL)
+    inner = (np.abs(x / CELL - r - 0.5) <= 0.4) & (np.abs(y / CELL - c - 0.5) <= 0.4)
+    inner &= (r >= 0) & (r < shape[0]) & (c >= 0) & (c < shape[1])
+    index = (r[inner] * shape[1] + c[inner]).astype(np.int64)
+    size = shape[0] * shape[1]
+    seen = np.bincount(index, minlength=size)
+    black = np.bincount(index, weights=dark.ravel()[inner], minlength=size)
+    grid = (seen > 0) & (black >= share * np.maximum(seen, 1))
+    return grid.reshape(shape).astype(np.int8)

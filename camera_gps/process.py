@@ -19,17 +19,20 @@ import argparse
 import logging
 import math
 import signal
+import statistics
 import sys
 import threading
 import time
+from collections import Counter
+from dataclasses import dataclass, field
 
 import numpy as np
 import zenoh
 
-from camera_gps.detect import Pose2, associate, obstacle_grid, poses
+from camera_gps.detect import Pose2, associate, find_leds, obstacle_grid, poses
 from seeingeye.bus import Bus, watch_end
-from seeingeye.camera import Camera
-from seeingeye.epuck import CELL, V_MAX
+from seeingeye.camera import LED_HEIGHT, Camera
+from seeingeye.epuck import V_MAX
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Frame, Leds, Mission, Pose, WorldMap, encode
@@ -40,24 +43,37 @@ FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
 
 
 def snapshot(
-    frame: np.ndarray, camera: Camera, tracker: Tracker, seen: dict[str, bool], stamp: float
+    frame: np.ndarray,
+    empty: np.ndarray,
+    camera: Camera,
+    tracker: Tracker,
+    seen: dict[str, bool],
+    stamp: float,
 ) -> Frame:
-    """Half-size JPEG of the frame with each track drawn on it: green seen, red stale."""
+    """Half-size JPEG of the frame, with the LED spots found in it and each track's centre
+    (LEDs' height: where the camera sees the robot's top) in the half-size pixels."""
     import cv2
 
-    small = cv2.cvtColor(
-        cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2)), cv2.COLOR_GRAY2BGR
-    )
-    for robot, (x, y, _theta) in tracker.tracks.items():
-        u, v = camera.project(x, y)
-        at = (int(u) // 2, int(v) // 2)
-        colour = (0, 200, 0) if seen.get(robot) else (0, 0, 230)
-        cv2.circle(small, at, 12, colour, 2)
-        cv2.putText(
-            small, robot, (at[0] + 14, at[1] + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1
-        )
+    small = cv2.resize(frame, (frame.shape[1] // 2, frame.shape[0] // 2))
     ok, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 70])
-    return Frame(stamp, small.shape[1], small.shape[0], "jpeg", jpeg.tobytes() if ok else b"")
+    leds = [(float(u) / 2, float(v) / 2) for u, v in find_leds(frame, empty)]
+    robots = list(tracker.tracks)
+    centres = []
+    for robot in robots:
+        x, y, _theta = tracker.tracks[robot]
+        u, v = camera.project(x, y, LED_HEIGHT)
+        centres.append((float(u) / 2, float(v) / 2))
+    return Frame(
+        stamp,
+        small.shape[1],
+        small.shape[0],
+        "jpeg",
+        jpeg.tobytes() if ok else b"",
+        leds,
+        robots,
+        centres,
+        [seen.get(r, False) for r in robots],
+    )
 
 
 class Rendered:
@@ -82,6 +98,13 @@ class Rendered:
 
     def empty(self) -> np.ndarray:
         return self.renderer.empty()
+
+    def nearest(self, x: float, y: float) -> str | None:
+        """The robot truly nearest (x, y): the simulation checks every pose's identity."""
+        with self.lock:
+            if not self.truths:
+                return None
+            return min(self.truths.values(), key=lambda p: math.dist((p.x, p.y), (x, y))).robot
 
     def frame(self) -> np.ndarray | None:
         from sim.camera import Seen
@@ -196,7 +219,10 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     config = LaunchConfig.read_json(args.config)
     truth = config.truth()
-    camera = Camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
+    setup = config.camera_gps
+    camera = setup.camera(config.floor)
+    if setup.points:
+        log.info("pixels to floor: a homography fitted to %d marked points", len(setup.points))
     period = config.wall_period
     with Bus(args.namespace, connect=[args.connect]) as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
@@ -204,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
             source: Rendered | Captured = Captured(
                 args.device if args.video is None else args.video
             )
+        elif config.camera == "real":
+            source = Captured(setup.source)
         else:
             source = Rendered(camera, truth)
             bus.subscribe("robot/*/truth", Pose, source.on_truth)
@@ -211,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
             source.blind = [(f.at_step, f.at_step + f.blind) for f in config.faults if f.blind]
         empty = source.empty()
         if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
-            camera = Camera(camera.floor, width_px=empty.shape[1], height_px=empty.shape[0])
+            camera = camera.sized(empty.shape[1], empty.shape[0])  # a homography is kept
         grid = obstacle_grid(empty, camera, truth.shape)
         wrong = int(np.count_nonzero(grid != (truth != 0)))
         log.info(
@@ -245,6 +273,7 @@ def main(argv: list[str] | None = None) -> int:
                 log.error("%s never lit up: it gets no pose", robot.id)
         bus.token("camera")
         lost_frames = bad = 0
+        figures = Figures()
         next_frame = 0.0
         last = time.monotonic()
         while not ended.is_set():
@@ -272,9 +301,58 @@ def main(argv: list[str] | None = None) -> int:
             last = started
             if frame is not None and started >= next_frame:  # for the record, once a second
                 next_frame = started + FRAME_EVERY
-                bus.publish("camera/frame", snapshot(frame, camera, tracker, seen, stamp))
+                bus.publish("camera/frame", snapshot(frame, empty, camera, tracker, seen, stamp))
             for robot, (x, y, theta) in tracker.tracks.items():
                 pose = Pose(robot, x, y, theta, stamp, stale=not seen[robot])
                 bus.publish(f"robot/{robot}/pose", pose, block=False)
+                if seen[robot] and isinstance(source, Rendered):
+                    figures.identity(robot, source.nearest(x, y))
+            figures.add(time.monotonic() - started, period, frame is not None, seen)
             time.sleep(max(0.0, period - (time.monotonic() - started)))
+        log.info("%s", figures)
     return 0
+
+
+@dataclass
+class Figures:
+    """What the camera did over a run: frames, how long each took from the grab to its poses
+    on the bus, how many overran Tc, and each robot's share of frames it was seen in."""
+
+    latency: list[float] = field(default_factory=list)  # wall seconds, grab → poses published
+    missed: int = 0
+    overran: int = 0
+    seen: Counter[str] = field(default_factory=Counter)
+    checked: int = 0  # rendered frames: poses compared with the truth
+    mistaken: int = 0  # of which nearer another robot than their own
+
+    def identity(self, robot: str, nearest: str | None) -> None:
+        if nearest is not None:
+            self.checked += 1
+            self.mistaken += nearest != robot
+
+    def add(self, took: float, period: float, grabbed: bool, seen: dict[str, bool]) -> None:
+        if not grabbed:
+            self.missed += 1
+            return
+        self.latency.append(took)
+        self.overran += took > period
+        self.seen.update(r for r, ok in seen.items() if ok)
+
+    def __str__(self) -> str:
+        frames = len(self.latency)
+        if not frames:
+            return f"no frames processed ({self.missed} missed)"
+        ms = sorted(1e3 * t for t in self.latency)
+        p99 = ms[min(frames - 1, int(0.99 * frames))]
+        share = ", ".join(f"{r} {100 * n / frames:.1f} %" for r, n in sorted(self.seen.items()))
+        return (
+            f"{frames} frames ({self.missed} missed, {self.overran} over Tc), grab → poses "
+            f"published median {statistics.median(ms):.1f} ms, p99 {p99:.1f} ms; "
+            f"seen in: {share or 'none'}"
+            + (
+                f"; identity: {self.checked} poses checked against the truth, "
+                f"{self.mistaken} nearer another robot"
+                if self.checked
+                else ""
+            )
+        )

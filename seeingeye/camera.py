@@ -1,24 +1,31 @@
 """The ceiling camera's geometry (SPEC §7), shared by the rendered camera and the detector.
 
-A pinhole camera at height H above the centre of the floor, looking straight down, with square
-pixels: the image's u axis runs along the floor's y (the map's columns), v along x (its rows),
-and the focal length is chosen so the floor fits the frame with a small margin. A point at
-height z is seen at u = cu + f (y − y0) / (H − z), v = cv + f (x − x0) / (H − z): the e-puck's
-LEDs, h above the floor, appear pushed outward from the point under the camera, and the paper's
-correction r′ = r (H − h) / H undoes it.
+A camera looking straight down from height H above the floor point N (its nadir). The floor
+plane maps to the image by a homography G: floor metres (x, y, 1) → pixels (u, v, 1). Either
+G is the ideal pinhole's — N at the floor's centre, square pixels, u along the floor's y (the
+map's columns), v along x (its rows), the focal length chosen so the floor fits the frame with
+a small margin — or it is fitted to marked floor points (`calibrated`), which absorbs the
+camera's rotation, tilt and offset. A point at height z lies on the ray from the lens (N, H), so
+it is seen where that ray meets the floor, N + (p − N) H / (H − z): the e-puck's LEDs, h above
+the floor, appear pushed outward from N, and the paper's correction r′ = r (H − h) / H (`lifted`)
+undoes it.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+from seeingeye.errors import InputError
 
 WIDTH, HEIGHT = 1280, 960  # pixels, the AVT Marlin F-131B's frame
 CAMERA_HEIGHT = 2.5  # metres above the floor
 LED_HEIGHT = 0.04  # the LEDs above the floor (h)
 LED_RING = 0.034  # the LED ring's radius (R)
+MAX_CALIBRATION_ERROR = 3.0  # pixels: marked points the homography misses by more are a mistake
 
 
 @dataclass(frozen=True)
@@ -27,46 +34,113 @@ class Camera:
     height: float = CAMERA_HEIGHT
     width_px: int = WIDTH
     height_px: int = HEIGHT
-
-    margin: float = 0.04  # the frame sees this share beyond the floor: LEDs at the edge,
+    margin: float = 0.04  # the ideal frame sees this share beyond the floor: LEDs at the edge,
     # pushed outward by perspective, stay in view
+    homography: tuple[float, ...] | None = None  # G, row-major 3 × 3; None: the ideal pinhole's
+    nadir: tuple[float, float] | None = None  # N, floor metres; None: the floor's centre
 
     @property
     def f(self) -> float:
-        """Pixels per metre at the floor, times H: the floor (and its margin) fits the frame."""
+        """The ideal pinhole's focal length in pixels: the floor (and its margin) fits."""
         span = 1.0 + self.margin
         return self.height * min(
             self.width_px / (span * self.floor[1]), self.height_px / (span * self.floor[0])
         )
 
     @property
-    def centre(self) -> tuple[float, float]:
-        return self.floor[0] / 2, self.floor[1] / 2
+    def below(self) -> tuple[float, float]:
+        """N, the floor point under the lens."""
+        return self.nadir or (self.floor[0] / 2, self.floor[1] / 2)
+
+    @cached_property
+    def matrix(self) -> np.ndarray:
+        """G: floor (x, y, 1) → pixel (u, v, 1)."""
+        if self.homography is not None:
+            return np.asarray(self.homography, dtype=float).reshape(3, 3)
+        s = self.f / self.height
+        x0, y0 = self.floor[0] / 2, self.floor[1] / 2
+        return np.array(
+            [[0.0, s, self.width_px / 2 - s * y0], [s, 0.0, self.height_px / 2 - s * x0], [0, 0, 1]]
+        )
+
+    @cached_property
+    def inverse(self) -> np.ndarray:
+        return np.linalg.inv(self.matrix)
+
+    @cached_property
+    def pixels_per_metre(self) -> float:
+        """The image's scale on the floor at N (the mean of its two axes)."""
+        x, y = self.below
+        u, v = _apply(self.matrix, np.array([x, x + 0.01, x]), np.array([y, y, y + 0.01]))
+        area = abs((u[1] - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (v[1] - v[0]))  # of 1 cm²
+        return float(math.sqrt(area)) / 0.01
 
     def project(self, x: np.ndarray, y: np.ndarray, z: float | np.ndarray = 0.0):
         """Floor metres (at height z) → pixel (u, v)."""
-        scale = self.f / (self.height - np.asarray(z))
-        x0, y0 = self.centre
-        return (
-            self.width_px / 2 + scale * (np.asarray(y) - y0),
-            self.height_px / 2 + scale * (np.asarray(x) - x0),
-        )
+        nx, ny = self.below
+        k = self.height / (self.height - np.asarray(z))
+        return _apply(self.matrix, nx + (np.asarray(x) - nx) * k, ny + (np.asarray(y) - ny) * k)
 
     def floor_point(self, u: np.ndarray, v: np.ndarray):
         """Pixel (u, v) → the floor point (z = 0) seen there."""
-        x0, y0 = self.centre
-        scale = self.height / self.f
-        return (
-            x0 + (np.asarray(v) - self.height_px / 2) * scale,
-            y0 + (np.asarray(u) - self.width_px / 2) * scale,
-        )
+        return _apply(self.inverse, u, v)
 
     def lifted(self, x: np.ndarray, y: np.ndarray, h: float):
         """The paper's perspective correction: a point h above the floor, seen at floor point
         (x, y), is really at r′ = r (H − h) / H from the point under the camera."""
-        x0, y0 = self.centre
+        nx, ny = self.below
         k = (self.height - h) / self.height
-        return x0 + (np.asarray(x) - x0) * k, y0 + (np.asarray(y) - y0) * k
+        return nx + (np.asarray(x) - nx) * k, ny + (np.asarray(y) - ny) * k
+
+    def sized(self, width_px: int, height_px: int) -> Camera:
+        """The same camera for a frame of another size (a real camera's own)."""
+        if (width_px, height_px) == (self.width_px, self.height_px):
+            return self
+        return Camera(
+            self.floor, self.height, width_px, height_px, self.margin, self.homography, self.nadir
+        )
+
+
+def _apply(matrix: np.ndarray, a: np.ndarray, b: np.ndarray):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    w = matrix[2, 0] * a + matrix[2, 1] * b + matrix[2, 2]
+    return (
+        (matrix[0, 0] * a + matrix[0, 1] * b + matrix[0, 2]) / w,
+        (matrix[1, 0] * a + matrix[1, 1] * b + matrix[1, 2]) / w,
+    )
+
+
+def calibrated(
+    floor: tuple[float, float],
+    points: list[tuple[float, float, float, float]],
+    *,
+    height: float = CAMERA_HEIGHT,
+    nadir: tuple[float, float] | None = None,
+    size: tuple[int, int] = (WIDTH, HEIGHT),
+) -> tuple[Camera, float]:
+    """The camera whose homography fits marked floor points (u, v pixels; x, y floor metres),
+    and its worst reprojection error in pixels. Raises InputError for fewer than four points,
+    points that fix no homography (three in a line) or a fit off by more than 3 pixels."""
+    import cv2
+
+    if len(points) < 4:
+        raise InputError(f"camera_points: a homography needs at least 4 points, got {len(points)}")
+    marks = np.asarray(points, dtype=np.float64)
+    matrix, _ = cv2.findHomography(marks[:, 2:4], marks[:, 0:2], 0)
+    if matrix is None or not np.isfinite(matrix).all() or abs(np.linalg.det(matrix)) < 1e-12:
+        raise InputError("camera_points: these points fix no homography (are three in a line?)")
+    u, v = _apply(matrix, marks[:, 2], marks[:, 3])
+    worst = float(np.max(np.hypot(u - marks[:, 0], v - marks[:, 1])))
+    if worst > MAX_CALIBRATION_ERROR:
+        raise InputError(
+            f"camera_points: the best homography misses a marked point by {worst:.1f} px "
+            f"(more than {MAX_CALIBRATION_ERROR:g}): a point is mistyped or mismatched"
+        )
+    matrix = matrix / matrix[2, 2]
+    camera = Camera(
+        floor, height, size[0], size[1], homography=tuple(matrix.ravel().tolist()), nadir=nadir
+    )
+    return camera, worst
 
 
 def led_spacing(ring: float = LED_RING) -> tuple[float, float]:

@@ -92,10 +92,17 @@ def _parser() -> argparse.ArgumentParser:
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
 
-    rec = sub.add_parser("record", help="recordings: info, recover a cut file, Foxglove layout")
-    rec.add_argument("which", choices=("info", "recover", "layout"))
+    rec = sub.add_parser(
+        "record", help="recordings: info, recover a cut file, Foxglove layout, a camera frame"
+    )
+    rec.add_argument("which", choices=("info", "recover", "layout", "frame"))
     rec.add_argument("file", help="an MCAP file written by --record (layout: where to write)")
-    rec.add_argument("--out", help="recover: the rebuilt file (FILE.recovered.mcap)")
+    rec.add_argument(
+        "--out", help="recover: the rebuilt file (FILE.recovered.mcap); frame: the PNG (FILE.png)"
+    )
+    rec.add_argument(
+        "--at", type=_number(float, 0, 1e6), help="frame: seconds into the recording (half-way)"
+    )
 
     ep = sub.add_parser("epuck", help="talk to one e-puck over its serial port (a diagnostic)")
     ep.add_argument("--port", required=True, help="/dev/rfcomm0, or a virtual one's device")
@@ -147,9 +154,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "record":
             from seeingeye.commands import record
 
-            return {"info": record.info, "recover": record.recover, "layout": record.layout}[
-                args.which
-            ](args)
+            return {
+                "info": record.info,
+                "recover": record.recover,
+                "layout": record.layout,
+                "frame": record.frame,
+            }[args.which](args)
         if args.command == "launch":
             from seeingeye.commands.launch import launch
 

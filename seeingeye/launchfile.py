@@ -13,6 +13,13 @@
     pose_noise = 0.002                # metres, ± per axis of the camera's poses
     slip = 0.0                        # share of each wheel step lost
     speed_noise = 0.0                 # relative σ of the wheel speeds
+    camera = "perfect"                # the world's poses; "rendered" or "real": camera_gps
+    [camera_gps]                      # the camera's geometry and source (all optional)
+    source = 0                        # "real": a VideoCapture index or a video file
+    height = 2.5                      # H, metres of the lens above the floor
+    nadir = [1.0, 1.35]               # N, the floor point under the lens; default its centre
+    points = [[u, v, x, y], ...]      # ≥ 4 marked floor points (pixels, metres): the
+                                      # homography; default the ideal pinhole over N
     [[robot]]
     id = "obs1"
     role = "observer"                 # observer or actor
@@ -38,6 +45,8 @@ import numpy as np
 
 from coordinator.actor import POLICIES
 from coordinator.step import ALGORITHMS, Policy
+from seeingeye.camera import HEIGHT, WIDTH, Camera, calibrated
+from seeingeye.epuck import CELL
 from seeingeye.errors import InputError
 from seeingeye.grid import FREE, Cell, cell_label, inside
 from seeingeye.mapfile import read_map
@@ -46,7 +55,7 @@ from sim.scenario import Scenario
 ROLES = ("observer", "actor")
 RESERVED = ("world", "camera", "coordinator", "recorder", "launcher")
 WORLDS = ("physics", "grid")
-CAMERAS = ("perfect", "rendered")
+CAMERAS = ("perfect", "rendered", "real")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
 
@@ -71,6 +80,29 @@ class Fault:
 
 
 @dataclass(frozen=True)
+class CameraSetup:
+    """The ceiling camera: where its frames come from and how pixels map to the floor."""
+
+    source: int | str = ""  # camera = "real": a VideoCapture index or a video file's path
+    height: float = 2.5  # H, metres of the lens above the floor
+    nadir: tuple[float, float] | None = None  # N, floor metres; None: the floor's centre
+    points: list[tuple[float, float, float, float]] = field(default_factory=list)  # u, v, x, y
+
+    def camera(self, floor: tuple[float, float], size: tuple[int, int] | None = None) -> Camera:
+        """The camera model: fitted to the marked points, or the ideal pinhole."""
+        if self.points:
+            return calibrated(
+                floor,
+                self.points,
+                height=self.height,
+                nadir=self.nadir,
+                size=size or (WIDTH, HEIGHT),
+            )[0]
+        camera = Camera(floor, self.height, nadir=self.nadir)
+        return camera if size is None else camera.sized(*size)
+
+
+@dataclass(frozen=True)
 class LaunchConfig:
     """A checked mission: the map, the team, the policy, the clock, the scripted faults."""
 
@@ -91,6 +123,7 @@ class LaunchConfig:
     speed_noise: float = 0.0  # relative σ of each wheel's speed
     port: int = 0  # the world's loopback port; 0: a free one
     faults: list[Fault] = field(default_factory=list)
+    camera_gps: CameraSetup = field(default_factory=CameraSetup)
 
     @property
     def observers(self) -> list[Robot]:
@@ -126,7 +159,20 @@ class LaunchConfig:
         if data["goal"] is not None:
             data["goal"] = tuple(data["goal"])
         data["policy"] = Policy(**data["policy"])
+        setup = data["camera_gps"]
+        data["camera_gps"] = CameraSetup(
+            setup["source"],
+            setup["height"],
+            None if setup["nadir"] is None else tuple(setup["nadir"]),
+            [tuple(p) for p in setup["points"]],
+        )
         return LaunchConfig(**data)
+
+    @property
+    def floor(self) -> tuple[float, float]:
+        """The floor's size in metres along x (rows) and y (columns)."""
+        rows, cols = self.truth().shape
+        return rows * CELL, cols * CELL
 
 
 _POLICY_KEYS = {f.name for f in fields(Policy)}
@@ -153,6 +199,7 @@ _TOP = {
     "robot",
     "fault",
     "name",
+    "camera_gps",
 }
 
 
@@ -203,8 +250,14 @@ def load(path: str | Path) -> LaunchConfig:
         if f[what] not in ids:
             raise InputError(f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot")
         faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
+    setup = _camera_setup(where, path.parent, data.get("camera_gps", {}))
     settings = _typed(
-        where, {k: data[k] for k in _TOP - {"map", "goal", "robot", "fault", "name"} if k in data}
+        where,
+        {
+            k: data[k]
+            for k in _TOP - {"map", "goal", "robot", "fault", "name", "camera_gps"}
+            if k in data
+        },
     )
     try:  # the policy's own checks; its fields are the launch file's keys
         policy = Policy(**{k: settings.pop(k) for k in _POLICY_KEYS if k in settings})
@@ -217,9 +270,15 @@ def load(path: str | Path) -> LaunchConfig:
         goal=goal,
         policy=policy,
         faults=faults,
+        camera_gps=setup,
         **settings,
     )
     truth = read_map(map_path)  # a MapError names the map file
+    if setup.points:  # a bad calibration is refused now, not when the camera starts
+        try:
+            setup.camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
+        except InputError as err:
+            raise InputError(f"{where}: [camera_gps] {err}") from err
     for robot in robots:  # named by id; Scenario.check below covers the rest
         if not inside(truth.shape, robot.start):
             raise InputError(
@@ -252,6 +311,15 @@ def check_clock(config: LaunchConfig, where: str) -> None:
         raise InputError(f'{where}: a blind [[fault]] needs camera = "rendered"')
     if config.camera == "rendered" and config.world != "physics":
         raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
+    if config.camera == "real":
+        simulated = [r.id for r in config.robots if not r.port]
+        if simulated:
+            raise InputError(
+                f'{where}: camera = "real" sees only real e-pucks; robot {simulated[0]} has '
+                f"no port (give every robot one, or use the rendered camera)"
+            )
+        if config.camera_gps.source == "":
+            raise InputError(f'{where}: camera = "real" needs [camera_gps] source')
     if config.world == "physics" and config.control_period > MAX_TC:
         raise InputError(
             f"{where}: with physics, control_period (Tc) must be at most {MAX_TC:g} s: the "
@@ -263,6 +331,56 @@ def check_clock(config: LaunchConfig, where: str) -> None:
             f"sample, under the {1e3 * MIN_WALL_TC:g} ms the loop can keep; lower the speed "
             f'(at most {config.control_period / MIN_WALL_TC:g}) or use world = "grid"'
         )
+
+
+def _camera_setup(where: str, folder: Path, table: object) -> CameraSetup:
+    """The [camera_gps] table, checked; a video file's path is taken from the launch file's
+    folder."""
+    known = {"source", "height", "nadir", "points"}
+    if not isinstance(table, dict) or not set(table) <= known:
+        extra = sorted(set(table) - known) if isinstance(table, dict) else []
+        raise InputError(
+            f"{where}: [camera_gps] may hold {', '.join(sorted(known))}"
+            + (f"; {extra[0]!r} is not one of them" if extra else "")
+        )
+    source = table.get("source", "")
+    wrong = isinstance(source, bool) or not isinstance(source, int | str) or source == ""
+    if wrong and "source" in table:
+        raise InputError(
+            f"{where}: [camera_gps] source must be a camera index (0, 1, …) or a video file"
+        )
+    if isinstance(source, int) and source < 0:
+        raise InputError(f"{where}: [camera_gps] source must be a camera index ≥ 0, got {source}")
+    if isinstance(source, str) and source and "://" not in source:  # a stream's URL stays
+        source = str((folder / source).resolve())
+    height = table.get("height", 2.5)
+    if isinstance(height, bool) or not isinstance(height, int | float) or not 0.3 <= height <= 20:
+        raise InputError(
+            f"{where}: [camera_gps] height must be metres in [0.3, 20], got {height!r}"
+        )
+    nadir = table.get("nadir")
+    if nadir is not None and not _numbers(nadir, 2):
+        raise InputError(f"{where}: [camera_gps] nadir must be [x, y], floor metres")
+    points = table.get("points", [])
+    if not isinstance(points, list) or not all(_numbers(p, 4) for p in points):
+        raise InputError(
+            f"{where}: [camera_gps] points must be a list of [u, v, x, y]: a marked floor "
+            f"point's pixel and its place on the floor in metres"
+        )
+    return CameraSetup(
+        source,
+        float(height),
+        None if nadir is None else (float(nadir[0]), float(nadir[1])),
+        [tuple(float(n) for n in p) for p in points],
+    )
+
+
+def _numbers(value: object, count: int) -> bool:
+    return (
+        isinstance(value, list)
+        and len(value) == count
+        and all(isinstance(n, int | float) and not isinstance(n, bool) for n in value)
+    )
 
 
 def _tables(where: str, data: dict, key: str) -> list[dict]:

@@ -180,7 +180,9 @@ class Drive:
 
 @dataclass(frozen=True)
 class Frame:
-    """A camera frame for the record (reduced: smaller, JPEG, the detections drawn on it)."""
+    """A camera frame for the record (reduced: smaller, JPEG) and what was detected in it, in
+    the reduced frame's pixels: the LED spots, and each track's centre and whether it was
+    seen in this frame (the recorder draws them as foxglove.ImageAnnotations)."""
 
     KIND: ClassVar[str] = "frame"
     stamp: float
@@ -188,6 +190,10 @@ class Frame:
     height: int
     format: str  # "jpeg"
     data: bytes
+    leds: list[tuple[float, float]] = dataclasses.field(default_factory=list)
+    robots: list[str] = dataclasses.field(default_factory=list)
+    centres: list[tuple[float, float]] = dataclasses.field(default_factory=list)  # robots'
+    seen: list[bool] = dataclasses.field(default_factory=list)  # robots'
 
 
 MESSAGES: dict[str, type] = {

@@ -5,8 +5,10 @@
 Foxglove decodes JSON, not msgpack, so every valid message is written twice: as JSON on
 `/<key>` with a JSON Schema made from its dataclass, and as the raw msgpack on `raw/<key>`
 (the Zenoh key in the channel's metadata) for replay. Garbage is kept raw only, and counted.
-Two views use Foxglove's own schemas: `/views/map` (foxglove.Grid, the known map) and
-`/views/robots` (foxglove.SceneUpdate: robots coloured by role, the goal). The file is
+The views use Foxglove's own schemas: `/views/map` (foxglove.Grid, the known map) and
+`/views/robots` (foxglove.SceneUpdate: robots coloured by role, the goal); with a camera,
+`/views/camera` (foxglove.CompressedImage) and `/views/camera_marks` (foxglove.ImageAnnotations:
+the LED spots and tracks detected in each frame). The file is
 flushed every second and finished on SIGTERM; a SIGKILL loses at most the last second.
 """
 
@@ -139,6 +141,52 @@ def _at(cell: Cell, z: float) -> dict:
 
 def _colour(r: float, g: float, b: float, a: float = 1.0) -> dict:
     return {"r": r, "g": g, "b": b, "a": a}
+
+
+_SEEN, _STALE, _LED = (
+    _colour(0.1, 0.85, 0.1, 1.0),
+    _colour(0.95, 0.15, 0.1, 1.0),
+    _colour(1, 0.9, 0, 1),
+)
+
+
+def marks_view(frame: Frame, ns: int) -> dict:
+    """foxglove.ImageAnnotations over a recorded frame: each LED spot found (yellow), each
+    robot's track (a ring, green when seen in this frame, red when its pose is stale) and id."""
+    stamp = _stamp(ns)
+    circles, texts = [], []
+    for robot, (u, v), seen in zip(frame.robots, frame.centres, frame.seen, strict=True):
+        colour = _SEEN if seen else _STALE
+        circles.append(
+            {
+                "timestamp": stamp,
+                "position": {"x": u, "y": v},
+                "diameter": 28.0,
+                "thickness": 2.0,
+                "fill_color": _colour(0, 0, 0, 0),
+                "outline_color": colour,
+            }
+        )
+        texts.append(
+            {
+                "timestamp": stamp,
+                "position": {"x": u + 16, "y": v + 5},
+                "text": robot,
+                "font_size": 12.0,
+                "text_color": colour,
+                "background_color": _colour(0, 0, 0, 0.5),
+            }
+        )
+    points = {
+        "timestamp": stamp,
+        "type": 1,  # POINTS
+        "points": [{"x": u, "y": v} for u, v in frame.leds],
+        "outline_color": _LED,
+        "outline_colors": [],
+        "fill_color": _LED,
+        "thickness": 4.0,
+    }
+    return {"circles": circles, "points": [points] if frame.leds else [], "texts": texts}
 
 
 def plan_view(plan: Plan, ns: int) -> dict:
@@ -282,6 +330,15 @@ class Recorder:
                     _VIEW_SCHEMA,
                     key,
                     json.dumps(view).encode(),
+                    ns,
+                )
+                self._write(
+                    "/views/camera_marks",
+                    "json",
+                    "foxglove.ImageAnnotations",
+                    _VIEW_SCHEMA,
+                    key,
+                    json.dumps(marks_view(message, ns)).encode(),
                     ns,
                 )
             elif isinstance(message, Plan):

@@ -81,7 +81,7 @@ class Renderer:
     def frame(self, robots: list[Seen]) -> np.ndarray:
         image = self.base.copy()
         cam = self.camera
-        scale = cam.f / (cam.height - BODY_HEIGHT)
+        scale = cam.pixels_per_metre * cam.height / (cam.height - BODY_HEIGHT)
         body_px = RADIUS * scale
         for robot in robots:
             cu, cv = cam.project(robot.x, robot.y, BODY_HEIGHT)

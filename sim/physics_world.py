@@ -53,7 +53,7 @@ class PhysicsWorld:
         self.random = random.Random(seed)
         self.noise = config.pose_noise
         self.speed = config.speed
-        self.rendered = config.camera == "rendered"  # camera_gps renders from the truth
+        self.rendered = config.camera != "perfect"  # camera_gps sees the robots (renders the truth)
         self.quiet: dict[str, float] = {}  # robot → when its next contact is logged
 
     def on_command(self, command: Command) -> None:

@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
             def serve(query: zenoh.Query) -> None:
                 query.reply(bus.key("world/map"), encode(WorldMap(rows)))
 
-            if config.camera != "rendered":  # else the camera's obstacle grid is the map
+            if config.camera == "perfect":  # else the camera's obstacle grid is the map
                 bus.serve("world/map", serve)
             ended = threading.Event()
             if physics is not None:

@@ -8,8 +8,9 @@ import pytest
 from conftest import ROOT
 
 from camera_gps.detect import associate, find_leds, obstacle_grid, pose_of, poses, triplets
-from seeingeye.camera import LED_HEIGHT, Camera, led_spacing
+from seeingeye.camera import LED_HEIGHT, Camera, calibrated, led_spacing
 from seeingeye.epuck import CELL, centre, front_leds
+from seeingeye.errors import InputError
 from seeingeye.mapfile import read_map
 from sim.camera import Renderer, Seen
 
@@ -216,3 +217,183 @@ def test_gates_are_applied_before_the_assignment_not_after():
     previous = [(0.0, 0.0, 0.0), (0.1, 0.0, 0.0)]
     seen = [(0.09, 0.0, 0.0)]
     assert associate(previous, seen, [0.095, 0.005]) == {0: 0}
+
+
+def mounted_askew(truth):
+    """A camera as a person mounts one: turned 2°, shifted, zoomed out 5 %, slightly tilted
+    (a projective term), its lens 6 cm off the floor's centre, 2.4 m up."""
+    ideal = camera_for(truth)
+    x0, y0 = ideal.below
+    turn = math.radians(2.0)
+    c, s = math.cos(turn) * 0.95, math.sin(turn) * 0.95
+    warp = np.array(
+        [[c, -s, x0 - c * x0 + s * y0 + 0.02], [s, c, y0 - s * x0 - c * y0 - 0.01], [0, 0, 1]]
+    )
+    warp[2, :2] = (0.01, -0.008)  # the tilt
+    warp[2, 2] = 1 - 0.01 * x0 + 0.008 * y0  # unchanged at the centre
+    matrix = ideal.matrix @ warp
+    nadir = (x0 + 0.06, y0 - 0.04)
+    return Camera(ideal.floor, 2.4, homography=tuple((matrix / matrix[2, 2]).ravel()), nadir=nadir)
+
+
+def marked_points(cam, truth, rnd):
+    """Floor corners and obstacle corners a person clicks on, to ±0.3 px."""
+    rows, cols = truth.shape
+    spots = [(0, 0), (rows, 0), (0, cols), (rows, cols), (6, 8), (12, 12), (14, 21), (3, 19)]
+    marks = []
+    for r, c in spots:
+        u, v = cam.project(r * CELL, c * CELL)
+        marks.append(
+            (
+                float(u) + rnd.uniform(-0.3, 0.3),
+                float(v) + rnd.uniform(-0.3, 0.3),
+                r * CELL,
+                c * CELL,
+            )
+        )
+    return marks
+
+
+def test_a_homography_from_marked_points_finds_robots_under_an_askew_camera():
+    true = mounted_askew(NAVLAB)
+    renderer = Renderer(true, NAVLAB, seed=4)
+    empty = renderer.empty()
+    rnd = np.random.default_rng(5)
+    fitted, worst = calibrated(
+        true.floor, marked_points(true, NAVLAB, rnd), height=2.4, nadir=true.nadir
+    )
+    assert worst < 1.0
+    assert (obstacle_grid(empty, fitted, NAVLAB.shape) == NAVLAB).all()
+    free = np.argwhere(NAVLAB == 0)
+    cells = free[rnd.choice(len(free), 6, replace=False)]
+    robots = [Seen(*centre(tuple(c)), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
+    frame = renderer.frame(robots)
+    found = poses(frame, empty, fitted)
+    assert len(found) == len(robots)
+    for robot in robots:
+        x, y, _ = nearest(found, robot)
+        assert math.dist((x, y), (robot.x, robot.y)) < 0.003  # as with the ideal camera
+    # the ideal pinhole's parameters do not describe this camera: centimetres off
+    naive = poses(frame, empty, camera_for(NAVLAB))
+    assert max(min(math.dist(p[:2], (r.x, r.y)) for p in naive) for r in robots) > 0.02
+
+
+@pytest.mark.parametrize(
+    ("points", "says"),
+    [
+        ([(0, 0, 0, 0), (10, 0, 0.1, 0), (0, 10, 0, 0.1)], "at least 4 points"),
+        ([(0, 0, 0, 0), (10, 0, 0.1, 0), (20, 0, 0.2, 0), (30, 0, 0.3, 0)], "no homography"),
+        (
+            [(0, 0, 0, 0), (100, 0, 0, 1), (0, 100, 1, 0), (100, 100, 1, 1), (50, 90, 0.5, 0.5)],
+            "misses a marked point by",
+        ),
+    ],
+)
+def test_a_bad_calibration_is_one_clear_error(points, says):
+    with pytest.raises(InputError, match=says):
+        calibrated((2.0, 2.7), points)
+
+
+def test_recorded_frames_carry_their_detections_as_foxglove_image_annotations(navlab):
+    from camera_gps.process import Tracker, snapshot
+    from seeingeye.messages import Frame, decode, encode
+    from seeingeye.recorder import marks_view
+
+    cam, renderer, empty = navlab
+    a, b = Seen(*centre((5, 5)), 0.3), Seen(*centre((12, 20)), -1.0)
+    tracker = Tracker(period=0.2 / 30)
+    tracker.tracks = {"obs1": (a.x, a.y, a.theta), "obs2": (b.x, b.y, b.theta)}
+    tracker.unseen = {"obs1": 0.0, "obs2": 0.0}
+    frame = renderer.frame([a])  # obs2 is out of sight: its track is stale
+    seen = tracker.update(poses(frame, empty, cam), speed=30)
+    sent = snapshot(frame, empty, cam, tracker, seen, 1.5)
+    got = decode(encode(sent), Frame)
+    assert (got.width, got.height) == (640, 480) and got.data[:2] == b"\xff\xd8"  # a JPEG
+    view = marks_view(got, 1_500_000_000)
+    assert len(view["points"][0]["points"]) == 3  # obs1's three LEDs
+    ring = {
+        t["text"]: (c["position"], c["outline_color"])
+        for t, c in zip(view["texts"], view["circles"], strict=True)
+    }
+    for robot, truth in (("obs1", a), ("obs2", b)):
+        u, v = cam.project(truth.x, truth.y, LED_HEIGHT)
+        position, _ = ring[robot]
+        assert math.dist((position["x"], position["y"]), (u / 2, v / 2)) < 2
+    assert ring["obs1"][1]["g"] > 0.5 and ring["obs2"][1]["r"] > 0.5  # seen green, stale red
+    spots = [(p["x"], p["y"]) for p in view["points"][0]["points"]]
+    for lx, ly in front_leds(a.x, a.y, a.theta, 0.034):
+        u, v = cam.project(lx, ly, LED_HEIGHT)
+        assert min(math.dist(s, (u / 2, v / 2)) for s in spots) < 1
+
+
+def test_a_robot_out_of_view_goes_stale_and_the_others_keep_their_own_poses():
+    from camera_gps.process import Tracker
+
+    cam = Camera((NAVLAB.shape[0] * CELL, NAVLAB.shape[1] * CELL), margin=-0.3)  # zoomed in
+    renderer = Renderer(cam, NAVLAB, seed=6)
+    empty = renderer.empty()
+    inside, corner = Seen(*centre((9, 13)), 0.5), Seen(*centre((10, 13)), 0.5)
+    tracker = Tracker(period=0.2 / 30)
+    tracker.tracks = {"obs1": (inside.x, inside.y, 0.5), "obs2": (corner.x, corner.y, 0.5)}
+    tracker.unseen = {"obs1": 0.0, "obs2": 0.0}
+    assert tracker.update(poses(renderer.frame([inside, corner]), empty, cam), 30) == {
+        "obs1": True,
+        "obs2": True,
+    }
+    gone = Seen(*centre((0, 0)), 0.5)  # obs2 drives off the frame's edge into a corner
+    u, v = cam.project(gone.x, gone.y)  # off the frame
+    assert u < 0 and v < 0
+    for _ in range(10):
+        seen = tracker.update(poses(renderer.frame([inside, gone]), empty, cam), 30)
+        assert seen == {"obs1": True, "obs2": False}
+        assert math.dist(tracker.tracks["obs1"][:2], (inside.x, inside.y)) < 0.003
+        assert math.dist(tracker.tracks["obs2"][:2], (corner.x, corner.y)) < 0.003  # held
+
+
+def test_record_frame_draws_a_recorded_frame_and_its_detections(navlab, tmp_path):
+    import subprocess
+    import sys
+
+    import cv2
+    from mcap.writer import Writer
+
+    from camera_gps.process import Tracker, snapshot
+    from seeingeye.messages import encode
+
+    cam, renderer, empty = navlab
+    a = Seen(*centre((5, 5)), 0.3)
+    tracker = Tracker(period=0.2 / 30)
+    tracker.tracks, tracker.unseen = {"obs1": (a.x, a.y, a.theta)}, {"obs1": 0.0}
+    frame = renderer.frame([a])
+    shot = snapshot(frame, empty, cam, tracker, tracker.update(poses(frame, empty, cam), 30), 1.0)
+    path = tmp_path / "run.mcap"
+    with path.open("wb") as f:
+        writer = Writer(f)
+        writer.start()
+        channel = writer.register_channel("raw/camera/frame", "msgpack", 0)
+        for k in range(3):
+            writer.add_message(channel, (k + 1) * 10**9, encode(shot), (k + 1) * 10**9)
+        writer.finish()
+    done = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "record", "frame", str(path), "--at", "1"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "the frame 1.0 s in, 3 LED spots, 1 of 1 robots seen" in done.stdout
+    image = cv2.imread(str(tmp_path / "run.png"))
+    u, v = cam.project(a.x, a.y, LED_HEIGHT)
+    ring = image[round(v / 2) - 16 : round(v / 2) + 17, round(u / 2) - 16 : round(u / 2) + 17]
+    green = (ring[:, :, 1] > 150) & (ring[:, :, 0] < 100) & (ring[:, :, 2] < 100)
+    assert green.sum() > 30  # the seen robot's ring is drawn
+    bare = tmp_path / "bare.mcap"
+    with bare.open("wb") as f:
+        writer = Writer(f)
+        writer.start()
+        writer.finish()
+    refused = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "record", "frame", str(bare)],
+        capture_output=True,
+        text=True,
+    )
+    assert refused.returncode == 2 and "no camera frames" in refused.stderr

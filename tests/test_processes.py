@@ -208,6 +208,13 @@ BAD = [
     ("physics too fast", "speed = 300.0\n", "lower the speed (at most 50)"),
     ("Tc too long", "control_period = 1.0\n", "Tc) must be at most 0.5 s"),
     ("bad noise", "pose_noise = -1\n", "pose_noise must be a number in [0, 0.02]"),
+    ("camera key", "[camera_gps]\nzoom = 2\n", "'zoom' is not one of them"),
+    ("real camera, sim robots", "camera = 'real'\n", 'camera = "real" sees only real e-pucks'),
+    (
+        "points in a line",
+        "[camera_gps]\npoints = [[0, 0, 0, 0], [9, 0, 0.1, 0], [18, 0, 0.2, 0], [27, 0, 0.3, 0]]\n",
+        "[camera_gps] camera_points: these points fix no homography",
+    ),
 ]
 
 
@@ -446,6 +453,13 @@ def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal():
         assert re.search(rf"camera: {robot} is the robot at \(", done.stdout), robot
     assert "mission reached" in done.stdout
     assert "at the end, every robot stopped" in done.stdout
+    # every robot kept its identity for the whole mission: no seen pose nearer another robot
+    figures = re.search(
+        r"camera: (\d+) frames .*identity: (\d+) poses .*, (\d+) nearer", done.stdout
+    )
+    assert figures, done.stdout[-2000:]
+    frames, checked, mistaken = map(int, figures.groups())
+    assert frames > 1000 and checked > 3 * frames and mistaken == 0
 
 
 def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns():

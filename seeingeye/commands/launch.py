@@ -119,7 +119,7 @@ def launch(args: argparse.Namespace) -> int:
             py = [sys.executable, "-m"]
             world = [*py, "sim.world", *common, "--listen", endpoint, "--links", folder]
             procs.append(Process("world", world))
-            if config.camera == "rendered":
+            if config.camera != "perfect":
                 procs.append(Process("camera", [*py, "camera_gps", *common, "--connect", endpoint]))
             if args.record:
                 roles = ",".join(f"{r.id}={r.role}" for r in config.robots)

@@ -1,4 +1,5 @@
-"""`seeingeye record info FILE`: the channels of a recording, their schemas and message counts."""
+"""`seeingeye record info|recover|layout|frame`: a recording's channels, schemas and message
+counts; a cut file rebuilt; the Foxglove layout; one camera frame with its detections drawn."""
 
 from __future__ import annotations
 
@@ -88,7 +89,12 @@ def layout_json() -> str:
     log = fl.LogPanel(title="log", config=fl.LogConfig(topic_to_render="/views/log"))
     camera = fl.ImagePanel(
         title="camera",
-        config=fl.ImageConfig(image_mode=fl.ImageModeConfig(image_topic="/views/camera")),
+        config=fl.ImageConfig(
+            image_mode=fl.ImageModeConfig(
+                image_topic="/views/camera",
+                annotations={"/views/camera_marks": fl.ImageAnnotationSettings(visible=True)},
+            )
+        ),
     )
     side = fl.SplitContainer(
         direction="column",
@@ -166,4 +172,64 @@ def recover(args: argparse.Namespace) -> int:
             print(f"{source}: stopped at the cut ({type(err).__name__}); kept what came before")
         writer.finish()
     print(f"wrote {target}: {written} messages on {len(channels)} channels")
+    return 0
+
+
+def frame(args: argparse.Namespace) -> int:
+    """One recorded camera frame, `--at` seconds into the recording (default: half-way), as a
+    PNG with its detections drawn as Foxglove draws `/views/camera_marks` over it."""
+    import cv2
+    import numpy as np
+
+    from seeingeye.messages import Frame, MessageError, decode
+    from seeingeye.recorder import marks_view
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    frames: list[tuple[int, bytes]] = []
+    try:
+        with path.open("rb") as f:
+            for _, channel, message in make_reader(f).iter_messages():
+                if channel.topic.startswith("raw/") and channel.topic.endswith("camera/frame"):
+                    frames.append((message.log_time, message.data))
+    except (McapError, OSError, ValueError, struct.error) as err:
+        raise InputError(f"{path}: not a readable MCAP file ({err or type(err).__name__})") from err
+    if not frames:
+        raise InputError(f"{path}: no camera frames (was the mission run with a camera?)")
+    first, last = frames[0][0], frames[-1][0]
+    at = first + (last - first) // 2 if args.at is None else first + int(args.at * 1e9)
+    ns, data = min(frames, key=lambda f: abs(f[0] - at))
+    try:
+        shot = decode(data, Frame)
+    except MessageError as err:
+        raise InputError(
+            f"{path}: the frame at {(ns - first) / 1e9:.1f} s is unreadable: {err}"
+        ) from err
+    image = cv2.imdecode(np.frombuffer(shot.data, np.uint8), cv2.IMREAD_COLOR)
+    if image is None:
+        raise InputError(f"{path}: the frame at {(ns - first) / 1e9:.1f} s is not a JPEG")
+    marks = marks_view(shot, ns)
+
+    def bgr(colour: dict) -> tuple[int, int, int]:
+        return int(255 * colour["b"]), int(255 * colour["g"]), int(255 * colour["r"])
+
+    for points in marks["points"]:
+        for p in points["points"]:
+            cv2.circle(image, (round(p["x"]), round(p["y"])), 2, bgr(points["fill_color"]), -1)
+    for circle, text in zip(marks["circles"], marks["texts"], strict=True):
+        at_px = (round(circle["position"]["x"]), round(circle["position"]["y"]))
+        cv2.circle(image, at_px, round(circle["diameter"] / 2), bgr(circle["outline_color"]), 2)
+        spot = (round(text["position"]["x"]), round(text["position"]["y"]))
+        cv2.putText(
+            image, text["text"], spot, cv2.FONT_HERSHEY_SIMPLEX, 0.45, bgr(text["text_color"]), 1
+        )
+    out = Path(args.out or path.with_suffix(".png"))
+    if not cv2.imwrite(str(out), image):
+        raise InputError(f"{out}: cannot write the PNG")
+    seen = sum(shot.seen)
+    print(
+        f"{out}: the frame {(ns - first) / 1e9:.1f} s in, {len(shot.leds)} LED spots, "
+        f"{seen} of {len(shot.robots)} robots seen"
+    )
     return 0
