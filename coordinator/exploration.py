@@ -16,6 +16,62 @@ from seeingeye.grid import ADJACENT, OBSTACLE, UNKNOWN, Cell, inside
 MAX_UNKNOWN = 5
 
 
+class Auction:
+    """C's (or NC's) assignment as rounds of bids, for one step (SPEC §4.2 step 4).
+
+    V is the squared distance in cells over r² + c² of the map `shape`; `frontier` is an
+    (F, 2) array of frontier cells, `unknown_count` their unknown SV cells. In each round every
+    observer without a target bids its best U − αV (`bid`: ties go to the frontier cell first
+    in row order); the best bid wins (ties to the observer first in the team's order), and
+    `award` shrinks U around the winner's cell. NC is C with U ≡ 0. The coordinator runs the
+    rounds in one loop (`frontier_targets`); the observers run them over the bus, each bidding
+    for itself, and reach the same targets.
+    """
+
+    def __init__(
+        self,
+        frontier: np.ndarray,
+        unknown_count: np.ndarray,
+        observers: list[Cell],
+        shape: tuple[int, int],
+        *,
+        alpha: float,
+        collaborative: bool,
+    ) -> None:
+        self.frontier = frontier
+        self.cells = frontier.astype(np.float64)
+        self.norm = float(shape[0] ** 2 + shape[1] ** 2)  # V ≤ 1
+        positions = np.asarray(observers, dtype=np.float64).reshape(-1, 2)
+        self.cost = ((positions[:, None, :] - self.cells[None, :, :]) ** 2).sum(axis=2) / self.norm
+        self.alpha = alpha
+        self.utility: np.ndarray | None = None
+        if collaborative:
+            self.utility = np.minimum(unknown_count, MAX_UNKNOWN) / MAX_UNKNOWN
+
+    def bid(self, observer: int) -> tuple[float, int]:
+        """Observer `observer`'s best (U − αV, frontier index) this round."""
+        if self.utility is None:
+            score = -self.cost[observer]
+        else:
+            score = self.utility - self.alpha * self.cost[observer]
+        f = int(np.argmax(score))
+        return float(score[f]), f
+
+    def award(self, f: int) -> Cell:
+        """Frontier cell `f` is someone's target: shrink U around it; the cell."""
+        if self.utility is not None:
+            self.utility = (
+                self.utility * ((self.cells - self.cells[f]) ** 2).sum(axis=1) / self.norm
+            )
+        return int(self.frontier[f, 0]), int(self.frontier[f, 1])
+
+
+def winner(bids: dict[int, tuple[float, int]]) -> int:
+    """The round's winner among observer index → (value, frontier index): the best value,
+    ties to the observer first in the team's order (every peer applies the same rule)."""
+    return min(bids, key=lambda o: (-bids[o][0], o))
+
+
 def frontier_targets(
     frontier: np.ndarray,
     unknown_count: np.ndarray,
@@ -25,36 +81,21 @@ def frontier_targets(
     alpha: float,
     collaborative: bool,
 ) -> list[Cell | None]:
-    """Assign every observer a frontier cell by the greedy rule of C (or NC).
-
-    V is the squared distance in cells over r² + c² of the map `shape`. `frontier` is an
-    (F, 2) array of frontier cells, `unknown_count` their unknown SV cells.
-    C repeatedly gives the (frontier cell, unassigned observer) pair of largest U − αV its
-    target and shrinks U around it; NC is C with U ≡ 0, so each observer takes the cell of
-    least V. Ties go to the lower observer, then to the frontier cell first in row order.
-    """
+    """Assign every observer a frontier cell by the greedy rule of C (or NC): the auction's
+    rounds in one loop. Ties go to the lower observer, then to the frontier cell first in row
+    order."""
     if len(frontier) == 0:
         return [None] * len(observers)
-    positions = np.asarray(observers, dtype=np.float64).reshape(-1, 2)
-    cells = frontier.astype(np.float64)
-    norm = float(shape[0] ** 2 + shape[1] ** 2)  # V ≤ 1
-    cost = ((positions[:, None, :] - cells[None, :, :]) ** 2).sum(axis=2) / norm
-    if collaborative:
-        utility = np.minimum(unknown_count, MAX_UNKNOWN) / MAX_UNKNOWN
-        score = utility[None, :] - alpha * cost
-    else:
-        utility = None
-        score = -cost
+    auction = Auction(
+        frontier, unknown_count, observers, shape, alpha=alpha, collaborative=collaborative
+    )
     targets: list[Cell | None] = [None] * len(observers)
-    waiting = np.ones(len(observers), dtype=bool)
-    for _ in observers:
-        best = np.where(waiting[:, None], score, -np.inf)
-        o, f = divmod(int(np.argmax(best)), score.shape[1])
-        targets[o] = (int(frontier[f, 0]), int(frontier[f, 1]))
-        waiting[o] = False
-        if utility is not None:
-            utility = utility * ((cells - cells[f]) ** 2).sum(axis=1) / norm
-            score = utility[None, :] - alpha * cost
+    waiting = set(range(len(observers)))
+    while waiting:
+        bids = {o: auction.bid(o) for o in waiting}
+        o = winner(bids)
+        targets[o] = auction.award(bids[o][1])
+        waiting.discard(o)
     return targets
 
 
@@ -77,16 +118,30 @@ def observer_moves(
     moves: list[Cell] = []
     paths: list[Path | None] = []
     for cell, target in zip(observers, targets, strict=True):
-        path = None if target is None else search(graph, cell, target, method=method)
+        move, path = observer_move(graph, cell, target, occupied, method=method)
+        moves.append(move)
         paths.append(path)
-        step = cell if path is None else path.next_cell
-        if step != cell and step not in occupied:
-            graph.block(step)
-            occupied.add(step)
-            moves.append(step)
-        else:
-            moves.append(cell)
     return moves, paths
+
+
+def observer_move(
+    graph: Graph, cell: Cell, target: Cell | None, occupied: set[Cell], *, method: str
+) -> tuple[Cell, Path | None]:
+    """One observer's turn in step 5: its path to `target` and its next cell, or its own cell
+    when the next one is `occupied` (a robot, or an earlier observer's reservation). A move
+    reserves its cell: blocked in `graph`, added to `occupied`."""
+    path = None if target is None else search(graph, cell, target, method=method)
+    step = cell if path is None else path.next_cell
+    if step != cell and step not in occupied:
+        reserve(graph, occupied, step)
+        return step, path
+    return cell, path
+
+
+def reserve(graph: Graph, occupied: set[Cell], cell: Cell) -> None:
+    """An observer's next cell, taken: no later observer plans through it or into it."""
+    graph.block(cell)
+    occupied.add(cell)
 
 
 def brute_moves(
@@ -103,24 +158,46 @@ def brute_moves(
     `forbidden` cells (actor, goal) and unknown cells weigh ∞ too; afterwards only the
     penalty on each observer's current cell remains (the paper's tmp / restore dance).
     """
+    choice, lasting = brute_choice(potential, known, observers, forbidden, penalty=penalty)
+    moves: list[Cell] = []
+    for cell in observers:
+        best = brute_move(choice, cell)
+        choice[best] = np.inf
+        moves.append(best)
+    return moves, lasting
+
+
+def brute_choice(
+    potential: np.ndarray,
+    known: np.ndarray,
+    observers: list[Cell],
+    forbidden: list[Cell],
+    *,
+    penalty: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """EB's two maps for a step: the one the observers choose on (before any has chosen), and
+    the potential P afterwards."""
     lasting = potential.copy()
     lasting[known == OBSTACLE] = np.inf
     choice = lasting.copy()
     choice[known == UNKNOWN] = np.inf
     for cell in (*forbidden, *observers):
         choice[cell] = np.inf
-    moves: list[Cell] = []
-    for r, c in observers:
-        best, best_value = (r, c), np.inf
-        for dr, dc in ADJACENT:
-            n = (r + dr, c + dc)
-            if inside(choice.shape, n) and choice[n] < best_value:
-                best, best_value = n, choice[n]
-        choice[best] = np.inf
-        moves.append(best)
     for cell in observers:
         lasting[cell] += penalty
-    return moves, lasting
+    return choice, lasting
+
+
+def brute_move(choice: np.ndarray, cell: Cell) -> Cell:
+    """One observer's EB move: its adjacent cell of least potential, or its own cell; the
+    caller marks the chosen cell ∞ for the observers after it."""
+    r, c = cell
+    best, best_value = cell, np.inf
+    for dr, dc in ADJACENT:
+        n = (r + dr, c + dc)
+        if inside(choice.shape, n) and choice[n] < best_value:
+            best, best_value = n, choice[n]
+    return best
 
 
 def give_way(

@@ -69,11 +69,27 @@ class StepPlan:
         return self.frontier == 0
 
 
-def plan_step(team: Team, policy: Policy) -> StepPlan:
-    """Plan one step: observers first (C / NC / EB), the actor last (MA / NMA)."""
-    known, observers, actor, goal, potential = team
+@dataclass(frozen=True)
+class Frontier:
+    """What the observers plan on in a step: F (free cells of the observer map with an unknown
+    SV cell) and their unknown counts, and the cells no observer may target or cross."""
+
+    cells: np.ndarray  # (F, 2)
+    counts: np.ndarray  # unknown SV cells of each
+    unknown: np.ndarray  # every cell's unknown SV count, from the known map
+    closed: list[Cell]  # the goal (and, under the paper's rules, the actor's cell)
+    forbidden: list[Cell]  # the actor's cell and the goal: EB never chooses them
+
+    @property
+    def count(self) -> int:
+        return len(self.cells)
+
+
+def frontier_of(team: Team, policy: Policy) -> Frontier:
+    """SPEC §4.2 steps 1–2: the observer map's frontier."""
+    known, observers, actor, goal, _ = team
     forbidden = [c for c in (actor, goal) if c is not None]
-    # cells no observer may target or cross; with give-way the actor's cell is only occupied
+    # with give-way the actor's cell is only occupied, not closed
     closed = [goal] if policy.give_way and goal is not None else forbidden
     observer_map = known.copy()
     for cell in (*observers, *closed):
@@ -81,50 +97,75 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
     # unknown counts come from the known map: an unseen goal still needs seeing
     unknown = unknown_neighbours(known)
     frontier = (observer_map == FREE) & (unknown > 0)
-    count = int(np.count_nonzero(frontier))
+    return Frontier(np.argwhere(frontier), unknown[frontier], unknown, closed, forbidden)
+
+
+def observer_graph(team: Team, frontier: Frontier) -> Graph:
+    """The observers' planning graph of a step, the closed cells blocked."""
+    graph = Graph(arc_costs(team.known, "observer", frontier.unknown))
+    for cell in frontier.closed:
+        graph.block(cell)
+    return graph
+
+
+def plan_step(team: Team, policy: Policy) -> StepPlan:
+    """Plan one step: observers first (C / NC / EB), the actor last (MA / NMA)."""
+    known, observers, actor, _, potential = team
+    frontier = frontier_of(team, policy)
     targets: list[Cell | None] = [None] * len(observers)
     paths: list[Path | None] = [None] * len(observers)
     moves = list(observers)
     if policy.algorithm == "EB":
         if potential is None:
             potential = np.zeros(known.shape)
-        if count:
+        if frontier.count:
             moves, potential = brute_moves(
-                potential, known, observers, forbidden, penalty=policy.penalty
+                potential, known, observers, frontier.forbidden, penalty=policy.penalty
             )
-    elif count:
+    elif frontier.count:
         targets = frontier_targets(
-            np.argwhere(frontier),
-            unknown[frontier],
+            frontier.cells,
+            frontier.counts,
             observers,
             known.shape,
             alpha=policy.alpha,
             collaborative=policy.algorithm == "C",
         )
-        graph = Graph(arc_costs(known, "observer", unknown))
-        for cell in closed:
-            graph.block(cell)
         others = [actor] if actor is not None else []
-        moves, paths = observer_moves(graph, observers, targets, others, method=policy.method)
-
-    actor_next = destination = actor_path = None
-    if actor is not None and goal is not None:
-        actor_costs = arc_costs(known, "actor")
-        if policy.give_way and any(m == o for m, o in zip(moves, observers, strict=True)):
-            route = search(actor_costs, actor, goal, method=policy.method)
-            if route is not None:
-                moves = give_way(known, observers, moves, route.cells, [actor, goal])
-        graph = Graph(actor_costs)
-        for cell in (*observers, *moves):
-            graph.block(cell)
-        avoid = None
-        if policy.give_way:
-            avoid = np.zeros(known.shape, dtype=bool)
-            for path in paths:
-                if path is not None:
-                    avoid[tuple(np.transpose(path.cells))] = True
-        destination, actor_path = actor_move(
-            graph, actor, goal, policy=policy.actor, method=policy.method, avoid=avoid
+        moves, paths = observer_moves(
+            observer_graph(team, frontier), observers, targets, others, method=policy.method
         )
-        actor_next = actor if actor_path is None else actor_path.next_cell
-    return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)
+    moves, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths)
+    return StepPlan(
+        moves, targets, paths, actor_next, destination, actor_path, frontier.count, potential
+    )
+
+
+def actor_phase(
+    team: Team, policy: Policy, moves: list[Cell], paths: list[Path | None]
+) -> tuple[list[Cell], Cell | None, Cell | None, Path | None]:
+    """After the observers: idle observers on the actor's route step aside (give-way), then the
+    actor plans last with every observer's current and next cell blocked. The observers'
+    moves (after give-way), the actor's next cell, destination and path."""
+    known, observers, actor, goal, _ = team
+    if actor is None or goal is None:
+        return moves, None, None, None
+    actor_costs = arc_costs(known, "actor")
+    if policy.give_way and any(m == o for m, o in zip(moves, observers, strict=True)):
+        route = search(actor_costs, actor, goal, method=policy.method)
+        if route is not None:
+            moves = give_way(known, observers, moves, route.cells, [actor, goal])
+    graph = Graph(actor_costs)
+    for cell in (*observers, *moves):
+        graph.block(cell)
+    avoid = None
+    if policy.give_way:
+        avoid = np.zeros(known.shape, dtype=bool)
+        for path in paths:
+            if path is not None:
+                avoid[tuple(np.transpose(path.cells))] = True
+    destination, actor_path = actor_move(
+        graph, actor, goal, policy=policy.actor, method=policy.method, avoid=avoid
+    )
+    actor_next = actor if actor_path is None else actor_path.next_cell
+    return moves, actor_next, destination, actor_path
