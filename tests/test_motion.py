@@ -217,7 +217,7 @@ def test_a_long_move_cannot_tunnel_through_a_wall_beyond_the_search_radius():
 def test_a_still_wreck_under_a_noisy_camera_touches_only_its_own_cell():
     import random
 
-    from coordinator.process import Wrecks
+    from coordinator.referee import Wrecks
     from seeingeye.messages import Pose
 
     wrecks = Wrecks(None, (10, 10), noise=0.02)  # the launch file's largest pose noise

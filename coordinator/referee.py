@@ -1,0 +1,255 @@
+"""What every process that runs the mission loop over the bus needs — the coordinator, and
+each robot's peer in auction mode: the reports by step and who is alive (`Reports`), the cells
+lost robots' bodies touch (`Wrecks`), and the rules that turn a step's reports into its
+`Outcome` and announce the step (`Referee`).
+
+A robot whose liveliness token vanishes (its process died) is lost at once; one that reports
+"not reached" `STUCK_AFTER` steps in a row is stuck, and lost too; one that misses
+`MISSES_ALLOWED` reports in a row is lost. Lost robots' cells become obstacles; so does every
+cell a lost robot's measured pose touches afterwards: a real e-puck whose agent died keeps its
+last wheel speeds and drives on until it hits something.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+
+import numpy as np
+
+from coordinator.mission import Outcome, Run
+from coordinator.step import StepPlan, Team
+from seeingeye.bus import Bus
+from seeingeye.epuck import RADIUS, footprint
+from seeingeye.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
+from seeingeye.launchfile import LaunchConfig
+from seeingeye.mapfile import format_map
+from seeingeye.messages import KnownMap, Mission, Plan, Pose, Report
+
+STUCK_AFTER = 5
+MISSES_ALLOWED = 3
+
+log = logging.getLogger("coordinator")
+
+
+class Reports:
+    """The agents' reports by step, and who is alive; waits end on a change or a deadline."""
+
+    def __init__(self, shape: tuple[int, int]) -> None:
+        self.by_step: dict[int, dict[str, Report]] = {}
+        self.arrived: dict[tuple[int, str], float] = {}  # first arrival, perf_counter seconds
+        self.alive: set[str] = set()
+        self.shape = shape
+        self.refused = 0
+        self.gone: set[str] = set()
+        self.changed = threading.Condition()
+
+    def on_report(self, _key: str, report: Report) -> None:
+        if not self.fits(report):
+            self.refused += 1
+            if self.refused == 1:
+                log.warning("refused a report off the map or with a bad state: %s", report)
+            return
+        now = time.perf_counter()
+        with self.changed:
+            self.by_step.setdefault(report.step, {})[report.robot] = report
+            self.arrived.setdefault((report.step, report.robot), now)
+            self.changed.notify_all()
+
+    def fits(self, report: Report) -> bool:
+        """Well-typed is not enough: every cell on the map, every state −1, 0 or 1."""
+        rows, cols = self.shape
+        cells = [report.cell, *((r, c) for r, c, _ in report.sensed)]
+        return (
+            report.step >= 0
+            and all(0 <= r < rows and 0 <= c < cols for r, c in cells)
+            and all(s in (-1, 0, 1) for _, _, s in report.sensed)
+        )
+
+    def on_alive(self, name: str, alive: bool) -> None:
+        with self.changed:
+            if alive:
+                self.alive.add(name)
+            elif name in self.alive:
+                self.alive.discard(name)
+                self.gone.add(name)
+            self.changed.notify_all()
+
+    def wait(self, step: int, robots: list[str], timeout: float) -> dict[str, Report]:
+        """Reports of `step` from `robots`, once all are in or gone, or at the deadline."""
+
+        def ready() -> bool:
+            got = self.by_step.get(step, {})
+            return all(r in got or r in self.gone for r in robots)
+
+        with self.changed:
+            self.changed.wait_for(ready, timeout)
+            return dict(self.by_step.get(step, {}))
+
+
+class Wrecks:
+    """The cells lost robots' bodies have touched, from their poses, since they were lost."""
+
+    def __init__(self, bus: Bus, shape: tuple[int, int], noise: float = 0.0) -> None:
+        self.bus = bus
+        self.shape = shape
+        # a noisy pose must not make a still robot touch its neighbours: the body is taken
+        # smaller by the camera's error bound
+        self.radius = max(RADIUS - noise, 0.005)
+        self.cells: set[Cell] = set()
+        self.fresh: set[Cell] = set()  # not yet handed to the mission loop
+        self.watched: set[str] = set()
+        self.lock = threading.Lock()
+
+    def watch(self, robot: str) -> None:
+        if robot not in self.watched:
+            self.watched.add(robot)
+            self.bus.subscribe(f"robot/{robot}/pose", Pose, self.on_pose)
+
+    def on_pose(self, _key: str, pose: Pose) -> None:
+        rows, cols = self.shape
+        touched = {
+            c
+            for c in footprint(pose.x, pose.y, self.radius)
+            if 0 <= c[0] < rows and 0 <= c[1] < cols and c not in self.cells
+        }
+        if touched:
+            with self.lock:
+                self.cells |= touched
+                self.fresh |= touched
+
+    def take(self, keep_clear: set[Cell]) -> list[Cell]:
+        """The cells touched since the last call, except those live robots stand in."""
+        with self.lock:
+            new = sorted(self.fresh - keep_clear)
+            self.fresh &= keep_clear  # a cell a live robot leaves later still counts
+        return new
+
+
+class Referee:
+    """A step's reports → its Outcome, by the loss rules; and the step's announcements (the
+    known map, the plan, the mission state) for the launcher, the recorder and the views."""
+
+    def __init__(self, bus: Bus, config: LaunchConfig, reports: Reports, cells: dict[str, Cell]):
+        self.bus = bus
+        self.reports = reports
+        self.robots = [r.id for r in config.robots]
+        self.cells = cells
+        self.lost: set[str] = set()
+        self.stuck: set[str] = set()
+        self.not_reached: dict[str, int] = dict.fromkeys(self.robots, 0)
+        self.misses: dict[str, int] = dict.fromkeys(self.robots, 0)
+        self.wrecks = Wrecks(bus, reports.shape, config.pose_noise)
+        self.explored = 0
+
+    def judge(self, step: int, commands: dict[str, Cell], got: dict[str, Report]) -> Outcome:
+        """The step's outcome from the reports `got` for the `commands` sent."""
+        outcome = Outcome({}, [])
+        for robot, cell in commands.items():
+            report = got.get(robot)
+            if robot in self.reports.gone:
+                outcome.lost.append(robot)
+                log.warning("step %d: %s is gone (liveliness)", step, robot)
+                continue
+            if report is None:
+                self.misses[robot] += 1
+                if self.misses[robot] >= MISSES_ALLOWED:
+                    outcome.lost.append(robot)
+                    outcome.blocked.append(cell)  # it may have got there before it went quiet
+                    log.warning(
+                        "step %d: %s missed %d reports: lost", step, robot, self.misses[robot]
+                    )
+                continue
+            self.misses[robot] = 0
+            outcome.cells[robot] = report.cell
+            outcome.sensed.extend(report.sensed)
+            moving = cell != self.cells[robot]
+            # a robot held up by another that stayed in its way is not itself stuck
+            blocked = any(r != robot and got[r].cell == cell for r in commands if r in got)
+            if not moving or report.reached:
+                self.not_reached[robot] = 0
+            elif not blocked:
+                self.not_reached[robot] += 1
+            if self.not_reached[robot] >= STUCK_AFTER:
+                outcome.lost.append(robot)
+                self.stuck.add(robot)
+                log.warning("step %d: %s failed to move %d times: stuck", step, robot, STUCK_AFTER)
+        self.cells.update(outcome.cells)
+        self.lost.update(outcome.lost)
+        for robot in self.lost:
+            self.wrecks.watch(robot)
+        alive_cells = {c for r, c in self.cells.items() if r not in self.lost}
+        touched = self.wrecks.take(alive_cells)
+        if touched:
+            log.info("step %d: lost robots touched %s: obstacles", step, touched)
+        outcome.blocked.extend(touched)
+        return outcome
+
+    def announce(self, step: int, team: Team, plan: StepPlan) -> None:
+        """The map, plan and mission of a step."""
+        distance = -1
+        if team.actor is not None and team.goal is not None:
+            distance = abs(team.actor[0] - team.goal[0]) + abs(team.actor[1] - team.goal[1])
+        self.bus.publish("map", KnownMap(step, format_map(team.known)))
+        who = {cell: rid for rid, cell in self.cells.items()}
+        count = int(np.count_nonzero(team.known != UNKNOWN))
+        gamma = redundancy_percent(step, count - self.explored, len(team.observers))
+        self.explored = count
+        frontier = np.argwhere(frontier_mask(team.known))
+        self.bus.publish(
+            "plan",
+            Plan(
+                step,
+                [who.get(c, "?") for c in team.observers],
+                [t if t is not None else (-1, -1) for t in plan.targets],
+                [p.cells if p is not None else [] for p in plan.paths],
+                [(int(r), int(c)) for r, c in frontier],
+                team.goal,
+                explored_percent(team.known),
+                gamma,
+            ),
+        )
+        robots = set(self.robots)
+        self.bus.publish(
+            "mission",
+            Mission(
+                step,
+                "running",
+                explored_percent(team.known),
+                sorted(self.reports.alive & robots - self.lost),
+                sorted((self.reports.gone & robots) | self.lost),
+                actor_distance=distance,
+                stuck=sorted(self.stuck),
+            ),
+        )
+
+    def final(self, run: Run, repeat: int = 5) -> None:
+        """The mission's end, said more than once: the launcher and the agents stop on it."""
+        final = Mission(
+            run.steps,
+            run.status,
+            run.eta[-1],
+            [],
+            run.lost,
+            actor_moves=run.actor_moves,
+            stuck=sorted(self.stuck),
+        )
+        for _ in range(repeat):
+            self.bus.publish("mission", final)
+            time.sleep(0.05)
+
+
+def first_reports(
+    reports: Reports, config: LaunchConfig, timeout: float
+) -> tuple[dict[str, Cell], Outcome]:
+    """Every robot's first report (step 0), or its start cell and lost: the mission's start."""
+    robots = [r.id for r in config.robots]
+    first = reports.wait(0, robots, timeout)
+    missing = [r for r in robots if r not in first]
+    if missing:
+        log.warning("no first report from %s: lost", ", ".join(missing))
+    cells = {r.id: r.start for r in config.robots}
+    cells.update({rid: rep.cell for rid, rep in first.items()})
+    sensed = [s for rep in first.values() for s in rep.sensed]
+    return cells, Outcome(dict(cells), sensed, missing)
