@@ -10,6 +10,8 @@ motion it asks the world to move its robot (`Goto`) and waits for the poses to s
 Either way the cell it reports is the one its measured pose falls in. Observers read their
 SV from the world's map (the simulated radar). A report is repeated until the next command
 comes, so a coordinator that joined late, or a lost message, costs time and never a step.
+With `coordination = "auction"` there is no coordinator: the agent's own peer (`agents.peer`)
+runs the mission loop and bids for its robot's part of each step.
 """
 
 from __future__ import annotations
@@ -106,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
+    parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"{args.id}: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
@@ -166,10 +169,16 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
             driver = Driver(link, clock, agent.latest, telemetry)
             driver.halt()
         bus.token(args.id)
+        peer = None
+        if config.coordination == "auction":  # no coordinator: we plan our own part
+            from agents.peer import Peer
+
+            peer = Peer(bus, config, args.id, agent.commands, json_out=args.json)
+            peer.start()
         observer = args.role == "observer"
         # every robot's SV is known at the start, the blind actor's too (SPEC §1)
         report = Report(args.id, 0, here, True, sv_states(truth, here))
-        while not agent.over.is_set():
+        while not agent.over.is_set() and not (peer is not None and peer.over.is_set()):
             bus.publish(f"robot/{args.id}/report", report)
             agent.apply_leds(link)
             try:

@@ -47,6 +47,12 @@ class Executor(Protocol):
     def __call__(self, step: int, commands: dict[str, Cell], plan: StepPlan) -> Outcome: ...
 
 
+class Planner(Protocol):
+    """Step `step`'s plan for the team, the observers' ids in the team's order."""
+
+    def __call__(self, step: int, team: Team, observers: list[str], policy: Policy) -> StepPlan: ...
+
+
 @dataclass
 class Run:
     """A finished mission: the figures of SPEC §3 and §4.6 and the robots' cells at every step."""
@@ -86,8 +92,11 @@ def run_mission(
     goal: Cell | None = None,
     max_steps: int = 5000,
     on_step: Callable[[int, Team, StepPlan], None] | None = None,
+    planner: Planner | None = None,
 ) -> Run:
-    """Run the outer loop from the robots' first reports (`start`) to the mission's end."""
+    """Run the outer loop from the robots' first reports (`start`) to the mission's end.
+    `planner` decides each step (default: `plan_step` here; the auction's peers plan it over
+    the bus, and must reach the same plan)."""
     known = np.full(shape, UNKNOWN, dtype=np.int8)
     fuse(known, start.sensed)
     cells = dict(start.cells)
@@ -124,7 +133,10 @@ def run_mission(
             break
         recent.add(state)
         team = Team(seen, here, actor_cell, goal, potential)
-        plan = plan_step(team, policy)
+        if planner is None:
+            plan = plan_step(team, policy)
+        else:
+            plan = planner(step + 1, team, list(team_ids), policy)
         if on_step is not None:
             on_step(step, team, plan)
         if plan.explored:

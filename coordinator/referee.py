@@ -151,6 +151,9 @@ class Referee:
             if robot in self.reports.gone:
                 outcome.lost.append(robot)
                 log.warning("step %d: %s is gone (liveliness)", step, robot)
+                if report is not None:  # it reported before it went: where it is, what it saw
+                    outcome.cells[robot] = report.cell
+                    outcome.sensed.extend(report.sensed)
                 continue
             if report is None:
                 self.misses[robot] += 1

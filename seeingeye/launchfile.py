@@ -13,6 +13,7 @@
     pose_noise = 0.002                # metres, ± per axis of the camera's poses
     slip = 0.0                        # share of each wheel step lost
     speed_noise = 0.0                 # relative σ of the wheel speeds
+    coordination = "coordinator"      # or "auction": no coordinator, the observers bid
     camera = "perfect"                # the world's poses; "rendered" or "real": camera_gps
     [camera_gps]                      # the camera's geometry and source (all optional)
     source = 0                        # "real": a VideoCapture index or a video file
@@ -55,6 +56,7 @@ from sim.scenario import Scenario
 ROLES = ("observer", "actor")
 RESERVED = ("world", "camera", "coordinator", "recorder", "launcher")
 WORLDS = ("physics", "grid")
+COORDINATIONS = ("coordinator", "auction")
 CAMERAS = ("perfect", "rendered", "real")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
@@ -122,6 +124,8 @@ class LaunchConfig:
     slip: float = 0.0  # the share of every wheel step lost on the floor
     speed_noise: float = 0.0  # relative σ of each wheel's speed
     port: int = 0  # the world's loopback port; 0: a free one
+    coordination: str = "coordinator"  # or "auction": no coordinator, the observers bid
+    drop_auction: float = 0.0  # a fault for tests: each peer drops this share of auction states
     faults: list[Fault] = field(default_factory=list)
     camera_gps: CameraSetup = field(default_factory=CameraSetup)
 
@@ -200,6 +204,8 @@ _TOP = {
     "fault",
     "name",
     "camera_gps",
+    "coordination",
+    "drop_auction",
 }
 
 
@@ -311,6 +317,8 @@ def check_clock(config: LaunchConfig, where: str) -> None:
         raise InputError(f'{where}: a blind [[fault]] needs camera = "rendered"')
     if config.camera == "rendered" and config.world != "physics":
         raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
+    if config.drop_auction and config.coordination != "auction":
+        raise InputError(f'{where}: drop_auction is a fault of coordination = "auction"')
     if config.camera == "real":
         simulated = [r.id for r in config.robots if not r.port]
         if simulated:
@@ -450,12 +458,18 @@ def _typed(where: str, settings: dict) -> dict:
             if value not in WORLDS:
                 raise InputError(f"{where}: world must be one of {WORLDS}, got {value!r}")
             out[key] = value
+        elif key == "coordination":
+            if value not in COORDINATIONS:
+                raise InputError(
+                    f"{where}: coordination must be one of {COORDINATIONS}, got {value!r}"
+                )
+            out[key] = value
         elif key == "camera":
             if value not in CAMERAS:
                 raise InputError(f"{where}: camera must be one of {CAMERAS}, got {value!r}")
             out[key] = value
-        elif key in ("pose_noise", "slip", "speed_noise"):
-            top = {"pose_noise": 0.02, "slip": 1.0, "speed_noise": 0.5}[key]
+        elif key in ("pose_noise", "slip", "speed_noise", "drop_auction"):
+            top = {"pose_noise": 0.02, "slip": 1.0, "speed_noise": 0.5, "drop_auction": 0.9}[key]
             if (
                 isinstance(value, bool)
                 or not isinstance(value, int | float)

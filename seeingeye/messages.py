@@ -79,6 +79,28 @@ class Report:
 
 
 @dataclass(frozen=True)
+class Bids:
+    """A robot's part in one step's auction (coordination = "auction"), re-sent until the
+    step's commands are out, so a lost copy costs a repeat and a duplicate changes nothing:
+    every bid it made (the round, the frontier cell, U − αV) and, once its turn came, its
+    reservation — its target, the round it won it in (−1: none), its next cell and path; and
+    whose reservations it holds (its acknowledgement: their repeats stop)."""
+
+    KIND: ClassVar[str] = "bids"
+    robot: str
+    step: int
+    rounds: list[int]
+    cells: list[Cell]
+    values: list[float]
+    reserved: bool = False
+    target: Cell | None = None
+    won: int = -1
+    move: Cell | None = None
+    path: list[Cell] = dataclasses.field(default_factory=list)
+    heard: list[str] = dataclasses.field(default_factory=list)  # peers whose reservation we hold
+
+
+@dataclass(frozen=True)
 class Goto:
     """An agent's motion order to the world (grid-level motion: drive to that cell's centre)."""
 
@@ -202,6 +224,7 @@ MESSAGES: dict[str, type] = {
         Pose,
         Command,
         Report,
+        Bids,
         Goto,
         WorldMap,
         KnownMap,
@@ -224,6 +247,7 @@ TOPICS: list[tuple[str, type]] = [
     ("camera/frame", Frame),
     ("robot/*/cmd", Command),
     ("robot/*/report", Report),
+    ("robot/*/bids", Bids),
     ("robot/*/goto", Goto),
     ("map", KnownMap),
     ("plan", Plan),

@@ -21,6 +21,7 @@ import uuid
 from dataclasses import replace
 from pathlib import Path
 
+from coordinator.mission import SUCCESS
 from seeingeye.bus import NAMESPACE, Bus
 from seeingeye.errors import InputError
 from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
@@ -144,6 +145,8 @@ def launch(args: argparse.Namespace) -> int:
                 # a real e-puck's port, or the world's pseudo-terminal for a simulated one
                 port = robot.port or str(Path(folder) / f"{robot.id}.tty")
                 serial = ["--port", port] if config.world == "physics" else []
+                if config.coordination == "auction" and args.json:
+                    serial += ["--json", args.json]  # whichever peer speaks last writes it
                 procs.append(
                     Process(
                         robot.id,
@@ -161,11 +164,13 @@ def launch(args: argparse.Namespace) -> int:
                         ],
                     )
                 )
-            extra = ["--json", args.json] if args.json else []
-            coordinator = Process(
-                "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
-            )
-            procs.append(coordinator)
+            coordinator = None
+            if config.coordination == "coordinator":
+                extra = ["--json", args.json] if args.json else []
+                coordinator = Process(
+                    "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
+                )
+                procs.append(coordinator)
             for p in procs:
                 print(f"started {p.name} pid {p.popen.pid}", flush=True)
             return supervise(config, namespace, endpoint, procs, coordinator)
@@ -174,8 +179,14 @@ def launch(args: argparse.Namespace) -> int:
 
 
 def supervise(
-    config: LaunchConfig, namespace: str, endpoint: str, procs: list[Process], coordinator: Process
+    config: LaunchConfig,
+    namespace: str,
+    endpoint: str,
+    procs: list[Process],
+    coordinator: Process | None,
 ) -> int:
+    """Watch the mission to its end: the coordinator's exit, or in auction mode (no
+    coordinator) the final mission state or the last agent's exit."""
     by_name = {p.name: p for p in procs}
     pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
     last: list[Mission] = []
@@ -192,7 +203,15 @@ def supervise(
     shown = -1
     with Bus(namespace, connect=[endpoint]) as bus:
         bus.subscribe("mission", Mission, on_mission)
-        while coordinator.popen.poll() is None:
+        agents = [p for p in procs if p.name in {r.id for r in config.robots}]
+
+        def running() -> bool:
+            if coordinator is not None:
+                return coordinator.popen.poll() is None
+            over = bool(last) and last[0].status != "running"
+            return not over and any(a.popen.poll() is None for a in agents)
+
+        while running():
             if time.monotonic() > deadline:
                 print("launch: the mission overran its time bound; stopping", flush=True)
                 return 1
@@ -217,10 +236,13 @@ def supervise(
             if mission.step != shown and mission.status == "running":
                 shown = mission.step
                 progress(mission)
-    code = coordinator.popen.wait()
+    mission = last[0] if last else None
+    if coordinator is not None:
+        code = coordinator.popen.wait()
+    else:
+        code = 0 if mission is not None and mission.status in SUCCESS else 1
     if sys.stdout.isatty():
         print(flush=True)
-    mission = last[0] if last else None
     if mission is not None and mission.status != "running":
         lost = ", ".join(mission.lost) or "none"
         print(
@@ -229,7 +251,8 @@ def supervise(
             flush=True,
         )
     else:
-        print(f"mission ended without a result (coordinator status {code})", flush=True)
+        who = "coordinator" if coordinator is not None else "agents"
+        print(f"mission ended without a result ({who} status {code})", flush=True)
     return code
 
 

@@ -1,0 +1,457 @@
+"""Auction mode (`coordination = "auction"`): no coordinator; every robot's agent runs the loop.
+
+Each agent runs `coordinator.mission.run_mission`, the coordinator's own loop, on its own fused
+known map, built from every robot's reports (repeated until the next step, so a lost one is a
+delay). The rules that turn reports into a step's outcome are the coordinator's
+(`coordinator.referee`); only the planning is spread over the robots, each deciding for itself
+with the same pure functions `plan_step` composes:
+
+1. C / NC: rounds of bids (`coordinator.exploration.Auction`). In each round every observer
+   without a target publishes its best U − αV; once it holds every live bidder's bid of the
+   round, each peer applies the same rule (`winner`: the best value, ties to the observer
+   first in the team's order) and the same utility discount. An observer stops bidding once it
+   has won. EB needs no auction.
+2. Reservations, in the team's order: an observer waits for every earlier observer's
+   reservation (its next cell), plans its own move around them (`observer_move`, or EB's
+   `brute_move`) and publishes it. A robot that lacks an earlier reservation stays: it cannot
+   know which cell is taken, and staying never collides, since every robot's current cell is
+   closed to the others. A reservation claiming a round another earlier one already won (two
+   peers that saw different bids) loses its target: no round is won twice.
+3. Once every reservation is in, each peer runs `actor_phase` (give-way, the actor last); each
+   robot carries out its own part. A peer missing a reservation neither gives way nor, as the
+   actor, moves.
+
+Every message of a step is one cumulative `Bids` state per robot, re-sent every `RESEND` until
+each live peer has acknowledged it (`heard`), so a lost copy costs a repeat and a duplicate
+changes nothing. Waits end when the awaited robot is gone (liveliness) or after a bound.
+The first live robot in the launch file's order speaks for the team: it publishes the map, the
+plan and the mission state the coordinator would (the launcher, the recorder and the views read
+them), and the final state.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import random
+import threading
+from collections.abc import Callable
+
+import numpy as np
+
+from coordinator.exploration import (
+    Auction,
+    brute_choice,
+    brute_move,
+    observer_move,
+    reserve,
+    winner,
+)
+from coordinator.mission import Outcome, Run, run_mission
+from coordinator.planning import Path
+from coordinator.referee import Referee, Reports, first_reports
+from coordinator.step import Policy, StepPlan, Team, actor_phase, frontier_of, observer_graph
+from seeingeye.bus import Bus
+from seeingeye.grid import Cell
+from seeingeye.launchfile import LaunchConfig
+from seeingeye.messages import Bids, Command, Mission, Report
+
+START_TIMEOUT = 30.0
+RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
+
+log = logging.getLogger("peer")
+
+
+class Ledger:
+    """Every peer's latest `Bids` state for each step, and waits on them."""
+
+    def __init__(self, me: str, drop: float = 0.0, seed: int = 0) -> None:
+        self.me = me
+        self.states: dict[tuple[str, int], Bids] = {}
+        self.changed = threading.Condition()
+        self.drop = drop  # a fault for tests: this share of arriving states is thrown away
+        self.random = random.Random(seed)
+        self.dropped = 0
+
+    def on_bids(self, _key: str, bids: Bids) -> bool:
+        """Keep a peer's state; False when it was ours or dropped."""
+        if bids.robot == self.me:
+            return False
+        if self.drop and self.random.random() < self.drop:
+            self.dropped += 1
+            return False
+        key = (bids.robot, bids.step)
+        with self.changed:
+            old = self.states.get(key)
+            if old is None or _progress(bids) >= _progress(old):
+                self.states[key] = bids
+            for robot, step in list(self.states):
+                if step < bids.step - 2:
+                    del self.states[(robot, step)]
+            self.changed.notify_all()
+        return True
+
+    def state(self, robot: str, step: int) -> Bids | None:
+        with self.changed:
+            return self.states.get((robot, step))
+
+    def wait(self, ready: Callable[[], bool], timeout: float) -> bool:
+        with self.changed:
+            return self.changed.wait_for(ready, timeout)
+
+    def poke(self) -> None:
+        with self.changed:
+            self.changed.notify_all()
+
+
+def _progress(bids: Bids) -> tuple[int, bool, int]:
+    """States of one step only grow: more bids, then the reservation, then more heard."""
+    return len(bids.rounds), bids.reserved, len(bids.heard)
+
+
+class Peer:
+    """One robot's share of the mission in auction mode, run beside its agent."""
+
+    def __init__(
+        self,
+        bus: Bus,
+        config: LaunchConfig,
+        me: str,
+        commands: queue.Queue[Command],
+        *,
+        json_out: str | None = None,
+    ) -> None:
+        self.bus = bus
+        self.config = config
+        self.me = me
+        self.commands = commands
+        self.json_out = json_out
+        self.order = [r.id for r in config.robots]
+        self.reports = Reports(config.truth().shape)
+        self.ledger = Ledger(me, config.drop_auction, seed=sum(map(ord, me)))
+        self.mine = Bids(me, -1, [], [], [])
+        self.lock = threading.Lock()
+        self.wait_bound = config.report_timeout
+        self.referee: Referee | None = None
+        self.over = threading.Event()  # our loop is done (and the team's end announced)
+        self.final = threading.Event()  # the speaker announced the end
+        self.conflicts = 0
+        self.targets: dict[str, Cell | None] = {}  # this step's, by observer
+
+    # -- the bus ---------------------------------------------------------------------------
+
+    def start(self) -> threading.Thread:
+        self.bus.subscribe("robot/*/report", Report, self.reports.on_report)
+        self.bus.subscribe("robot/*/bids", Bids, self._heard)
+        self.bus.watch_alive(self._alive)
+        self.bus.subscribe("mission", Mission, self._mission)
+        threading.Thread(target=self._resend, name="resend", daemon=True).start()
+        thread = threading.Thread(target=self._run, name="peer", daemon=True)
+        thread.start()
+        return thread
+
+    def _mission(self, _key: str, mission: Mission) -> None:
+        if mission.status != "running":
+            self.final.set()
+
+    def _alive(self, name: str, alive: bool) -> None:
+        self.reports.on_alive(name, alive)
+        self.ledger.poke()
+
+    def _heard(self, key: str, bids: Bids) -> None:
+        if not self.ledger.on_bids(key, bids):
+            return  # dropped (the fault): not heard, so not acknowledged
+        with self.lock:
+            state = self.mine
+            if bids.step != state.step or bids.robot == self.me or bids.robot in state.heard:
+                return
+            if not bids.reserved:
+                return
+            self.mine = _with(state, heard=sorted({*state.heard, bids.robot}))
+        self._publish()
+
+    def _publish(self) -> None:
+        self.bus.publish(f"robot/{self.me}/bids", self.mine)
+
+    def _resend(self) -> None:
+        """Repeat our state while a live peer of the step has not acknowledged it."""
+        while not self.over.wait(RESEND):
+            state = self.mine
+            if state.step < 0:
+                continue
+            peers = [r for r in self.members() if r != self.me]
+            acked = all(
+                (s := self.ledger.state(r, state.step)) is not None and self.me in s.heard
+                for r in peers
+            )
+            if not (state.reserved and acked):
+                self._publish()
+
+    def members(self) -> list[str]:
+        """The live robots the mission still counts on, in the launch file's order."""
+        lost = self.referee.lost if self.referee is not None else set()
+        return [r for r in self.order if r in self.reports.alive and r not in lost]
+
+    def gone(self, robot: str) -> bool:
+        return robot in self.reports.gone or (
+            self.referee is not None and robot in self.referee.lost
+        )
+
+    def _set(self, **changes: object) -> None:
+        with self.lock:
+            self.mine = _with(self.mine, **changes)
+        self._publish()
+
+    # -- the loop ----------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        try:
+            run = self.run()
+            log.info(
+                "%s after %d steps (auction), lost: %s; %d auction states dropped (fault), "
+                "%d conflicting claims",
+                run.status,
+                run.steps,
+                ", ".join(run.lost) or "none",
+                self.ledger.dropped,
+                self.conflicts,
+            )
+            members = self.members()
+            if members and members[0] == self.me:
+                assert self.referee is not None
+                if self.json_out:
+                    from seeingeye.commands.explore import run_json
+                    from seeingeye.commands.output import write_json
+
+                    write_json(self.json_out, run_json(run, self.config.actor_robot is not None))
+                self.referee.final(run)
+        except Exception:  # the agent must go on stopping its robot: log, never crash it
+            log.exception("the auction peer failed")
+        else:
+            # stay until the team's speaker has said the mission is over: leaving at once
+            # would look, to a peer still judging the last step, like a robot lost
+            self.final.wait(3 * self.config.wall_step + 2 * self.config.report_timeout)
+        finally:
+            self.over.set()
+
+    def run(self) -> Run:
+        cells, start = first_reports(self.reports, self.config, START_TIMEOUT)
+        referee = self.referee = Referee(self.bus, self.config, self.reports, cells)
+        bound = 3 * self.config.wall_step + self.config.report_timeout
+        pending: list[tuple[int, Team, StepPlan]] = []
+        actor = self.config.actor_robot
+
+        def hold(step: int, team: Team, plan: StepPlan) -> None:
+            pending[:] = [(step, team, plan)]
+
+        def execute(step: int, commands: dict[str, Cell], plan: StepPlan) -> Outcome:
+            cell = commands.get(self.me)
+            if cell is not None:
+                target = self.targets.get(self.me)
+                command = Command(self.me, step, cell, target)
+                self.commands.put(command)  # our own agent, at once
+                self.bus.publish(f"robot/{self.me}/cmd", command)  # the record, the world
+            members = self.members()
+            if members and members[0] == self.me:  # we speak for the team
+                for held in pending:
+                    referee.announce(*held)
+            pending.clear()
+            return referee.judge(step, commands, self.reports.wait(step, list(commands), bound))
+
+        run = run_mission(
+            self.reports.shape,
+            start,
+            [o.id for o in self.config.observers],
+            self.config.policy,
+            execute,
+            actor=actor.id if actor else None,
+            goal=self.config.goal,
+            max_steps=self.config.max_steps,
+            on_step=hold,
+            planner=self.plan,
+        )
+        members = self.members()
+        if members and members[0] == self.me:
+            for held in pending:
+                referee.announce(*held)
+        return run
+
+    # -- one step's planning -------------------------------------------------------------
+
+    def plan(self, step: int, team: Team, ids: list[str], policy: Policy) -> StepPlan:
+        """Step `step`'s plan as this robot learns and makes its part of it."""
+        known, observers, actor, _goal, potential = team
+        frontier = frontier_of(team, policy)
+        n = len(ids)
+        me = ids.index(self.me) if self.me in ids else None
+        with self.lock:
+            self.mine = Bids(self.me, step, [], [], [])
+        self._publish()
+        targets: list[Cell | None] = [None] * n
+        won = [-1] * n
+        paths: list[Path | None] = [None] * n
+        moves = list(observers)
+        planning = frontier.count > 0
+        if policy.algorithm == "EB" and potential is None:
+            potential = np.zeros(known.shape)
+        choice = graph = None
+        if planning and policy.algorithm == "EB":
+            choice, lasting = brute_choice(
+                potential, known, observers, frontier.forbidden, penalty=policy.penalty
+            )
+        elif planning:
+            lasting = potential
+            graph = observer_graph(team, frontier)
+            if me is not None:
+                targets[me], won[me] = self._auction(step, team, ids, frontier, policy, me)
+        else:
+            lasting = potential
+        occupied = {*observers, *([actor] if actor is not None else [])}
+        complete = True  # every reservation so far is in
+        for j, robot in enumerate(ids if planning else []):
+            if j == me:
+                if not complete:
+                    targets[j], won[j] = None, -1  # an earlier robot's move is unknown: stay
+                elif any(won[k] == won[j] >= 0 for k in range(j)):
+                    self.conflicts += 1
+                    log.warning("step %d: round %d was won before us: no target", step, won[j])
+                    targets[j], won[j] = None, -1
+                if choice is not None:
+                    moves[j] = brute_move(choice, observers[j]) if complete else observers[j]
+                elif targets[j] is not None:
+                    moves[j], paths[j] = observer_move(
+                        graph, observers[j], targets[j], occupied, method=policy.method
+                    )
+            else:
+                claim = self._reservation(robot, step, observers[j], known.shape)
+                if claim is None:
+                    complete = False
+                    continue
+                moves[j], targets[j], won[j] = claim.move or observers[j], claim.target, claim.won
+                if claim.path:
+                    paths[j] = Path(list(claim.path), float(len(claim.path) - 1))
+                if graph is not None and moves[j] != observers[j] and moves[j] not in occupied:
+                    reserve(graph, occupied, moves[j])
+            if choice is not None:
+                choice[moves[j]] = np.inf
+            if j == me:
+                self._reserve(targets[j], won[j], moves[j], paths[j])
+        final = list(moves)
+        actor_next = destination = actor_path = None
+        if complete:
+            final, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths)
+        elif actor is not None:
+            actor_next = actor  # a reservation is missing: the actor waits, nobody gives way
+        if me is not None and not complete:
+            final[me] = moves[me]  # nor do we give way, not knowing where the others go
+        if not self.mine.reserved:  # the actor, and everyone when there was nothing to plan
+            mine = actor_next if me is None else final[me]
+            self._reserve(None, -1, mine, actor_path if me is None else None)
+        self.targets = dict(zip(ids, targets, strict=True))
+        return StepPlan(
+            final,
+            targets,
+            paths,
+            actor_next,
+            destination,
+            actor_path,
+            frontier.count,
+            lasting if policy.algorithm == "EB" else potential,
+        )
+
+    def _auction(
+        self, step: int, team: Team, ids: list[str], frontier, policy: Policy, me: int
+    ) -> tuple[Cell | None, int]:
+        """The rounds of C / NC until we win one: our target and the round."""
+        auction = Auction(
+            frontier.cells,
+            frontier.counts,
+            team.observers,
+            team.known.shape,
+            alpha=policy.alpha,
+            collaborative=policy.algorithm == "C",
+        )
+        index = {(int(r), int(c)): f for f, (r, c) in enumerate(frontier.cells)}
+        waiting = list(range(len(ids)))
+        for round_ in range(len(ids)):
+            value, f = auction.bid(me)
+            cell = (int(frontier.cells[f, 0]), int(frontier.cells[f, 1]))
+            with self.lock:
+                state = self.mine
+                self.mine = _with(
+                    state,
+                    rounds=[*state.rounds, round_],
+                    cells=[*state.cells, cell],
+                    values=[*state.values, value],
+                )
+            self._publish()
+            bids = {me: (value, f)}
+            others = [o for o in waiting if o != me]
+
+            def bid_of(o: int, round_: int = round_) -> tuple[float, int] | None:
+                state = self.ledger.state(ids[o], step)
+                if state is None or round_ not in state.rounds:
+                    return None
+                k = state.rounds.index(round_)
+                f = index.get(tuple(state.cells[k]))
+                return None if f is None else (state.values[k], f)
+
+            self.ledger.wait(
+                lambda others=others: all(
+                    bid_of(o) is not None or self.gone(ids[o]) for o in others
+                ),
+                self.wait_bound,
+            )
+            for o in others:
+                got = bid_of(o)
+                if got is None:  # gone, or silent past the bound: out of this step's auction
+                    waiting.remove(o)
+                    if not self.gone(ids[o]):
+                        log.warning("step %d: no bid from %s in round %d", step, ids[o], round_)
+                else:
+                    bids[o] = got
+            w = winner(bids)
+            awarded = auction.award(bids[w][1])
+            if w == me:
+                return awarded, round_
+            waiting.remove(w)
+        return None, -1
+
+    def _reservation(
+        self, robot: str, step: int, cell: Cell, shape: tuple[int, int]
+    ) -> Bids | None:
+        """`robot`'s reservation of `step`, once it is in (None: gone, or silent past the
+        bound, or a move that is no move: not its cell nor one beside it)."""
+
+        def claim() -> Bids | None:
+            state = self.ledger.state(robot, step)
+            return state if state is not None and state.reserved else None
+
+        self.ledger.wait(lambda: claim() is not None or self.gone(robot), self.wait_bound)
+        got = claim()
+        if got is None:
+            if not self.gone(robot):
+                log.warning("step %d: no reservation from %s", step, robot)
+            return None
+        move = got.move or cell
+        if abs(move[0] - cell[0]) + abs(move[1] - cell[1]) > 1 or not (
+            0 <= move[0] < shape[0] and 0 <= move[1] < shape[1]
+        ):
+            log.warning("step %d: %s reserved %s from %s: refused", step, robot, move, cell)
+            return None
+        return got
+
+    def _reserve(self, target: Cell | None, won: int, move: Cell | None, path: Path | None) -> None:
+        self._set(
+            reserved=True,
+            target=target,
+            won=won,
+            move=move,
+            path=list(path.cells) if path is not None else [],
+        )
+
+
+def _with(bids: Bids, **changes: object) -> Bids:
+    import dataclasses
+
+    return dataclasses.replace(bids, **changes)
