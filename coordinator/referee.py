@@ -248,6 +248,10 @@ def first_reports(
 ) -> tuple[dict[str, Cell], Outcome]:
     """Every robot's first report (step 0), or its start cell and lost: the mission's start."""
     robots = [r.id for r in config.robots]
+    if config.recorded:  # the record starts with the mission: nothing of step 1 goes missing
+        with reports.changed:
+            if not reports.changed.wait_for(lambda: "recorder" in reports.alive, timeout):
+                log.warning("the recorder is not there after %.0f s: starting without it", timeout)
     first = reports.wait(0, robots, timeout)
     missing = [r for r in robots if r not in first]
     if missing:

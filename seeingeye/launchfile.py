@@ -126,6 +126,7 @@ class LaunchConfig:
     port: int = 0  # the world's loopback port; 0: a free one
     coordination: str = "coordinator"  # or "auction": no coordinator, the observers bid
     drop_auction: float = 0.0  # a fault for tests: each peer drops this share of auction states
+    recorded: bool = False  # set by the launcher with --record: the mission waits for it
     faults: list[Fault] = field(default_factory=list)
     camera_gps: CameraSetup = field(default_factory=CameraSetup)
 

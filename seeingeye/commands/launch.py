@@ -91,6 +91,8 @@ def launch(args: argparse.Namespace) -> int:
     if args.world is not None:
         config = replace(config, world=args.world)
     check_clock(config, args.file)
+    if args.record:
+        config = replace(config, recorded=True)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
     if not NAMESPACE.fullmatch(namespace):
         raise InputError(

@@ -1,0 +1,127 @@
+"""Auction mode: no coordinator; the observers auction the frontier cells among themselves.
+
+The same algorithm, distributed: on grid motion the auction gives the coordinator's commands
+step by step, with a quarter of the auction's messages lost, and whichever observer dies."""
+
+import json
+import os
+import random
+import re
+import signal
+import time
+from collections import defaultdict
+
+import pytest
+from conftest import ROOT
+from mcap.reader import make_reader
+from test_processes import FAST, LAUNCH, launch, start
+
+AUCTION = LAUNCH / "navlab-auction.toml"
+
+
+def recorded(path):
+    """(step, robot) → (commanded cell, target), and step → every robot's reported cell."""
+    commands, cells = {}, defaultdict(dict)
+    with path.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            topic = channel.topic
+            if topic.startswith("/robot/") and topic.endswith(("/cmd", "/report")):
+                body = json.loads(message.data)
+                if topic.endswith("/cmd"):
+                    target = tuple(body["target"]) if body["target"] else None
+                    commands[(body["step"], body["robot"])] = (tuple(body["cell"]), target)
+                else:
+                    cells[body["step"]][body["robot"]] = tuple(body["cell"])
+    return commands, cells
+
+
+def variant(text: str, name: str) -> str:
+    path = ROOT / "out" / f"test-{name}.toml"
+    path.parent.mkdir(exist_ok=True)
+    path.write_text(text.replace('"../maps/', f'"{ROOT}/maps/'))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def coordinated(tmp_path_factory):
+    """The coordinator's run of the navlab mission, recorded, the reference."""
+    out = tmp_path_factory.mktemp("coordinator") / "run.mcap"
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
+    assert done.returncode == 0, done.stdout[-2000:]
+    return recorded(out)
+
+
+@pytest.mark.parametrize("drop", [0.0, 0.25], ids=["lossless", "a quarter of the bids lost"])
+def test_the_auction_gives_the_coordinators_commands_step_by_step(coordinated, drop, tmp_path):
+    path = AUCTION
+    if drop:
+        text = AUCTION.read_text().replace("[[robot]]", f"drop_auction = {drop}\n[[robot]]", 1)
+        path = variant(text, "auction-drop")
+    out = tmp_path / "run.mcap"
+    done = launch(str(path), *FAST, "--record", str(out), "--json", str(tmp_path / "run.json"))
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "started coordinator" not in done.stdout
+    commands, cells = recorded(out)
+    assert commands == coordinated[0]  # every target and next cell, every step
+    after = {step: where for step, where in cells.items() if step > 0}
+    assert after == {s: w for s, w in coordinated[1].items() if s > 0}  # every cell, every step
+    assert "mission reached: 85 steps, actor moves (PA) 58" in done.stdout
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["N"] == 85 and run["PA"] == 58 and len(run["steps"]) == 86
+    for step, where in cells.items():  # never two robots on one cell
+        assert len(set(where.values())) == len(where), (step, where)
+    dropped = [int(n) for n in re.findall(r"(\d+) auction states dropped", done.stdout)]
+    assert dropped and (sum(dropped) > 100 if drop else sum(dropped) == 0)
+    assert "conflicting claims" in done.stdout and " 0 conflicting" in done.stdout
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_sigkill_of_any_observer_at_a_random_moment_and_the_auction_still_reaches_the_goal(
+    seed, tmp_path
+):
+    rnd = random.Random(seed)
+    victim = rnd.choice(["obs1", "obs2", "obs3"])
+    delay = rnd.uniform(0.0, 3.0)  # wall seconds after step 10: any phase of a step
+    out = tmp_path / "run.mcap"
+    # 0.1 s of wall time a step: the kill lands somewhere in steps 10 to 40
+    proc = start(str(AUCTION), "--world", "grid", "--speed", "60", "--record", str(out))
+    pid = None
+    try:
+        lines = []
+        for line in proc.stdout:
+            lines.append(line)
+            if m := re.match(rf"started {victim} pid (\d+)", line):
+                pid = int(m.group(1))
+            if line.startswith("step 10:"):
+                break
+        assert pid is not None, "".join(lines)
+        time.sleep(delay)
+        os.kill(pid, signal.SIGKILL)
+        rest = proc.communicate(timeout=120)[0]
+    finally:
+        proc.kill()
+    text = "".join(lines) + rest
+    assert proc.returncode == 0, text[-2000:]
+    assert re.search(rf"mission reached: .*robots lost: {victim}$", text, re.M), text[-2000:]
+    _, cells = recorded(out)
+    for step, where in cells.items():
+        assert len(set(where.values())) == len(where), (step, where)
+
+
+def test_killing_the_recorder_does_not_disturb_the_auction(tmp_path):
+    out = tmp_path / "cut.mcap"
+    proc = start(str(AUCTION), *FAST, "--record", str(out))
+    try:
+        pid = None
+        for line in proc.stdout:
+            if m := re.match(r"started recorder pid (\d+)", line):
+                pid = int(m.group(1))
+            if line.startswith("step 20:"):
+                break
+        assert pid is not None
+        os.kill(pid, signal.SIGKILL)
+        rest = proc.communicate(timeout=120)[0]
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, rest[-2000:]
+    assert "mission reached: 85 steps, actor moves (PA) 58" in rest  # as if nothing happened
