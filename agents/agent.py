@@ -24,6 +24,8 @@ import sys
 import threading
 import time
 
+import zenoh
+
 from agents.drive import Clock, Driver
 from agents.link import EpuckLink, LinkError
 from seeingeye.bus import Bus
@@ -31,7 +33,17 @@ from seeingeye.epuck import cell_at
 from seeingeye.grid import Cell, sv_states
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import parse_map
-from seeingeye.messages import Command, Drive, Goto, Leds, Mission, Pose, Report, WorldMap
+from seeingeye.messages import (
+    Command,
+    Drive,
+    Goto,
+    Leds,
+    Mission,
+    Pose,
+    Report,
+    WorldMap,
+    encode,
+)
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 
@@ -113,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format=f"{args.id}: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     config = LaunchConfig.read_json(args.config)
+    if config.coordination == "auction":
+        # the peer waits on states Zenoh delivers on its own threads: a 0.5 ms GIL switch
+        # interval (not 5 ms) wakes it as soon as one is in, as in the coordinator
+        sys.setswitchinterval(0.0005)
     mine = [r for r in config.robots if r.id == args.id]
     if not mine or mine[0].role != args.role:
         log.error("%s (%s) is not a robot of %s", args.id, args.role, config.name)
@@ -169,16 +185,28 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
             driver = Driver(link, clock, agent.latest, telemetry)
             driver.halt()
         bus.token(args.id)
+        history: dict[int, Report] = {}  # every report made, for peers that missed one
+
+        def answer(query: zenoh.Query) -> None:
+            try:
+                step = int(str(query.key_expr).rsplit("/", 1)[1])
+            except ValueError:
+                return
+            if (made := history.get(step)) is not None:
+                query.reply(query.key_expr, encode(made))
+
+        bus.serve(f"robot/{args.id}/history/*", answer)
         peer = None
         if config.coordination == "auction":  # no coordinator: we plan our own part
             from agents.peer import Peer
 
             peer = Peer(bus, config, args.id, agent.commands, json_out=args.json)
-            peer.start()
+            planning = peer.start()
         observer = args.role == "observer"
         # every robot's SV is known at the start, the blind actor's too (SPEC §1)
         report = Report(args.id, 0, here, True, sv_states(truth, here))
         while not agent.over.is_set() and not (peer is not None and peer.over.is_set()):
+            history[report.step] = report
             bus.publish(f"robot/{args.id}/report", report)
             agent.apply_leds(link)
             try:
@@ -194,6 +222,9 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
                 cell = agent.wait_cell(command.cell, 2 * config.wall_step + 0.5) or report.cell
             sensed = sv_states(truth, cell) if observer else []
             report = Report(args.id, command.step, cell, cell == command.cell, sensed)
+        if peer is not None:
+            planning.join(timeout=2.0)  # it may be saying the mission is over: let it finish
+            peer.stopping.set()
         if driver is not None and driver.trouble:
             log.info("link trouble: %s", dict(driver.trouble + link.trouble))
         log.info("mission over")

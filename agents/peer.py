@@ -21,9 +21,12 @@ with the same pure functions `plan_step` composes:
    robot carries out its own part. A peer missing a reservation neither gives way nor, as the
    actor, moves.
 
-Every message of a step is one cumulative `Bids` state per robot, re-sent every `RESEND` until
-each live peer has acknowledged it (`heard`), so a lost copy costs a repeat and a duplicate
-changes nothing. Waits end when the awaited robot is gone (liveliness) or after a bound.
+A report that has not come a little after its step is asked for from its robot's agent
+(`robot/<id>/history/<step>`), so a peer that subscribed after a robot's last repeat of it,
+or lost it, still gets it. Every auction message of a step is one cumulative `Bids` state per
+robot, re-sent every `RESEND` until each live peer has acknowledged it (`heard`), so a lost
+copy costs a repeat and a duplicate changes nothing. Waits end when the awaited robot is gone
+(liveliness) or after a bound.
 The first live robot in the launch file's order speaks for the team: it publishes the map, the
 plan and the mission state the coordinator would (the launcher, the recorder and the views read
 them), and the final state.
@@ -35,6 +38,7 @@ import logging
 import queue
 import random
 import threading
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -58,6 +62,7 @@ from seeingeye.messages import Bids, Command, Mission, Report
 
 START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
+ASK_AFTER = 0.1  # wall seconds a report may be late, past its step, before it is asked for
 
 log = logging.getLogger("peer")
 
@@ -135,6 +140,7 @@ class Peer:
         self.referee: Referee | None = None
         self.over = threading.Event()  # our loop is done (and the team's end announced)
         self.final = threading.Event()  # the speaker announced the end
+        self.stopping = threading.Event()  # the agent is leaving: the bus is about to close
         self.conflicts = 0
         self.targets: dict[str, Cell | None] = {}  # this step's, by observer
 
@@ -167,15 +173,18 @@ class Peer:
                 return
             if not bids.reserved:
                 return
-            self.mine = _with(state, heard=sorted({*state.heard, bids.robot}))
-        self._publish()
+            self.mine = state = _with(state, heard=sorted({*state.heard, bids.robot}))
+        # acknowledge once we hold every live peer's reservation (one message, not one per
+        # peer); until then our repeats carry the partial set
+        if state.reserved and set(state.heard) >= set(self.members()) - {self.me}:
+            self._publish()
 
     def _publish(self) -> None:
         self.bus.publish(f"robot/{self.me}/bids", self.mine)
 
     def _resend(self) -> None:
         """Repeat our state while a live peer of the step has not acknowledged it."""
-        while not self.over.wait(RESEND):
+        while not self.over.wait(RESEND) and not self.stopping.is_set():
             state = self.mine
             if state.step < 0:
                 continue
@@ -225,8 +234,11 @@ class Peer:
 
                     write_json(self.json_out, run_json(run, self.config.actor_robot is not None))
                 self.referee.final(run)
-        except Exception:  # the agent must go on stopping its robot: log, never crash it
-            log.exception("the auction peer failed")
+        except Exception as err:  # the agent must go on stopping its robot: log, never crash
+            if self.stopping.is_set():  # the agent is leaving and its bus closing under us
+                log.info("the auction peer stopped with its agent (%s)", err)
+            else:
+                log.exception("the auction peer failed")
         else:
             # stay until the team's speaker has said the mission is over: leaving at once
             # would look, to a peer still judging the last step, like a robot lost
@@ -234,8 +246,26 @@ class Peer:
         finally:
             self.over.set()
 
+    def gather(self, step: int, robots: list[str], timeout: float) -> dict[str, Report]:
+        """Reports of `step` from `robots`, once all are in or gone, or at the deadline. A
+        report late by more than a step is asked for (`robot/<id>/history/<step>`): a peer
+        that subscribed after a robot's last repeat still gets it."""
+        deadline = time.monotonic() + timeout
+        patience = self.config.wall_step + ASK_AFTER
+        while True:
+            left = deadline - time.monotonic()
+            got = self.reports.wait(step, robots, max(0.0, min(patience, left)))
+            missing = [r for r in robots if r not in got and r not in self.reports.gone]
+            if not missing or left <= 0:
+                return got
+            patience = ASK_AFTER
+            for robot in missing:
+                report = self.bus.fetch(f"robot/{robot}/history/{step}", Report, timeout=0.2)
+                if report is not None and report.robot == robot and report.step == step:
+                    self.reports.on_report("", report)
+
     def run(self) -> Run:
-        cells, start = first_reports(self.reports, self.config, START_TIMEOUT)
+        cells, start = first_reports(self.reports, self.config, START_TIMEOUT, self.gather)
         referee = self.referee = Referee(self.bus, self.config, self.reports, cells)
         bound = 3 * self.config.wall_step + self.config.report_timeout
         pending: list[tuple[int, Team, StepPlan]] = []
@@ -256,7 +286,7 @@ class Peer:
                 for held in pending:
                     referee.announce(*held)
             pending.clear()
-            return referee.judge(step, commands, self.reports.wait(step, list(commands), bound))
+            return referee.judge(step, commands, self.gather(step, list(commands), bound))
 
         run = run_mission(
             self.reports.shape,
@@ -285,8 +315,7 @@ class Peer:
         n = len(ids)
         me = ids.index(self.me) if self.me in ids else None
         with self.lock:
-            self.mine = Bids(self.me, step, [], [], [])
-        self._publish()
+            self.mine = Bids(self.me, step, [], [], [])  # sent with our first bid or claim
         targets: list[Cell | None] = [None] * n
         won = [-1] * n
         paths: list[Path | None] = [None] * n

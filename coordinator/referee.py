@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -244,15 +245,19 @@ class Referee:
 
 
 def first_reports(
-    reports: Reports, config: LaunchConfig, timeout: float
+    reports: Reports,
+    config: LaunchConfig,
+    timeout: float,
+    gather: Callable[[int, list[str], float], dict[str, Report]] | None = None,
 ) -> tuple[dict[str, Cell], Outcome]:
-    """Every robot's first report (step 0), or its start cell and lost: the mission's start."""
+    """Every robot's first report (step 0), or its start cell and lost: the mission's start.
+    `gather` waits for reports (default: `reports.wait`; the auction's peers re-request)."""
     robots = [r.id for r in config.robots]
     if config.recorded:  # the record starts with the mission: nothing of step 1 goes missing
         with reports.changed:
             if not reports.changed.wait_for(lambda: "recorder" in reports.alive, timeout):
                 log.warning("the recorder is not there after %.0f s: starting without it", timeout)
-    first = reports.wait(0, robots, timeout)
+    first = (gather or reports.wait)(0, robots, timeout)
     missing = [r for r in robots if r not in first]
     if missing:
         log.warning("no first report from %s: lost", ", ".join(missing))

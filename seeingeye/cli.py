@@ -88,6 +88,11 @@ def _parser() -> argparse.ArgumentParser:
     la.add_argument("file", help="launch file (TOML), e.g. launch/navlab.toml")
     la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
     la.add_argument("--world", choices=("physics", "grid"), help="override the launch file's world")
+    la.add_argument(
+        "--coordination",
+        choices=("coordinator", "auction"),
+        help="override the launch file's coordination",
+    )
     la.add_argument("--namespace", help="the run's key prefix (default: a fresh one)")
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
@@ -122,7 +127,7 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
-    be.add_argument("which", choices=("planning", "mission", "motion", "camera"))
+    be.add_argument("which", choices=("planning", "mission", "motion", "camera", "auction"))
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
@@ -132,6 +137,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     be.add_argument(
         "--steps", type=_COUNT, default=15, help="motion: steps of the 7-agent run (15)"
+    )
+    be.add_argument(
+        "--trials", type=_COUNT, default=4, help="auction: exploration trials per team (4)"
     )
     return top
 
@@ -180,6 +188,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.bench_motion import bench_motion
 
             return bench_motion(args)
+        if args.which == "auction":
+            from seeingeye.commands.bench_auction import bench_auction
+
+            return bench_auction(args)
         if args.which == "mission":
             from seeingeye.commands.bench_mission import bench_mission
 

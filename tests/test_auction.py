@@ -75,13 +75,11 @@ def test_the_auction_gives_the_coordinators_commands_step_by_step(coordinated, d
     assert "conflicting claims" in done.stdout and " 0 conflicting" in done.stdout
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("victim", ["obs1", "obs2", "obs3"])  # obs1 speaks for the team
 def test_sigkill_of_any_observer_at_a_random_moment_and_the_auction_still_reaches_the_goal(
-    seed, tmp_path
+    victim, tmp_path
 ):
-    rnd = random.Random(seed)
-    victim = rnd.choice(["obs1", "obs2", "obs3"])
-    delay = rnd.uniform(0.0, 3.0)  # wall seconds after step 10: any phase of a step
+    delay = random.Random(victim).uniform(0.0, 3.0)  # seconds after step 10: any phase
     out = tmp_path / "run.mcap"
     # 0.1 s of wall time a step: the kill lands somewhere in steps 10 to 40
     proc = start(str(AUCTION), "--world", "grid", "--speed", "60", "--record", str(out))

@@ -90,6 +90,8 @@ def launch(args: argparse.Namespace) -> int:
         config = replace(config, speed=args.speed)
     if args.world is not None:
         config = replace(config, world=args.world)
+    if args.coordination is not None:
+        config = replace(config, coordination=args.coordination)
     check_clock(config, args.file)
     if args.record:
         config = replace(config, recorded=True)
@@ -243,6 +245,12 @@ def supervise(
         code = coordinator.popen.wait()
     else:
         code = 0 if mission is not None and mission.status in SUCCESS else 1
+        end = time.monotonic() + STOP_GRACE  # the agents stop their robots and leave
+        for agent in agents:
+            try:
+                agent.popen.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                break
     if sys.stdout.isatty():
         print(flush=True)
     if mission is not None and mission.status != "running":
