@@ -70,21 +70,34 @@ log = logging.getLogger("peer")
 class Ledger:
     """Every peer's latest `Bids` state for each step, and waits on them."""
 
-    def __init__(self, me: str, drop: float = 0.0, seed: int = 0) -> None:
+    def __init__(self, me: str, faults: float = 0.0, seed: int = 0) -> None:
         self.me = me
         self.states: dict[tuple[str, int], Bids] = {}
         self.changed = threading.Condition()
-        self.drop = drop  # a fault for tests: this share of arriving states is thrown away
+        # a fault for tests: this share of arriving states is thrown away, and as many are
+        # delivered again 20–80 ms later, out of order with what came since
+        self.faults = faults
         self.random = random.Random(seed)
-        self.dropped = 0
+        self.dropped = self.repeated = 0
 
-    def on_bids(self, _key: str, bids: Bids) -> bool:
+    def on_bids(self, key: str, bids: Bids, *, late: bool = False) -> bool:
         """Keep a peer's state; False when it was ours or dropped."""
         if bids.robot == self.me:
             return False
-        if self.drop and self.random.random() < self.drop:
-            self.dropped += 1
-            return False
+        if self.faults and not late:
+            if self.random.random() < self.faults:
+                self.dropped += 1
+                return False
+            if self.random.random() < self.faults:
+                self.repeated += 1
+                again = threading.Timer(
+                    self.random.uniform(0.02, 0.08), self.on_bids, (key, bids), {"late": True}
+                )
+                again.daemon = True
+                again.start()
+        return self._keep(bids)
+
+    def _keep(self, bids: Bids) -> bool:
         key = (bids.robot, bids.step)
         with self.changed:
             old = self.states.get(key)
@@ -133,7 +146,7 @@ class Peer:
         self.json_out = json_out
         self.order = [r.id for r in config.robots]
         self.reports = Reports(config.truth().shape)
-        self.ledger = Ledger(me, config.drop_auction, seed=sum(map(ord, me)))
+        self.ledger = Ledger(me, config.auction_faults, seed=sum(map(ord, me)))
         self.mine = Bids(me, -1, [], [], [])
         self.lock = threading.Lock()
         self.wait_bound = config.report_timeout
@@ -217,12 +230,13 @@ class Peer:
         try:
             run = self.run()
             log.info(
-                "%s after %d steps (auction), lost: %s; %d auction states dropped (fault), "
-                "%d conflicting claims",
+                "%s after %d steps (auction), lost: %s; %d auction states dropped and %d "
+                "repeated late (faults), %d conflicting claims",
                 run.status,
                 run.steps,
                 ", ".join(run.lost) or "none",
                 self.ledger.dropped,
+                self.ledger.repeated,
                 self.conflicts,
             )
             members = self.members()

@@ -125,7 +125,8 @@ class LaunchConfig:
     speed_noise: float = 0.0  # relative σ of each wheel's speed
     port: int = 0  # the world's loopback port; 0: a free one
     coordination: str = "coordinator"  # or "auction": no coordinator, the observers bid
-    drop_auction: float = 0.0  # a fault for tests: each peer drops this share of auction states
+    auction_faults: float = 0.0  # tests: each peer drops this share of the auction states it
+    # receives, and receives as many again twice, the second copy late
     recorded: bool = False  # set by the launcher with --record: the mission waits for it
     faults: list[Fault] = field(default_factory=list)
     camera_gps: CameraSetup = field(default_factory=CameraSetup)
@@ -206,7 +207,7 @@ _TOP = {
     "name",
     "camera_gps",
     "coordination",
-    "drop_auction",
+    "auction_faults",
 }
 
 
@@ -318,8 +319,8 @@ def check_clock(config: LaunchConfig, where: str) -> None:
         raise InputError(f'{where}: a blind [[fault]] needs camera = "rendered"')
     if config.camera == "rendered" and config.world != "physics":
         raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
-    if config.drop_auction and config.coordination != "auction":
-        raise InputError(f'{where}: drop_auction is a fault of coordination = "auction"')
+    if config.auction_faults and config.coordination != "auction":
+        raise InputError(f'{where}: auction_faults are faults of coordination = "auction"')
     if config.camera == "real":
         simulated = [r.id for r in config.robots if not r.port]
         if simulated:
@@ -469,8 +470,8 @@ def _typed(where: str, settings: dict) -> dict:
             if value not in CAMERAS:
                 raise InputError(f"{where}: camera must be one of {CAMERAS}, got {value!r}")
             out[key] = value
-        elif key in ("pose_noise", "slip", "speed_noise", "drop_auction"):
-            top = {"pose_noise": 0.02, "slip": 1.0, "speed_noise": 0.5, "drop_auction": 0.9}[key]
+        elif key in ("pose_noise", "slip", "speed_noise", "auction_faults"):
+            top = {"pose_noise": 0.02, "slip": 1.0, "speed_noise": 0.5, "auction_faults": 0.9}[key]
             if (
                 isinstance(value, bool)
                 or not isinstance(value, int | float)

@@ -51,11 +51,13 @@ def coordinated(tmp_path_factory):
     return recorded(out)
 
 
-@pytest.mark.parametrize("drop", [0.0, 0.25], ids=["lossless", "a quarter of the bids lost"])
+@pytest.mark.parametrize(
+    "drop", [0.0, 0.25], ids=["lossless", "a quarter of the states lost, a quarter repeated late"]
+)
 def test_the_auction_gives_the_coordinators_commands_step_by_step(coordinated, drop, tmp_path):
     path = AUCTION
     if drop:
-        text = AUCTION.read_text().replace("[[robot]]", f"drop_auction = {drop}\n[[robot]]", 1)
+        text = AUCTION.read_text().replace("[[robot]]", f"auction_faults = {drop}\n[[robot]]", 1)
         path = variant(text, "auction-drop")
     out = tmp_path / "run.mcap"
     done = launch(str(path), *FAST, "--record", str(out), "--json", str(tmp_path / "run.json"))
@@ -70,8 +72,10 @@ def test_the_auction_gives_the_coordinators_commands_step_by_step(coordinated, d
     assert run["N"] == 85 and run["PA"] == 58 and len(run["steps"]) == 86
     for step, where in cells.items():  # never two robots on one cell
         assert len(set(where.values())) == len(where), (step, where)
-    dropped = [int(n) for n in re.findall(r"(\d+) auction states dropped", done.stdout)]
-    assert dropped and (sum(dropped) > 100 if drop else sum(dropped) == 0)
+    faults = re.findall(r"(\d+) auction states dropped and (\d+) repeated late", done.stdout)
+    assert len(faults) == 4, done.stdout[-2000:]  # every peer's closing line
+    dropped, repeated = (sum(int(f[i]) for f in faults) for i in (0, 1))
+    assert (dropped > 100 and repeated > 50) if drop else dropped == repeated == 0
     assert "conflicting claims" in done.stdout and " 0 conflicting" in done.stdout
 
 
@@ -123,3 +127,11 @@ def test_killing_the_recorder_does_not_disturb_the_auction(tmp_path):
         proc.kill()
     assert proc.returncode == 0, rest[-2000:]
     assert "mission reached: 85 steps, actor moves (PA) 58" in rest  # as if nothing happened
+
+
+def test_the_auction_drives_real_motion_too():
+    """Physics: virtual e-pucks, the DFL loop, the serial links, and no coordinator."""
+    done = launch(str(AUCTION), "--speed", "15", timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "mission reached: 85 steps, actor moves (PA) 58" in done.stdout
+    assert "at the end, every robot stopped" in done.stdout
