@@ -81,6 +81,83 @@ def fuse(known: np.ndarray, sensed: Sensed) -> int:
     return new
 
 
+@dataclass
+class Progress:
+    """Everything the loop carries from one step to the next: a mission can stop here and
+    go on later, in another process (a restarted coordinator's checkpoint)."""
+
+    known: np.ndarray
+    cells: dict[str, Cell]
+    team_ids: list[str]
+    lost: list[str]
+    wrecks: list[Cell]  # lost robots' cells and what their bodies touched: obstacles
+    eta: list[float]
+    gamma: list[float]
+    positions: list[dict[str, Cell]]
+    potential: np.ndarray | None = None
+    actor_moves: int = 0
+    step: int = 0
+    recent: set[tuple[tuple[Cell, ...], Cell | None]] = field(default_factory=set)
+
+    @staticmethod
+    def first(shape: tuple[int, int], start: Outcome, observers: list[str]) -> Progress:
+        """The state before step 1, from the robots' first reports."""
+        known = np.full(shape, UNKNOWN, dtype=np.int8)
+        fuse(known, start.sensed)
+        cells = dict(start.cells)
+        return Progress(
+            known,
+            cells,
+            [o for o in observers if o not in start.lost],
+            list(start.lost),
+            [cells[r] for r in start.lost if r in cells],
+            [explored_percent(known)],
+            [0.0],
+            [dict(cells)],
+        )
+
+    def to_json(self) -> dict:
+        return {
+            "known": self.known.tolist(),
+            "cells": {r: list(c) for r, c in self.cells.items()},
+            "team_ids": self.team_ids,
+            "lost": self.lost,
+            "wrecks": [list(c) for c in self.wrecks],
+            "eta": self.eta,
+            "gamma": self.gamma,
+            "positions": [{r: list(c) for r, c in p.items()} for p in self.positions],
+            "potential": None if self.potential is None else self.potential.tolist(),
+            "actor_moves": self.actor_moves,
+            "step": self.step,
+            "recent": [
+                [[list(c) for c in here], list(a) if a else None] for here, a in self.recent
+            ],
+        }
+
+    @staticmethod
+    def from_json(data: dict) -> Progress:
+        def cell(value: list[int]) -> Cell:
+            return int(value[0]), int(value[1])
+
+        return Progress(
+            np.asarray(data["known"], dtype=np.int8),
+            {r: cell(c) for r, c in data["cells"].items()},
+            list(data["team_ids"]),
+            list(data["lost"]),
+            [cell(c) for c in data["wrecks"]],
+            [float(v) for v in data["eta"]],
+            [float(v) for v in data["gamma"]],
+            [{r: cell(c) for r, c in p.items()} for p in data["positions"]],
+            None if data["potential"] is None else np.asarray(data["potential"], dtype=float),
+            int(data["actor_moves"]),
+            int(data["step"]),
+            {
+                (tuple(cell(c) for c in here), cell(a) if a is not None else None)
+                for here, a in data["recent"]
+            },
+        )
+
+
 def run_mission(
     shape: tuple[int, int],
     start: Outcome,
@@ -93,28 +170,23 @@ def run_mission(
     max_steps: int = 5000,
     on_step: Callable[[int, Team, StepPlan], None] | None = None,
     planner: Planner | None = None,
+    resume: Progress | None = None,
+    checkpoint: Callable[[Progress], None] | None = None,
 ) -> Run:
     """Run the outer loop from the robots' first reports (`start`) to the mission's end.
     `planner` decides each step (default: `plan_step` here; the auction's peers plan it over
-    the bus, and must reach the same plan)."""
-    known = np.full(shape, UNKNOWN, dtype=np.int8)
-    fuse(known, start.sensed)
-    cells = dict(start.cells)
-    team_ids = [o for o in observers if o not in start.lost]
-    lost = list(start.lost)
-    wrecks: list[Cell] = [cells[r] for r in start.lost if r in cells]  # lost robots' cells
-
-    eta, gamma, positions = [explored_percent(known)], [0.0], [dict(cells)]
-    potential: np.ndarray | None = None
-    actor_moves = 0
-    step = 0
+    the bus, and must reach the same plan). `checkpoint` sees the loop's state before every
+    step; `resume` starts from such a state (then `start` is not used)."""
+    p = resume if resume is not None else Progress.first(shape, start, observers)
+    known, cells, lost, wrecks, recent = p.known, p.cells, p.lost, p.wrecks, p.recent
     status = MAX_STEPS
-    recent: set[tuple[tuple[Cell, ...], Cell | None]] = set()
     while True:
+        if checkpoint is not None:
+            checkpoint(p)
         if actor is not None and actor in lost:
             status = ACTOR_LOST
             break
-        if not team_ids:
+        if not p.team_ids:
             status = NO_OBSERVERS
             break
         actor_cell = cells[actor] if actor is not None else None
@@ -126,19 +198,19 @@ def run_mission(
             seen = known.copy()
             for cell in wrecks:
                 seen[cell] = OBSTACLE
-        here = [cells[o] for o in team_ids]
+        here = [cells[o] for o in p.team_ids]
         state = (tuple(here), actor_cell)
         if policy.algorithm != "EB" and state in recent:
             status = STALLED
             break
         recent.add(state)
-        team = Team(seen, here, actor_cell, goal, potential)
+        team = Team(seen, here, actor_cell, goal, p.potential)
         if planner is None:
             plan = plan_step(team, policy)
         else:
-            plan = planner(step + 1, team, list(team_ids), policy)
+            plan = planner(p.step + 1, team, list(p.team_ids), policy)
         if on_step is not None:
-            on_step(step, team, plan)
+            on_step(p.step, team, plan)
         if plan.explored:
             if actor is None:
                 status = EXPLORED
@@ -147,29 +219,29 @@ def run_mission(
             if shortest_path(seen, actor_cell, goal, role="actor", method=policy.method) is None:
                 status = UNREACHABLE
                 break
-        if step >= max_steps:
+        if p.step >= max_steps:
             break
-        potential = plan.potential
-        commands = dict(zip(team_ids, plan.observers_next, strict=True))
+        p.potential = plan.potential
+        commands = dict(zip(p.team_ids, plan.observers_next, strict=True))
         if actor is not None and plan.actor_next is not None:
             commands[actor] = plan.actor_next
-        outcome = execute(step + 1, commands, plan)
-        step += 1
+        outcome = execute(p.step + 1, commands, plan)
+        p.step += 1
         new = fuse(known, outcome.sensed)
         if actor is not None and outcome.cells.get(actor, actor_cell) != actor_cell:
-            actor_moves += 1
+            p.actor_moves += 1
         cells.update(outcome.cells)
         for robot in outcome.lost:
             if robot not in lost:
                 lost.append(robot)
                 wrecks.append(cells[robot])
         wrecks.extend(c for c in outcome.blocked if c not in wrecks)
-        team_ids = [o for o in team_ids if o not in lost]
-        eta.append(explored_percent(known))
-        gamma.append(redundancy_percent(step, new, len(team_ids)))
-        positions.append({r: c for r, c in cells.items() if r not in lost})
+        p.team_ids = [o for o in p.team_ids if o not in lost]
+        p.eta.append(explored_percent(known))
+        p.gamma.append(redundancy_percent(p.step, new, len(p.team_ids)))
+        p.positions.append({r: c for r, c in cells.items() if r not in lost})
         failed = any(outcome.cells.get(r, cells[r]) != c for r, c in commands.items())
         if new or outcome.lost or outcome.blocked or failed:
             # the map changed (a wreck drove on), or a move failed: not a cycle of the plan
             recent.clear()
-    return Run(status, step, eta, gamma, positions, known, actor_moves, lost)
+    return Run(status, p.step, p.eta, p.gamma, p.positions, known, p.actor_moves, lost)

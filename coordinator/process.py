@@ -10,12 +10,15 @@ rules, lost robots' wrecks) and announces the step.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
+import os
 import signal
 import sys
 import time
+from pathlib import Path
 
-from coordinator.mission import SUCCESS, Outcome, Run, run_mission
+from coordinator.mission import SUCCESS, Outcome, Progress, Run, run_mission
 from coordinator.referee import Referee, Reports, first_reports
 from coordinator.step import StepPlan, Team
 from seeingeye.bus import Bus
@@ -34,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
     parser.add_argument("--json", help="write the run as `seeingeye explore --json` does")
+    parser.add_argument(
+        "--checkpoint", help="the loop's state, written before every step; resumed from if there"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="coordinator: %(message)s")
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
@@ -44,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     latency: list[float] = []
     with Bus(args.namespace, connect=[args.connect]) as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
-        run, referee = coordinate(bus, config, latency)
+        run, referee = coordinate(bus, config, latency, args.checkpoint)
         referee.final(run)
     log.info(
         "%s after %d steps, η = %.1f %%, lost: %s",
@@ -63,18 +69,40 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if run.status in SUCCESS else 1
 
 
-def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> tuple[Run, Referee]:
+def coordinate(
+    bus: Bus, config: LaunchConfig, latency: list[float], checkpoint: str | None = None
+) -> tuple[Run, Referee]:
     """Gather the first reports, then run the mission loop with commands and reports.
 
     `latency` collects, per step, the milliseconds from the last report of the previous step
-    arriving to the last command of this one being sent."""
+    arriving to the last command of this one being sent. With `checkpoint`, the loop's state
+    is written there before every step, and a coordinator that finds one (its predecessor
+    died) carries on from it: it plans the step again — the same plan, from the same state —
+    and sends the same commands, which agents that carried them out already take as repeats."""
     shape = config.truth().shape
     reports = Reports(shape)
     bus.subscribe("robot/*/report", Report, reports.on_report)
     bus.watch_alive(reports.on_alive)
     bus.token("coordinator")
-    cells, start = first_reports(reports, config, START_TIMEOUT)
+    saved = _read_checkpoint(checkpoint)
+    if saved is not None:
+        resume: Progress | None = Progress.from_json(saved["progress"])
+        cells, start = dict(resume.cells), Outcome({}, [])
+        log.info("resuming from the checkpoint before step %d", resume.step + 1)
+    else:
+        resume = None
+        cells, start = first_reports(reports, config, START_TIMEOUT)
     referee = Referee(bus, config, reports, cells)
+    if saved is not None:
+        referee.restore(saved["referee"])
+
+    def save(progress: Progress) -> None:
+        assert checkpoint is not None
+        data = {"progress": progress.to_json(), "referee": referee.to_json()}
+        part = Path(f"{checkpoint}.part")
+        part.write_text(json.dumps(data), encoding="utf-8")
+        os.replace(part, checkpoint)  # whole or not at all, whenever we die
+
     bound = 3 * config.wall_step + config.report_timeout
     actor = config.actor_robot
     pending: list[tuple[int, Team, StepPlan]] = []
@@ -109,7 +137,22 @@ def coordinate(bus: Bus, config: LaunchConfig, latency: list[float]) -> tuple[Ru
         goal=config.goal,
         max_steps=config.max_steps,
         on_step=hold,
+        resume=resume,
+        checkpoint=save if checkpoint else None,
     )
     for held in pending:  # the last step's plan had no commands to follow
         referee.announce(*held)
     return run, referee
+
+
+def _read_checkpoint(path: str | None) -> dict | None:
+    """A predecessor's checkpoint, or None (none yet, or unreadable: then we start afresh)."""
+    if not path or not Path(path).exists():
+        return None
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        Progress.from_json(data["progress"])
+        return data
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        log.warning("cannot resume from %s (%s): starting from the first reports", path, err)
+        return None

@@ -144,6 +144,27 @@ class Referee:
         self.wrecks = Wrecks(bus, reports.shape, config.pose_noise)
         self.explored = 0
 
+    def to_json(self) -> dict:
+        """What a restarted coordinator needs to judge the next steps as this one would."""
+        return {
+            "lost": sorted(self.lost),
+            "stuck": sorted(self.stuck),
+            "not_reached": self.not_reached,
+            "misses": self.misses,
+            "explored": self.explored,
+            "wrecks": sorted([list(c) for c in self.wrecks.cells]),
+        }
+
+    def restore(self, data: dict) -> None:
+        self.lost = set(data["lost"])
+        self.stuck = set(data["stuck"])
+        self.not_reached.update(data["not_reached"])
+        self.misses.update(data["misses"])
+        self.explored = int(data["explored"])
+        self.wrecks.cells = {(int(r), int(c)) for r, c in data["wrecks"]}
+        for robot in self.lost:
+            self.wrecks.watch(robot)
+
     def judge(self, step: int, commands: dict[str, Cell], got: dict[str, Report]) -> Outcome:
         """The step's outcome from the reports `got` for the `commands` sent."""
         outcome = Outcome({}, [])

@@ -169,23 +169,31 @@ class _BusLog(logging.Handler):
             self.handleError(record)
 
 
-def watch_end(bus: Bus, ended: threading.Event) -> None:
+def watch_end(bus: Bus, ended: threading.Event, grace: float = 20.0) -> None:
     """Set `ended` when the mission's final state is published, or when the coordinator, once
-    seen alive, is gone: processes that serve the mission (world, recorder) stop on it."""
+    seen alive, has been gone for `grace` seconds (the launcher restarts a dead one, which
+    carries on): processes that serve the mission (world, recorder) stop on it."""
     from seeingeye.messages import Mission
 
     seen: set[str] = set()
+    timers: list[threading.Timer] = []
 
     def on_mission(_key: str, mission: Mission) -> None:
         if mission.status != "running":
             ended.set()
 
     def on_alive(name: str, alive: bool) -> None:
-        if name == "coordinator":
-            if alive:
-                seen.add(name)
-            elif name in seen:
-                ended.set()
+        if name != "coordinator":
+            return
+        while timers:
+            timers.pop().cancel()
+        if alive:
+            seen.add(name)
+        elif name in seen:
+            timer = threading.Timer(grace, ended.set)
+            timer.daemon = True
+            timers.append(timer)
+            timer.start()
 
     bus.subscribe("mission", Mission, on_mission)
     bus.watch_alive(on_alive)

@@ -100,13 +100,26 @@ def _parser() -> argparse.ArgumentParser:
     rec = sub.add_parser(
         "record", help="recordings: info, recover a cut file, Foxglove layout, a camera frame"
     )
-    rec.add_argument("which", choices=("info", "recover", "layout", "frame"))
+    rec.add_argument("which", choices=("info", "recover", "layout", "frame", "play"))
     rec.add_argument("file", help="an MCAP file written by --record (layout: where to write)")
     rec.add_argument(
         "--out", help="recover: the rebuilt file (FILE.recovered.mcap); frame: the PNG (FILE.png)"
     )
     rec.add_argument(
         "--at", type=_number(float, 0, 1e6), help="frame: seconds into the recording (half-way)"
+    )
+    rec.add_argument(
+        "--speed", type=_number(float, 0.01, 1000), help="play: times the recorded pace (1)"
+    )
+    rec.add_argument("--namespace", help="play: publish under this namespace (the recorded one)")
+    rec.add_argument("--listen", help="play: the endpoint to listen on (tcp/127.0.0.1:0)")
+    rec.add_argument("--connect", action="append", help="play: an endpoint to connect to")
+    rec.add_argument(
+        "--delay", type=_number(float, 0, 60), default=1.0, help="play: seconds before (1)"
+    )
+    rec.add_argument("--live", action="store_true", help="play: also serve Foxglove live")
+    rec.add_argument(
+        "--live-port", type=_number(int, 0, 65535), default=8765, help="play: --live's port"
     )
 
     ep = sub.add_parser("epuck", help="talk to one e-puck over its serial port (a diagnostic)")
@@ -144,6 +157,12 @@ def _parser() -> argparse.ArgumentParser:
     return top
 
 
+def _play(args: argparse.Namespace) -> int:
+    from seeingeye.commands.play import play
+
+    return play(args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -167,6 +186,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "recover": record.recover,
                 "layout": record.layout,
                 "frame": record.frame,
+                "play": _play,
             }[args.which](args)
         if args.command == "launch":
             from seeingeye.commands.launch import launch

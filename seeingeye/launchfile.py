@@ -15,6 +15,10 @@
     speed_noise = 0.0                 # relative σ of the wheel speeds
     coordination = "coordinator"      # or "auction": no coordinator, the observers bid
     camera = "perfect"                # the world's poses; "rendered" or "real": camera_gps
+    [coordinator]
+    restart = true                    # a coordinator that dies is started again (the default)
+    [recorder]
+    restart = true                    # a recorder that dies records on into run.part2.mcap …
     [camera_gps]                      # the camera's geometry and source (all optional)
     source = 0                        # "real": a VideoCapture index or a video file
     height = 2.5                      # H, metres of the lens above the floor
@@ -128,6 +132,8 @@ class LaunchConfig:
     auction_faults: float = 0.0  # tests: each peer drops this share of the auction states it
     # receives, and receives as many again twice, the second copy late
     recorded: bool = False  # set by the launcher with --record: the mission waits for it
+    restart_coordinator: bool = True  # [coordinator] restart: a dead one is started again
+    restart_recorder: bool = True  # [recorder] restart: a dead one records a new file part
     faults: list[Fault] = field(default_factory=list)
     camera_gps: CameraSetup = field(default_factory=CameraSetup)
 
@@ -208,6 +214,8 @@ _TOP = {
     "camera_gps",
     "coordination",
     "auction_faults",
+    "coordinator",
+    "recorder",
 }
 
 
@@ -255,15 +263,28 @@ def load(path: str | Path) -> LaunchConfig:
             )
             continue
         what = "kill" if "kill" in f else "trap"
-        if f[what] not in ids:
-            raise InputError(f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot")
+        processes = ("coordinator", "recorder") if what == "kill" else ()
+        if f[what] not in ids and f[what] not in processes:
+            raise InputError(
+                f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot"
+                + (" nor the coordinator or the recorder" if processes else "")
+            )
         faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
     setup = _camera_setup(where, path.parent, data.get("camera_gps", {}))
+    restart = {}
+    for name in ("coordinator", "recorder"):
+        entry = data.get(name, {})
+        if not isinstance(entry, dict) or not set(entry) <= {"restart"}:
+            raise InputError(f"{where}: [{name}] may hold restart = true or false")
+        restart[name] = entry.get("restart", True)
+        if not isinstance(restart[name], bool):
+            raise InputError(f"{where}: [{name}] restart must be true or false")
     settings = _typed(
         where,
         {
             k: data[k]
-            for k in _TOP - {"map", "goal", "robot", "fault", "name", "camera_gps"}
+            for k in _TOP
+            - {"map", "goal", "robot", "fault", "name", "camera_gps", "coordinator", "recorder"}
             if k in data
         },
     )
@@ -279,6 +300,8 @@ def load(path: str | Path) -> LaunchConfig:
         policy=policy,
         faults=faults,
         camera_gps=setup,
+        restart_coordinator=restart["coordinator"],
+        restart_recorder=restart["recorder"],
         **settings,
     )
     truth = read_map(map_path)  # a MapError names the map file

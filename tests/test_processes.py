@@ -360,9 +360,19 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     finally:
         proc.kill()
     assert proc.returncode == 0, rest[-2000:]  # the mission does not care
+    # the launcher started another recorder, which went on in a new part, finished whole
+    assert re.search(r"restart: the recorder exited with status -9; .*cut\.part2\.mcap", rest)
+    part = tmp_path / "cut.part2.mcap"
+    second = cli("record", "info", str(part))
+    assert "the file was cut" not in second.stdout and "/mission" in second.stdout
     info = cli("record", "info", str(out))
     assert info.returncode == 0, info.stderr
     assert "the file was cut" in info.stdout
+    assert re.search(
+        r"parts of this recording:\n  cut\.mcap: \d+ messages, cut\n"
+        r"  cut\.part2\.mcap: \d+ messages\n",
+        info.stdout,
+    ), info.stdout
     total = int(re.search(r"(\d+) messages", info.stdout).group(1))
     assert total > 500
     fixed = tmp_path / "fixed.mcap"

@@ -2,7 +2,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import grid
+from conftest import ROOT, grid
 
 from coordinator.step import Policy
 from seeingeye.errors import ScenarioError
@@ -137,3 +137,53 @@ def test_a_failed_move_is_not_taken_for_a_cycle_of_the_plan():
     result = run_mission(truth.shape, start, ["obs1"], Policy(), execute)
     assert result.status == EXPLORED
     assert result.positions[2]["obs1"] == result.positions[1]["obs1"] == (0, 1)
+
+
+@pytest.mark.parametrize("algorithm", ["C", "EB"])
+def test_a_mission_stopped_at_any_step_goes_on_from_its_checkpoint_to_the_same_end(algorithm):
+    """A restarted coordinator's way back: the loop's state written as JSON before a step,
+    read back into a new loop, and the run ends exactly as it would have."""
+    import json
+
+    from coordinator.mission import Outcome, Progress, run_mission
+    from seeingeye.grid import sv_states
+    from seeingeye.mapfile import read_map
+
+    truth = read_map(ROOT / "maps" / "navlab.txt")
+    starts = {"obs1": (3, 2), "obs2": (5, 2), "obs3": (7, 2), "actor": (1, 1)}
+    policy = Policy(algorithm, 30.0)
+
+    def execute(_step, commands, _plan):
+        seen = [s for r, c in commands.items() if r != "actor" for s in sv_states(truth, c)]
+        return Outcome(dict(commands), seen)
+
+    def mission(**kw):
+        first = Outcome(dict(starts), [s for c in starts.values() for s in sv_states(truth, c)])
+        return run_mission(
+            truth.shape,
+            first,
+            ["obs1", "obs2", "obs3"],
+            policy,
+            execute,
+            actor="actor",
+            goal=(8, 14),
+            max_steps=300,
+            **kw,
+        )
+
+    whole = mission()
+    saved = {}
+
+    def keep(progress):
+        saved[progress.step] = json.dumps(progress.to_json())
+
+    mission(checkpoint=keep)
+    for step in (0, 1, whole.steps // 2, whole.steps - 1):
+        again = mission(resume=Progress.from_json(json.loads(saved[step])))
+        assert (again.status, again.steps, again.actor_moves) == (
+            whole.status,
+            whole.steps,
+            whole.actor_moves,
+        )
+        assert again.positions == whole.positions and again.eta == whole.eta
+        assert (again.known == whole.known).all()

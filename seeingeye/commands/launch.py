@@ -28,6 +28,7 @@ from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
 from seeingeye.messages import Mission
 
 STOP_GRACE = 5.0
+MAX_RESTARTS = 10  # a coordinator that keeps dying is a bug, not bad luck
 
 
 def free_port() -> int:
@@ -50,6 +51,7 @@ class Process:
 
     def __init__(self, name: str, argv: list[str]) -> None:
         self.name = name
+        self.argv = argv
         self.popen = subprocess.Popen(
             argv,
             stdout=subprocess.PIPE,
@@ -171,6 +173,7 @@ def launch(args: argparse.Namespace) -> int:
             coordinator = None
             if config.coordination == "coordinator":
                 extra = ["--json", args.json] if args.json else []
+                extra += ["--checkpoint", str(Path(folder) / "coordinator.checkpoint.json")]
                 coordinator = Process(
                     "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
                 )
@@ -191,7 +194,6 @@ def supervise(
 ) -> int:
     """Watch the mission to its end: the coordinator's exit, or in auction mode (no
     coordinator) the final mission state or the last agent's exit."""
-    by_name = {p.name: p for p in procs}
     pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
     last: list[Mission] = []
     got = threading.Event()
@@ -208,12 +210,47 @@ def supervise(
     with Bus(namespace, connect=[endpoint]) as bus:
         bus.subscribe("mission", Mission, on_mission)
         agents = [p for p in procs if p.name in {r.id for r in config.robots}]
+        restarts = 0
+
+        def over() -> bool:
+            return bool(last) and last[0].status != "running"
+
+        def revive(dead: Process, argv: list[str], what: str) -> Process:
+            nonlocal restarts
+            restarts += 1
+            dead.pump.join(timeout=1.0)
+            again = Process(dead.name, argv)
+            procs[procs.index(dead)] = again
+            print(
+                f"restart: the {dead.name} exited with status {dead.popen.returncode}; started "
+                f"it again, pid {again.popen.pid}{what} ({restarts} of at most {MAX_RESTARTS})",
+                flush=True,
+            )
+            return again
 
         def running() -> bool:
-            if coordinator is not None:
-                return coordinator.popen.poll() is None
-            over = bool(last) and last[0].status != "running"
-            return not over and any(a.popen.poll() is None for a in agents)
+            nonlocal coordinator
+            recorder = next((p for p in procs if p.name == "recorder"), None)
+            if (
+                recorder is not None
+                and recorder.popen.poll() is not None
+                and not over()
+                and config.restart_recorder
+                and restarts < MAX_RESTARTS
+            ):  # a new part, beside the cut one: nothing already written is touched
+                argv = list(recorder.argv)
+                part = next_part(Path(argv[argv.index("--out") + 1]))
+                argv[argv.index("--out") + 1] = str(part)
+                revive(recorder, argv, f", recording into {part}")
+            if coordinator is None:
+                return not over() and any(a.popen.poll() is None for a in agents)
+            if coordinator.popen.poll() is None:
+                return True
+            if over() or not config.restart_coordinator or restarts >= MAX_RESTARTS:
+                return False
+            # it died mid-mission: a new one carries on from its checkpoint
+            coordinator = revive(coordinator, coordinator.argv, "")
+            return True
 
         while running():
             if time.monotonic() > deadline:
@@ -236,7 +273,9 @@ def supervise(
             while pending and mission.step + 1 >= pending[0].at_step:
                 fault = pending.pop(0)
                 due = time.monotonic() + config.wall_step / 2
-                armed.append((due, mission.step + 1, by_name[fault.kill]))
+                victim = next((p for p in procs if p.name == fault.kill), None)
+                if victim is not None:  # a recorder only runs with --record
+                    armed.append((due, mission.step + 1, victim))
             if mission.step != shown and mission.status == "running":
                 shown = mission.step
                 progress(mission)
@@ -264,6 +303,15 @@ def supervise(
         who = "coordinator" if coordinator is not None else "agents"
         print(f"mission ended without a result ({who} status {code})", flush=True)
     return code
+
+
+def next_part(path: Path) -> Path:
+    """Where a restarted recorder writes: run.mcap → run.part2.mcap → run.part3.mcap …"""
+    stem = path.stem.split(".part")[0]
+    n = 2
+    while (candidate := path.with_name(f"{stem}.part{n}{path.suffix}")).exists():
+        n += 1
+    return candidate
 
 
 def progress(mission: Mission) -> None:

@@ -63,7 +63,26 @@ def info(args: argparse.Namespace) -> int:
         schema = schemas.get(channel.schema_id)
         name = schema.name if schema is not None else "-"
         print(f"  {channel.topic:32s} {channel.message_encoding:8s} {name:22s} {counts[cid]:7d}")
+    parts = recording_parts(path)
+    if len(parts) > 1:  # a restarted recorder went on in these (open them together in Foxglove)
+        print("parts of this recording:")
+        for part in parts:
+            _, _, part_counts, whole = read_counts(part)
+            print(f"  {part.name}: {sum(part_counts.values())} messages{'' if whole else ', cut'}")
     return 0
+
+
+def recording_parts(path: Path) -> list[Path]:
+    """A recording's files: run.mcap, then run.part2.mcap, run.part3.mcap … (a restarted
+    recorder's), in order, those that exist."""
+    base = path.stem.split(".part")[0]
+    numbered = []
+    for part in path.parent.glob(f"{base}.part*{path.suffix}"):
+        n = part.stem[len(base) + len(".part") :]
+        if n.isdigit():
+            numbered.append((int(n), part))
+    first = path.with_name(base + path.suffix)
+    return [p for p in [first, *(p for _, p in sorted(numbered))] if p.is_file()]
 
 
 def layout_json() -> str:

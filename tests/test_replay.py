@@ -1,0 +1,76 @@
+"""`seeingeye record play`: a recording back onto the bus, counted by an independent subscriber."""
+
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+
+from conftest import ROOT
+from test_processes import FAST, LAUNCH, cli, launch
+
+from seeingeye.bus import Bus
+from seeingeye.commands.launch import free_port
+
+
+def test_record_play_republishes_every_raw_message_and_a_subscriber_gets_them_all(tmp_path):
+    out = tmp_path / "run.mcap"
+    done = launch(str(LAUNCH / "navlab-1.toml"), *FAST, "--record", str(out))
+    assert done.returncode == 0, done.stdout[-2000:]
+    info = cli("record", "info", str(out))
+    held = Counter()
+    for line in info.stdout.splitlines():
+        parts = line.split()
+        if parts and parts[0].startswith("raw/"):
+            held[parts[0][4:]] = int(parts[-1])
+    assert sum(held.values()) > 1000
+    port = free_port()
+    player = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "record",
+            "play",
+            str(out),
+            "--speed",
+            "4",
+            "--namespace",
+            "replay-test",
+            "--listen",
+            f"tcp/127.0.0.1:{port}",
+            "--delay",
+            "2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    got: Counter[str] = Counter()
+    lock = threading.Lock()
+    try:
+        time.sleep(0.3)
+        with Bus("listener", connect=[f"tcp/127.0.0.1:{port}"]) as bus:
+
+            def count(sample):
+                with lock:
+                    got[str(sample.key_expr)[len("replay-test/") :]] += 1
+
+            bus.keep(bus.session.declare_subscriber("replay-test/**", count))
+            text = player.communicate(timeout=120)[0]
+            time.sleep(0.5)  # the last samples in flight
+    finally:
+        player.kill()
+    assert player.returncode == 0, text
+    assert f"played {sum(held.values())} messages on {len(held)} keys" in text
+    assert got == held  # every key, every message: none lost, none extra
+
+
+def test_record_play_refuses_what_it_cannot_play(tmp_path):
+    missing = cli("record", "play", str(tmp_path / "nope.mcap"))
+    assert missing.returncode == 2 and "no such file" in missing.stderr
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    bad = cli("record", "play", str(junk), "--delay", "0")
+    assert bad.returncode == 2 and "not a readable MCAP file" in bad.stderr

@@ -1,0 +1,44 @@
+"""A coordinator that dies mid-mission: the launcher starts another, which carries on from
+the checkpoint written before every step, to the very result of an undisturbed run."""
+
+import json
+import os
+import random
+import re
+import signal
+import time
+
+from test_processes import FAST, LAUNCH, launch, start
+
+
+def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_same(tmp_path):
+    calm = tmp_path / "calm.json"
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--json", str(calm))
+    assert done.returncode == 0, done.stdout[-2000:]
+    rnd = random.Random(7)
+    out = tmp_path / "killed.json"
+    # 0.1 s of wall time a step: the kills land in the middle of the mission
+    proc = start(
+        str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "60", "--json", str(out)
+    )
+    lines, kills = [], 0
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            pid = re.match(r"started coordinator pid (\d+)", line) or re.search(
+                r"restart: .* pid (\d+)", line
+            )
+            if pid and kills < 2:
+                time.sleep(rnd.uniform(1.5, 3.0))  # past the start, into some step
+                os.kill(int(pid.group(1)), signal.SIGKILL)
+                kills += 1
+        proc.wait(timeout=120)
+    finally:
+        proc.kill()
+    text = "".join(lines)
+    assert proc.returncode == 0, text[-3000:]
+    assert text.count("restart: the coordinator exited with status -9") == 2, text[-3000:]
+    assert len(re.findall(r"resuming from the checkpoint before step \d+", text)) == 2
+    calm_run, killed_run = json.loads(calm.read_text()), json.loads(out.read_text())
+    for key in ("status", "N", "PA", "NA", "steps", "eta", "known"):
+        assert killed_run[key] == calm_run[key], key  # as if nothing had happened
