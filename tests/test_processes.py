@@ -491,3 +491,20 @@ def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns
     steps = int(re.search(r"mission reached: (\d+) steps", done.stdout).group(1))
     assert steps > 85
     assert "mission reached" in done.stdout
+
+
+def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulator_does(tmp_path):
+    """Scale through real processes: 20 agents, the coordinator and the world, grid motion."""
+    out = tmp_path / "run.json"
+    done = launch(str(LAUNCH / "scale-20.toml"), "--json", str(out), timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "mission explored" in done.stdout and "robots lost: none" in done.stdout
+    config = load(LAUNCH / "scale-20.toml")
+    alone = run(
+        Scenario(config.truth(), tuple(r.start for r in config.observers), None, None),
+        config.policy,
+        max_steps=config.max_steps,
+    )
+    processes = json.loads(out.read_text())
+    assert processes["N"] == alone.steps == 373
+    assert processes["steps"] == run_json(alone, False)["steps"]  # every robot, every step

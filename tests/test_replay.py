@@ -1,11 +1,15 @@
 """`seeingeye record play`: a recording back onto the bus, counted by an independent subscriber."""
 
+import base64
+import os
+import socket
 import subprocess
 import sys
 import threading
 import time
 from collections import Counter
 
+import pytest
 from conftest import ROOT
 from test_processes import FAST, LAUNCH, cli, launch
 
@@ -13,10 +17,16 @@ from seeingeye.bus import Bus
 from seeingeye.commands.launch import free_port
 
 
-def test_record_play_republishes_every_raw_message_and_a_subscriber_gets_them_all(tmp_path):
-    out = tmp_path / "run.mcap"
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    out = tmp_path_factory.mktemp("replay") / "run.mcap"
     done = launch(str(LAUNCH / "navlab-1.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
+    return out
+
+
+def test_record_play_republishes_every_raw_message_and_a_subscriber_gets_them_all(recording):
+    out = recording
     info = cli("record", "info", str(out))
     held = Counter()
     for line in info.stdout.splitlines():
@@ -74,3 +84,47 @@ def test_record_play_refuses_what_it_cannot_play(tmp_path):
     junk.write_bytes(b"not an mcap file at all")
     bad = cli("record", "play", str(junk), "--delay", "0")
     assert bad.returncode == 2 and "not a readable MCAP file" in bad.stderr
+
+
+def test_record_play_live_serves_the_foxglove_websocket(recording):
+    """--live: the Foxglove app's "Open connection" finds a WebSocket speaking its protocol."""
+    port = free_port()
+    player = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "record",
+            "play",
+            str(recording),
+            "--speed",
+            "4",
+            "--live",
+            "--live-port",
+            str(port),
+            "--delay",
+            "3",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        assert f"live: Foxglove WebSocket on ws://127.0.0.1:{port}" in player.stdout.readline()
+        key = base64.b64encode(os.urandom(16)).decode()
+        with socket.create_connection(("127.0.0.1", port), timeout=5) as ws:
+            ws.sendall(
+                (
+                    f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                    f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                    "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n"
+                ).encode()
+            )
+            reply = ws.recv(4096).decode(errors="replace")
+        assert reply.startswith("HTTP/1.1 101") and "foxglove.sdk.v1" in reply, reply
+        text = player.communicate(timeout=120)[0]
+    finally:
+        player.kill()
+    assert player.returncode == 0, text
+    assert "played" in text
