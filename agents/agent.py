@@ -119,6 +119,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
+    parser.add_argument(
+        "--listen",
+        default="tcp/127.0.0.1:0",
+        help="where this process listens (its host's address)",
+    )
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
     args = parser.parse_args(argv)
@@ -153,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
 def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) -> int:
     agent = Agent(args.id)
     resend = max(config.wall_step, 0.1)
-    with Bus(args.namespace, connect=[args.connect]) as bus:
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
         logging.getLogger().addHandler(bus.log_handler(args.id))
         bus.subscribe(f"robot/{args.id}/pose", Pose, agent.on_pose)
         bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)

@@ -212,6 +212,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
+    parser.add_argument(
+        "--listen",
+        default="tcp/127.0.0.1:0",
+        help="where this process listens (its host's address)",
+    )
     parser.add_argument("--device", type=int, help="a camera's index (OpenCV VideoCapture)")
     parser.add_argument("--video", help="a video file instead of a camera")
     args = parser.parse_args(argv)
@@ -224,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     if setup.points:
         log.info("pixels to floor: a homography fitted to %d marked points", len(setup.points))
     period = config.wall_period
-    with Bus(args.namespace, connect=[args.connect]) as bus:
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
         if args.device is not None or args.video:
             source: Rendered | Captured = Captured(

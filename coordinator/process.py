@@ -36,6 +36,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
+    parser.add_argument(
+        "--listen",
+        default="tcp/127.0.0.1:0",
+        help="where this process listens (its host's address)",
+    )
     parser.add_argument("--json", help="write the run as `seeingeye explore --json` does")
     parser.add_argument(
         "--checkpoint", help="the loop's state, written before every step; resumed from if there"
@@ -48,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.0005)
     config = LaunchConfig.read_json(args.config)
     latency: list[float] = []
-    with Bus(args.namespace, connect=[args.connect]) as bus:
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
         run, referee = coordinate(bus, config, latency, args.checkpoint)
         referee.final(run)

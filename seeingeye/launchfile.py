@@ -15,6 +15,11 @@
     speed_noise = 0.0                 # relative σ of the wheel speeds
     coordination = "coordinator"      # or "auction": no coordinator, the observers bid
     camera = "perfect"                # the world's poses; "rendered" or "real": camera_gps
+    [[host]]                          # several computers (leave out: all on this one)
+    name = "lab1"
+    address = "10.0.0.1"              # its processes listen here
+    run = ["ssh", "lab1"]             # how the launcher starts a process there (default: here)
+    runs = ["world", "coordinator", "recorder"]   # and [[robot]] host = "lab1" for agents
     [coordinator]
     restart = true                    # a coordinator that dies is started again (the default)
     [recorder]
@@ -71,6 +76,16 @@ class Robot:
     role: str
     start: Cell  # 0-based
     port: str = ""  # a real e-puck's serial port (/dev/rfcomm0); "": the world simulates it
+    host: str = ""  # the [[host]] its agent runs on; "": the launcher's
+
+
+@dataclass(frozen=True)
+class Host:
+    """A computer the mission's processes run on: where they listen, how they are started."""
+
+    name: str
+    address: str  # its processes listen here, and the others reach them here
+    run: list[str] = field(default_factory=list)  # the launcher's prefix: ["ssh", "lab2"], …
 
 
 @dataclass(frozen=True)
@@ -134,6 +149,8 @@ class LaunchConfig:
     recorded: bool = False  # set by the launcher with --record: the mission waits for it
     restart_coordinator: bool = True  # [coordinator] restart: a dead one is started again
     restart_recorder: bool = True  # [recorder] restart: a dead one records a new file part
+    hosts: list[Host] = field(default_factory=list)
+    placed: dict[str, str] = field(default_factory=dict)  # world, coordinator, recorder → host
     faults: list[Fault] = field(default_factory=list)
     camera_gps: CameraSetup = field(default_factory=CameraSetup)
 
@@ -165,8 +182,10 @@ class LaunchConfig:
     def read_json(path: str | Path) -> LaunchConfig:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         data["robots"] = [
-            Robot(r["id"], r["role"], tuple(r["start"]), r["port"]) for r in data["robots"]
+            Robot(r["id"], r["role"], tuple(r["start"]), r["port"], r["host"])
+            for r in data["robots"]
         ]
+        data["hosts"] = [Host(**h) for h in data["hosts"]]
         data["faults"] = [Fault(**f) for f in data["faults"]]
         if data["goal"] is not None:
             data["goal"] = tuple(data["goal"])
@@ -179,6 +198,13 @@ class LaunchConfig:
             [tuple(p) for p in setup["points"]],
         )
         return LaunchConfig(**data)
+
+    def host_of(self, process: str) -> Host | None:
+        """The host a process (a robot's id, "world", "coordinator", "recorder") runs on;
+        None: the launcher's own, on loopback."""
+        robot = next((r for r in self.robots if r.id == process), None)
+        name = robot.host if robot is not None else self.placed.get(process, "")
+        return next((h for h in self.hosts if h.name == name), None)
 
     @property
     def floor(self) -> tuple[float, float]:
@@ -216,6 +242,7 @@ _TOP = {
     "auction_faults",
     "coordinator",
     "recorder",
+    "host",
 }
 
 
@@ -238,6 +265,10 @@ def load(path: str | Path) -> LaunchConfig:
         raise InputError(f"{where}: no 'map'")
     map_path = (path.parent / str(data["map"])).resolve()
     robots = [_robot(where, i, r) for i, r in enumerate(_tables(where, data, "robot"), 1)]
+    hostnames = {h.get("name") for h in _tables(where, data, "host")}
+    for robot in robots:
+        if robot.host and robot.host not in hostnames:
+            raise InputError(f"{where}: robot {robot.id}'s host {robot.host!r} is no [[host]]")
     ids = [r.id for r in robots]
     for rid in ids:
         if ids.count(rid) > 1:
@@ -271,6 +302,24 @@ def load(path: str | Path) -> LaunchConfig:
             )
         faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
     setup = _camera_setup(where, path.parent, data.get("camera_gps", {}))
+    hosts, placed = [], {}
+    for i, table in enumerate(_tables(where, data, "host"), 1):
+        host, runs = _host(where, i, table)
+        hosts.append(host)
+        for process in runs:
+            if process in placed:
+                raise InputError(f"{where}: two [[host]]s run the {process}")
+            placed[process] = host.name
+    if len({h.name for h in hosts}) < len(hosts):
+        raise InputError(f"{where}: two [[host]]s have one name")
+    if hosts:  # every process on some host: one left on loopback could be reached by none
+        if "world" not in placed:
+            raise InputError(f'{where}: with [[host]]s, one of them must have runs = ["world"]')
+        for process in ("coordinator", "recorder"):
+            placed.setdefault(process, placed["world"])
+        for robot in robots:
+            if not robot.host:
+                raise InputError(f"{where}: robot {robot.id} has no host (there are [[host]]s)")
     restart = {}
     for name in ("coordinator", "recorder"):
         entry = data.get(name, {})
@@ -284,7 +333,8 @@ def load(path: str | Path) -> LaunchConfig:
         {
             k: data[k]
             for k in _TOP
-            - {"map", "goal", "robot", "fault", "name", "camera_gps", "coordinator", "recorder"}
+            - {"map", "goal", "robot", "fault", "name", "camera_gps"}
+            - {"coordinator", "recorder", "host"}
             if k in data
         },
     )
@@ -302,6 +352,8 @@ def load(path: str | Path) -> LaunchConfig:
         camera_gps=setup,
         restart_coordinator=restart["coordinator"],
         restart_recorder=restart["recorder"],
+        hosts=hosts,
+        placed=placed,
         **settings,
     )
     truth = read_map(map_path)  # a MapError names the map file
@@ -423,10 +475,34 @@ def _tables(where: str, data: dict, key: str) -> list[dict]:
     return tables
 
 
-def _robot(where: str, index: int, table: dict) -> Robot:
-    if not {"id", "role", "start"} <= set(table) <= {"id", "role", "start", "port"}:
+PLACED = ("world", "coordinator", "recorder")  # what a [[host]] may `runs` besides agents
+
+
+def _host(where: str, index: int, table: dict) -> tuple[Host, list[str]]:
+    if not {"name", "address"} <= set(table) <= {"name", "address", "run", "runs"}:
         raise InputError(
-            f"{where}: robot {index} needs id, role and start (and may have port), "
+            f"{where}: [[host]] {index} needs name and address (and may have run and runs), "
+            f"got {sorted(table)}"
+        )
+    name, address, run = table["name"], table["address"], table.get("run", [])
+    runs = table.get("runs", [])
+    if not isinstance(runs, list) or not all(p in PLACED for p in runs):
+        raise InputError(f"{where}: [[host]] {index}: runs may list {', '.join(PLACED)}")
+    if not isinstance(name, str) or not _ID.fullmatch(name):
+        raise InputError(f"{where}: [[host]] {index}: name {name!r} must be a plain word")
+    if not isinstance(address, str) or not re.fullmatch(r"[A-Za-z0-9.:-]+", address):
+        raise InputError(f"{where}: host {name}: address must be an IP address or a host name")
+    if not isinstance(run, list) or not all(isinstance(a, str) and a for a in run):
+        raise InputError(
+            f'{where}: host {name}: run must be a command prefix such as ["ssh", "{name}"]'
+        )
+    return Host(name, address, list(run)), list(runs)
+
+
+def _robot(where: str, index: int, table: dict) -> Robot:
+    if not {"id", "role", "start"} <= set(table) <= {"id", "role", "start", "port", "host"}:
+        raise InputError(
+            f"{where}: robot {index} needs id, role and start (and may have port and host), "
             f"got {sorted(table)}"
         )
     rid, role = table["id"], table["role"]
@@ -441,7 +517,10 @@ def _robot(where: str, index: int, table: dict) -> Robot:
     port = table.get("port", "")
     if "port" in table and (not isinstance(port, str) or not port.strip()):
         raise InputError(f"{where}: robot {rid}: port must be a device path like /dev/rfcomm0")
-    return Robot(rid, role, _cell(where, f"robot {rid}'s start", table["start"]), port)
+    host = table.get("host", "")
+    if not isinstance(host, str):
+        raise InputError(f"{where}: robot {rid}: host must be the name of a [[host]]")
+    return Robot(rid, role, _cell(where, f"robot {rid}'s start", table["start"]), port, host)
 
 
 def _cell(where: str, what: str, value: object) -> Cell:

@@ -396,6 +396,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m seeingeye.recorder")
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--connect", required=True)
+    parser.add_argument(
+        "--listen",
+        default="tcp/127.0.0.1:0",
+        help="where this process listens (its host's address)",
+    )
     parser.add_argument("--out", required=True)
     parser.add_argument("--roles", default="", help="id=role,id=role (colours the robots)")
     args = parser.parse_args(argv)
@@ -405,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    with Bus(args.namespace, connect=[args.connect]) as bus:
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
 
         def receive(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:

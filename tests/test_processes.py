@@ -306,7 +306,8 @@ def test_the_shipped_foxglove_layout_is_the_generated_one():
 def test_the_shipped_launch_files_load():
     for path in sorted(LAUNCH.glob("*.toml")):
         config = load(path)
-        assert config.robots and config.truth().shape == (20, 27)
+        big = path.name == "scale-20.toml"
+        assert config.robots and config.truth().shape == ((100, 100) if big else (20, 27))
     assert grid("..").shape == (1, 2)
 
 

@@ -109,7 +109,8 @@ def launch(args: argparse.Namespace) -> int:
     port = config.port or free_port()
     if config.port and not port_is_free(port):
         raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
-    endpoint = f"tcp/127.0.0.1:{port}"
+    world_host = config.host_of("world")
+    endpoint = f"tcp/{world_host.address if world_host else '127.0.0.1'}:{port}"
     print(f"launch {describe(config)}", flush=True)
     print(f"namespace {namespace} endpoint {endpoint}", flush=True)
 
@@ -123,19 +124,43 @@ def launch(args: argparse.Namespace) -> int:
             run_file = Path(folder) / "run.json"
             config.write_json(run_file)
             common = ["--config", str(run_file), "--namespace", namespace]
-            py = [sys.executable, "-m"]
-            world = [*py, "sim.world", *common, "--listen", endpoint, "--links", folder]
+
+            def py(process: str) -> list[str]:
+                """How to start `process` on its host, and where it listens there."""
+                host = config.host_of(process)
+                if host is None:
+                    return [sys.executable, "-m"]
+                return [*host.run, sys.executable, "-m"]
+
+            def listen(process: str) -> list[str]:
+                host = config.host_of(process)
+                return ["--listen", f"tcp/{host.address}:0"] if host is not None else []
+
+            world = [*py("world"), "sim.world", *common, "--listen", endpoint, "--links", folder]
             procs.append(Process("world", world))
             if config.camera != "perfect":
-                procs.append(Process("camera", [*py, "camera_gps", *common, "--connect", endpoint]))
+                procs.append(
+                    Process(
+                        "camera",
+                        [
+                            *py("world"),
+                            "camera_gps",
+                            *common,
+                            "--connect",
+                            endpoint,
+                            *listen("world"),
+                        ],
+                    )
+                )
             if args.record:
                 roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
                 procs.append(
                     Process(
                         "recorder",
                         [
-                            *py,
+                            *py("recorder"),
                             "seeingeye.recorder",
+                            *listen("recorder"),
                             "--namespace",
                             namespace,
                             "--connect",
@@ -157,8 +182,9 @@ def launch(args: argparse.Namespace) -> int:
                     Process(
                         robot.id,
                         [
-                            *py,
+                            *py(robot.id),
                             "agents",
+                            *listen(robot.id),
                             "--id",
                             robot.id,
                             "--role",
@@ -175,11 +201,22 @@ def launch(args: argparse.Namespace) -> int:
                 extra = ["--json", args.json] if args.json else []
                 extra += ["--checkpoint", str(Path(folder) / "coordinator.checkpoint.json")]
                 coordinator = Process(
-                    "coordinator", [*py, "coordinator", *common, "--connect", endpoint, *extra]
+                    "coordinator",
+                    [
+                        *py("coordinator"),
+                        "coordinator",
+                        *common,
+                        "--connect",
+                        endpoint,
+                        *extra,
+                        *listen("coordinator"),
+                    ],
                 )
                 procs.append(coordinator)
             for p in procs:
-                print(f"started {p.name} pid {p.popen.pid}", flush=True)
+                host = config.host_of("world" if p.name == "camera" else p.name)
+                where = f" on {host.name} ({host.address})" if host is not None else ""
+                print(f"started {p.name} pid {p.popen.pid}{where}", flush=True)
             return supervise(config, namespace, endpoint, procs, coordinator)
         finally:
             shutdown(procs)
@@ -207,7 +244,10 @@ def supervise(
         time.monotonic() + 60 + config.max_steps * (4 * config.wall_step + config.report_timeout)
     )
     shown = -1
-    with Bus(namespace, connect=[endpoint]) as bus:
+    # the launcher runs on the world's host: it listens there, so every peer can reach it
+    here = config.host_of("world")
+    listen = f"tcp/{here.address}:0" if here is not None else "tcp/127.0.0.1:0"
+    with Bus(namespace, listen=listen, connect=[endpoint]) as bus:
         bus.subscribe("mission", Mission, on_mission)
         agents = [p for p in procs if p.name in {r.id for r in config.robots}]
         restarts = 0
