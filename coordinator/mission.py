@@ -41,6 +41,8 @@ class Outcome:
     sensed: Sensed
     lost: list[str] = field(default_factory=list)
     blocked: list[Cell] = field(default_factory=list)  # more cells a lost robot may hold
+    rejoined: list[str] = field(default_factory=list)  # lost robots that are back
+    freed: list[Cell] = field(default_factory=list)  # cells no longer held for a lost robot
 
 
 class Executor(Protocol):
@@ -172,11 +174,14 @@ def run_mission(
     planner: Planner | None = None,
     resume: Progress | None = None,
     checkpoint: Callable[[Progress], None] | None = None,
+    may_return: Callable[[], bool] | None = None,
 ) -> Run:
     """Run the outer loop from the robots' first reports (`start`) to the mission's end.
     `planner` decides each step (default: `plan_step` here; the auction's peers plan it over
     the bus, and must reach the same plan). `checkpoint` sees the loop's state before every
-    step; `resume` starts from such a state (then `start` is not used)."""
+    step; `resume` starts from such a state (then `start` is not used). While `may_return`
+    says a lost robot may yet come back, a state seen before is no stall: its return would
+    change the plan."""
     p = resume if resume is not None else Progress.first(shape, start, observers)
     known, cells, lost, wrecks, recent = p.known, p.cells, p.lost, p.wrecks, p.recent
     status = MAX_STEPS
@@ -201,8 +206,10 @@ def run_mission(
         here = [cells[o] for o in p.team_ids]
         state = (tuple(here), actor_cell)
         if policy.algorithm != "EB" and state in recent:
-            status = STALLED
-            break
+            if may_return is None or not may_return():
+                status = STALLED
+                break
+            recent.clear()
         recent.add(state)
         team = Team(seen, here, actor_cell, goal, p.potential)
         if planner is None:
@@ -230,18 +237,26 @@ def run_mission(
         new = fuse(known, outcome.sensed)
         if actor is not None and outcome.cells.get(actor, actor_cell) != actor_cell:
             p.actor_moves += 1
+        for robot in outcome.rejoined:  # back: its cell is a robot's again, not a wreck's
+            if robot in lost:
+                lost.remove(robot)
+                if cells.get(robot) in wrecks:
+                    wrecks.remove(cells[robot])
+        for cell in outcome.freed:
+            if cell in wrecks:
+                wrecks.remove(cell)
         cells.update(outcome.cells)
         for robot in outcome.lost:
             if robot not in lost:
                 lost.append(robot)
                 wrecks.append(cells[robot])
         wrecks.extend(c for c in outcome.blocked if c not in wrecks)
-        p.team_ids = [o for o in p.team_ids if o not in lost]
+        p.team_ids = [o for o in observers if o not in lost]
         p.eta.append(explored_percent(known))
         p.gamma.append(redundancy_percent(p.step, new, len(p.team_ids)))
         p.positions.append({r: c for r, c in cells.items() if r not in lost})
         failed = any(outcome.cells.get(r, cells[r]) != c for r, c in commands.items())
-        if new or outcome.lost or outcome.blocked or failed:
+        if new or outcome.lost or outcome.blocked or outcome.rejoined or failed:
             # the map changed (a wreck drove on), or a move failed: not a cycle of the plan
             recent.clear()
     return Run(status, p.step, p.eta, p.gamma, p.positions, known, p.actor_moves, lost)

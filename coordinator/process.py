@@ -97,7 +97,7 @@ def coordinate(
     else:
         resume = None
         cells, start = first_reports(reports, config, START_TIMEOUT)
-    referee = Referee(bus, config, reports, cells)
+    referee = Referee(bus, config, reports, cells, rejoin=True)
     if saved is not None:
         referee.restore(saved["referee"])
 
@@ -144,6 +144,7 @@ def coordinate(
         on_step=hold,
         resume=resume,
         checkpoint=save if checkpoint else None,
+        may_return=referee.may_return,
     )
     for held in pending:  # the last step's plan had no commands to follow
         referee.announce(*held)

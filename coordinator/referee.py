@@ -30,6 +30,8 @@ from seeingeye.messages import KnownMap, Mission, Plan, Pose, Report
 
 STUCK_AFTER = 5
 MISSES_ALLOWED = 3
+REJOIN_AFTER = 0.2  # seconds: a report must come this long after a robot was lost, to rejoin
+REJOIN_WINDOW = 10.0  # seconds after a loss in which the mission does not call itself stalled
 
 log = logging.getLogger("coordinator")
 
@@ -43,7 +45,9 @@ class Reports:
         self.alive: set[str] = set()
         self.shape = shape
         self.refused = 0
-        self.gone: set[str] = set()
+        self.gone: set[str] = set()  # seen alive, then gone (and not back since)
+        self.latest: dict[str, Report] = {}  # each robot's newest report
+        self.heard: dict[str, float] = {}  # when each robot's last report came, repeats too
         self.changed = threading.Condition()
 
     def on_report(self, _key: str, report: Report) -> None:
@@ -56,6 +60,10 @@ class Reports:
         with self.changed:
             self.by_step.setdefault(report.step, {})[report.robot] = report
             self.arrived.setdefault((report.step, report.robot), now)
+            self.heard[report.robot] = now
+            held = self.latest.get(report.robot)
+            if held is None or report.step >= held.step:
+                self.latest[report.robot] = report
             self.changed.notify_all()
 
     def fits(self, report: Report) -> bool:
@@ -72,6 +80,7 @@ class Reports:
         with self.changed:
             if alive:
                 self.alive.add(name)
+                self.gone.discard(name)  # back (a link that came back): it may rejoin
             elif name in self.alive:
                 self.alive.discard(name)
                 self.gone.add(name)
@@ -100,12 +109,16 @@ class Wrecks:
         self.radius = max(RADIUS - noise, 0.005)
         self.cells: set[Cell] = set()
         self.fresh: set[Cell] = set()  # not yet handed to the mission loop
+        self.by_robot: dict[str, set[Cell]] = {}
         self.watched: set[str] = set()
+        self.subscribed: set[str] = set()
         self.lock = threading.Lock()
 
     def watch(self, robot: str) -> None:
-        if robot not in self.watched:
+        with self.lock:
             self.watched.add(robot)
+        if robot not in self.subscribed:
+            self.subscribed.add(robot)
             self.bus.subscribe(f"robot/{robot}/pose", Pose, self.on_pose)
 
     def on_pose(self, _key: str, pose: Pose) -> None:
@@ -113,12 +126,27 @@ class Wrecks:
         touched = {
             c
             for c in footprint(pose.x, pose.y, self.radius)
-            if 0 <= c[0] < rows and 0 <= c[1] < cols and c not in self.cells
+            if 0 <= c[0] < rows and 0 <= c[1] < cols
         }
-        if touched:
-            with self.lock:
-                self.cells |= touched
-                self.fresh |= touched
+        with self.lock:
+            if pose.robot not in self.watched:
+                return  # a robot that rejoined: a robot again, no wreck
+            mine = self.by_robot.setdefault(pose.robot, set())
+            mine |= touched
+            touched -= self.cells
+            self.cells |= touched
+            self.fresh |= touched
+
+    def release(self, robot: str) -> set[Cell]:
+        """A lost robot is back: the cells only its body touched are no wreck's."""
+        with self.lock:
+            self.watched.discard(robot)
+            mine = self.by_robot.pop(robot, set())
+            others = set().union(*self.by_robot.values()) if self.by_robot else set()
+            freed = mine - others
+            self.cells -= freed
+            self.fresh -= freed
+            return freed
 
     def take(self, keep_clear: set[Cell]) -> list[Cell]:
         """The cells touched since the last call, except those live robots stand in."""
@@ -132,8 +160,19 @@ class Referee:
     """A step's reports → its Outcome, by the loss rules; and the step's announcements (the
     known map, the plan, the mission state) for the launcher, the recorder and the views."""
 
-    def __init__(self, bus: Bus, config: LaunchConfig, reports: Reports, cells: dict[str, Cell]):
+    def __init__(
+        self,
+        bus: Bus,
+        config: LaunchConfig,
+        reports: Reports,
+        cells: dict[str, Cell],
+        *,
+        rejoin: bool = False,
+    ):
         self.bus = bus
+        self.rejoin = rejoin  # a lost robot whose process is back takes part again
+        self.held: dict[str, set[Cell]] = {}  # cells made obstacles for a robot when lost
+        self.lost_at: dict[str, float] = {}  # perf_counter seconds
         self.reports = reports
         self.robots = [r.id for r in config.robots]
         self.cells = cells
@@ -153,6 +192,7 @@ class Referee:
             "misses": self.misses,
             "explored": self.explored,
             "wrecks": sorted([list(c) for c in self.wrecks.cells]),
+            "held": {r: sorted([list(c) for c in cells]) for r, cells in self.held.items()},
         }
 
     def restore(self, data: dict) -> None:
@@ -162,6 +202,9 @@ class Referee:
         self.misses.update(data["misses"])
         self.explored = int(data["explored"])
         self.wrecks.cells = {(int(r), int(c)) for r, c in data["wrecks"]}
+        self.held = {r: {(int(a), int(b)) for a, b in cells} for r, cells in data["held"].items()}
+        now = time.perf_counter()  # a robot back by now shows it with a report from now on
+        self.lost_at = dict.fromkeys(self.lost, now)
         for robot in self.lost:
             self.wrecks.watch(robot)
 
@@ -182,6 +225,7 @@ class Referee:
                 if self.misses[robot] >= MISSES_ALLOWED:
                     outcome.lost.append(robot)
                     outcome.blocked.append(cell)  # it may have got there before it went quiet
+                    self.held.setdefault(robot, set()).add(cell)
                     log.warning(
                         "step %d: %s missed %d reports: lost", step, robot, self.misses[robot]
                     )
@@ -200,16 +244,44 @@ class Referee:
                 outcome.lost.append(robot)
                 self.stuck.add(robot)
                 log.warning("step %d: %s failed to move %d times: stuck", step, robot, STUCK_AFTER)
+        if self.rejoin:
+            self._rejoin(step, commands, outcome)
         self.cells.update(outcome.cells)
         self.lost.update(outcome.lost)
-        for robot in self.lost:
+        for robot in outcome.lost:
             self.wrecks.watch(robot)
+            self.lost_at[robot] = time.perf_counter()
         alive_cells = {c for r, c in self.cells.items() if r not in self.lost}
         touched = self.wrecks.take(alive_cells)
         if touched:
             log.info("step %d: lost robots touched %s: obstacles", step, touched)
         outcome.blocked.extend(touched)
         return outcome
+
+    def may_return(self) -> bool:
+        """Was a robot lost to liveliness or silence lately (it may be a cut link)?"""
+        now = time.perf_counter()
+        return self.rejoin and any(
+            now - self.lost_at.get(r, 0.0) < REJOIN_WINDOW for r in self.lost - self.stuck
+        )
+
+    def _rejoin(self, step: int, commands: dict[str, Cell], outcome: Outcome) -> None:
+        """Robots lost to liveliness or silence whose process is back, with a report: they
+        take part again from the next step, at the cell they last reported; the cells made
+        obstacles for them are freed. Stuck robots stay lost: their process never left."""
+        for robot in sorted(self.lost - self.stuck):
+            report = self.reports.latest.get(robot)
+            if robot in commands or report is None or robot not in self.reports.alive:
+                continue
+            fresh = self.reports.heard.get(robot, 0.0) > self.lost_at.get(robot, 0.0) + REJOIN_AFTER
+            if robot in self.reports.gone or not fresh:
+                continue  # no sign of life since it was lost
+            self.lost.discard(robot)
+            self.misses[robot] = self.not_reached[robot] = 0
+            outcome.rejoined.append(robot)
+            outcome.cells[robot] = report.cell
+            outcome.freed.extend(sorted(self.wrecks.release(robot) | self.held.pop(robot, set())))
+            log.warning("step %d: %s is back: it rejoins at %s", step, robot, report.cell)
 
     def announce(self, step: int, team: Team, plan: StepPlan) -> None:
         """The map, plan and mission of a step."""

@@ -139,6 +139,11 @@ def _parser() -> argparse.ArgumentParser:
     si = sub.add_parser("sim", help="simulated parts on their own")
     si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
 
+    so = sub.add_parser("soak", help="many missions with random faults, and a table")
+    so.add_argument("--missions", type=_COUNT, default=50, help="how many (50)")
+    so.add_argument("--seed", type=_number(int, 0), default=0, help="draws the faults (0)")
+    so.add_argument("--json", metavar="OUT", help="write every mission's row as JSON")
+
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument("which", choices=("planning", "mission", "motion", "camera", "auction"))
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
@@ -196,6 +201,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.epuck import epuck
 
             return epuck(args)
+        if args.command == "soak":
+            from seeingeye.commands.soak import soak
+
+            return soak(args)
         if args.command == "sim":
             from seeingeye.commands.epuck import sim_epuck
 
