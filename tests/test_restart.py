@@ -6,8 +6,11 @@ import os
 import random
 import re
 import signal
+import subprocess
+import sys
 import time
 
+from conftest import ROOT
 from test_processes import FAST, LAUNCH, launch, start
 
 
@@ -42,3 +45,31 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
     calm_run, killed_run = json.loads(calm.read_text()), json.loads(out.read_text())
     for key in ("status", "N", "PA", "NA", "steps", "eta", "known"):
         assert killed_run[key] == calm_run[key], key  # as if nothing had happened
+
+
+def test_a_short_soak_draws_faults_and_tabulates_the_missions(tmp_path):
+    """Two missions of `seeingeye soak` (the README's table is its 50)."""
+    out = tmp_path / "soak.json"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "soak",
+            "--missions",
+            "2",
+            "--seed",
+            "1",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "2 of 2 missions completed" in done.stdout
+    rows = json.loads(out.read_text())["missions"]
+    assert [r["status"] for r in rows] == ["reached", "reached"]
+    assert all(r["faults"] for r in rows)  # every mission had at least one fault
