@@ -110,13 +110,13 @@ class Wrecks:
         self.cells: set[Cell] = set()
         self.fresh: set[Cell] = set()  # not yet handed to the mission loop
         self.by_robot: dict[str, set[Cell]] = {}
-        self.watched: set[str] = set()
+        self.released: set[str] = set()  # lost robots that came back: no wrecks now
         self.subscribed: set[str] = set()
         self.lock = threading.Lock()
 
     def watch(self, robot: str) -> None:
         with self.lock:
-            self.watched.add(robot)
+            self.released.discard(robot)
         if robot not in self.subscribed:
             self.subscribed.add(robot)
             self.bus.subscribe(f"robot/{robot}/pose", Pose, self.on_pose)
@@ -129,7 +129,7 @@ class Wrecks:
             if 0 <= c[0] < rows and 0 <= c[1] < cols
         }
         with self.lock:
-            if pose.robot not in self.watched:
+            if pose.robot in self.released:
                 return  # a robot that rejoined: a robot again, no wreck
             mine = self.by_robot.setdefault(pose.robot, set())
             mine |= touched
@@ -140,7 +140,7 @@ class Wrecks:
     def release(self, robot: str) -> set[Cell]:
         """A lost robot is back: the cells only its body touched are no wreck's."""
         with self.lock:
-            self.watched.discard(robot)
+            self.released.add(robot)
             mine = self.by_robot.pop(robot, set())
             others = set().union(*self.by_robot.values()) if self.by_robot else set()
             freed = mine - others

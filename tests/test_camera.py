@@ -104,7 +104,7 @@ def test_tracks_are_associated_optimally_not_greedily():
     assert associate([(0.0, 0.0, 0.0)], [(0.2, 0.0, 0.0)]) == {}
 
 
-@pytest.mark.parametrize("name", ["navlab", "navlab-half", "navlab-double", "office", "open"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "maps").glob("*.txt")))
 def test_the_obstacle_map_from_the_empty_floor_is_the_map_file(name):
     truth = read_map(ROOT / "maps" / f"{name}.txt")
     cam = camera_for(truth)

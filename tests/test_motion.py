@@ -226,3 +226,16 @@ def test_a_still_wreck_under_a_noisy_camera_touches_only_its_own_cell():
         x, y = 0.45 + rnd.uniform(-0.02, 0.02), 0.45 + rnd.uniform(-0.02, 0.02)
         wrecks.on_pose("k", Pose("obs2", x, y, 0.0, 0.0))
     assert wrecks.take(set()) == [(4, 4)]
+
+
+def test_a_lost_robot_that_comes_back_frees_the_cells_only_it_touched():
+    from coordinator.referee import Wrecks
+    from seeingeye.messages import Pose
+
+    wrecks = Wrecks(None, (10, 10))
+    wrecks.on_pose("k", Pose("obs2", 0.45, 0.45, 0.0, 0.0))  # cell (4, 4)
+    wrecks.on_pose("k", Pose("obs3", 0.75, 0.45, 0.0, 0.0))  # cell (7, 4)
+    assert wrecks.take(set()) == [(4, 4), (7, 4)]
+    assert wrecks.release("obs2") == {(4, 4)}  # obs2 rejoined: a robot, not a wreck
+    wrecks.on_pose("k", Pose("obs2", 0.15, 0.15, 0.0, 0.0))  # its poses make no wreck now
+    assert wrecks.take(set()) == [] and wrecks.cells == {(7, 4)}

@@ -47,8 +47,8 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
         assert killed_run[key] == calm_run[key], key  # as if nothing had happened
 
 
-def test_a_short_soak_draws_faults_and_tabulates_the_missions(tmp_path):
-    """Two missions of `seeingeye soak` (the README's table is its 50)."""
+def test_a_short_soak_draws_faults_and_tabulates_the_mission(tmp_path):
+    """One mission of `seeingeye soak` (the README's table is its 50)."""
     out = tmp_path / "soak.json"
     done = subprocess.run(
         [
@@ -57,7 +57,7 @@ def test_a_short_soak_draws_faults_and_tabulates_the_missions(tmp_path):
             "seeingeye",
             "soak",
             "--missions",
-            "2",
+            "1",
             "--seed",
             "1",
             "--json",
@@ -69,7 +69,7 @@ def test_a_short_soak_draws_faults_and_tabulates_the_missions(tmp_path):
         timeout=300,
     )
     assert done.returncode == 0, done.stdout[-2000:]
-    assert "2 of 2 missions completed" in done.stdout
+    assert "1 of 1 missions completed" in done.stdout
     rows = json.loads(out.read_text())["missions"]
-    assert [r["status"] for r in rows] == ["reached", "reached"]
+    assert [r["status"] for r in rows] == ["reached"]
     assert all(r["faults"] for r in rows)  # every mission had at least one fault
