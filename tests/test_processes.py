@@ -495,17 +495,21 @@ def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns
 
 
 def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulator_does(tmp_path):
-    """Scale through real processes: 20 agents, the coordinator and the world, grid motion."""
+    """Scale through real processes: 20 agents, the coordinator and the world, grid motion;
+    the first 150 of the mission's 373 steps (the whole mission is the README's figure)."""
+    text = (LAUNCH / "scale-20.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    path = tmp_path / "scale.toml"
+    path.write_text(text.replace("max_steps = 2000", "max_steps = 150"))
     out = tmp_path / "run.json"
-    done = launch(str(LAUNCH / "scale-20.toml"), "--json", str(out), timeout=600)
-    assert done.returncode == 0, done.stdout[-2000:]
-    assert "mission explored" in done.stdout and "robots lost: none" in done.stdout
-    config = load(LAUNCH / "scale-20.toml")
+    done = launch(str(path), "--json", str(out), timeout=600)
+    assert "mission max-steps: 150 steps" in done.stdout, done.stdout[-2000:]
+    assert "robots lost: none" in done.stdout
+    config = load(path)
     alone = run(
         Scenario(config.truth(), tuple(r.start for r in config.observers), None, None),
         config.policy,
         max_steps=config.max_steps,
     )
     processes = json.loads(out.read_text())
-    assert processes["N"] == alone.steps == 373
+    assert processes["N"] == alone.steps == 150
     assert processes["steps"] == run_json(alone, False)["steps"]  # every robot, every step

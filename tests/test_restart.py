@@ -24,16 +24,19 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
     proc = start(
         str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "60", "--json", str(out)
     )
-    lines, kills = [], 0
+    lines, pid, kills = [], None, 0
     try:
         for line in proc.stdout:
             lines.append(line)
-            pid = re.match(r"started coordinator pid (\d+)", line) or re.search(
+            if m := re.match(r"started coordinator pid (\d+)", line) or re.search(
                 r"restart: .* pid (\d+)", line
-            )
-            if pid and kills < 2:
-                time.sleep(rnd.uniform(1.5, 3.0))  # past the start, into some step
-                os.kill(int(pid.group(1)), signal.SIGKILL)
+            ):
+                pid = int(m.group(1))
+            # the first kill once the mission runs, the second soon after the first resumed
+            due = line.startswith("step 10:") or "resuming from the checkpoint" in line
+            if due and pid is not None and kills < 2:
+                time.sleep(rnd.uniform(0.0, 0.8))  # into some step
+                os.kill(pid, signal.SIGKILL)
                 kills += 1
         proc.wait(timeout=120)
     finally:
