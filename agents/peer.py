@@ -40,6 +40,7 @@ import random
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -186,7 +187,7 @@ class Peer:
                 return
             if not bids.reserved:
                 return
-            self.mine = state = _with(state, heard=sorted({*state.heard, bids.robot}))
+            self.mine = state = replace(state, heard=sorted({*state.heard, bids.robot}))
         # acknowledge once we hold every live peer's reservation (one message, not one per
         # peer); until then our repeats carry the partial set
         if state.reserved and set(state.heard) >= set(self.members()) - {self.me}:
@@ -221,7 +222,7 @@ class Peer:
 
     def _set(self, **changes: object) -> None:
         with self.lock:
-            self.mine = _with(self.mine, **changes)
+            self.mine = replace(self.mine, **changes)
         self._publish()
 
     # -- the loop ----------------------------------------------------------------------------
@@ -338,17 +339,15 @@ class Peer:
         if policy.algorithm == "EB" and potential is None:
             potential = np.zeros(known.shape)
         choice = graph = None
+        lasting = potential  # EB's potential after the step; the others keep theirs
         if planning and policy.algorithm == "EB":
             choice, lasting = brute_choice(
                 potential, known, observers, frontier.forbidden, penalty=policy.penalty
             )
         elif planning:
-            lasting = potential
             graph = observer_graph(team, frontier)
             if me is not None:
                 targets[me], won[me] = self._auction(step, team, ids, frontier, policy, me)
-        else:
-            lasting = potential
         occupied = {*observers, *([actor] if actor is not None else [])}
         complete = True  # every reservation so far is in
         for j, robot in enumerate(ids if planning else []):
@@ -399,7 +398,7 @@ class Peer:
             destination,
             actor_path,
             frontier.count,
-            lasting if policy.algorithm == "EB" else potential,
+            lasting,
         )
 
     def _auction(
@@ -421,7 +420,7 @@ class Peer:
             cell = (int(frontier.cells[f, 0]), int(frontier.cells[f, 1]))
             with self.lock:
                 state = self.mine
-                self.mine = _with(
+                self.mine = replace(
                     state,
                     rounds=[*state.rounds, round_],
                     cells=[*state.cells, cell],
@@ -492,9 +491,3 @@ class Peer:
             move=move,
             path=list(path.cells) if path is not None else [],
         )
-
-
-def _with(bids: Bids, **changes: object) -> Bids:
-    import dataclasses
-
-    return dataclasses.replace(bids, **changes)

@@ -265,10 +265,6 @@ def load(path: str | Path) -> LaunchConfig:
         raise InputError(f"{where}: no 'map'")
     map_path = (path.parent / str(data["map"])).resolve()
     robots = [_robot(where, i, r) for i, r in enumerate(_tables(where, data, "robot"), 1)]
-    hostnames = {h.get("name") for h in _tables(where, data, "host")}
-    for robot in robots:
-        if robot.host and robot.host not in hostnames:
-            raise InputError(f"{where}: robot {robot.id}'s host {robot.host!r} is no [[host]]")
     ids = [r.id for r in robots]
     for rid in ids:
         if ids.count(rid) > 1:
@@ -312,6 +308,9 @@ def load(path: str | Path) -> LaunchConfig:
             placed[process] = host.name
     if len({h.name for h in hosts}) < len(hosts):
         raise InputError(f"{where}: two [[host]]s have one name")
+    for robot in robots:
+        if robot.host and robot.host not in {h.name for h in hosts}:
+            raise InputError(f"{where}: robot {robot.id}'s host {robot.host!r} is no [[host]]")
     if hosts:  # every process on some host: one left on loopback could be reached by none
         if "world" not in placed:
             raise InputError(f'{where}: with [[host]]s, one of them must have runs = ["world"]')

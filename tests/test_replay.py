@@ -17,6 +17,17 @@ from seeingeye.bus import Bus
 from seeingeye.commands.launch import free_port
 
 
+def play(*args: str) -> subprocess.Popen:
+    """`seeingeye record play` as a child whose output the test reads."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "seeingeye", "record", "play", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+
+
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     out = tmp_path_factory.mktemp("replay") / "run.mcap"
@@ -35,27 +46,16 @@ def test_record_play_republishes_every_raw_message_and_a_subscriber_gets_them_al
             held[parts[0][4:]] = int(parts[-1])
     assert sum(held.values()) > 1000
     port = free_port()
-    player = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "record",
-            "play",
-            str(out),
-            "--speed",
-            "4",
-            "--namespace",
-            "replay-test",
-            "--listen",
-            f"tcp/127.0.0.1:{port}",
-            "--delay",
-            "2",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
+    player = play(
+        str(out),
+        "--speed",
+        "4",
+        "--namespace",
+        "replay-test",
+        "--listen",
+        f"tcp/127.0.0.1:{port}",
+        "--delay",
+        "2",
     )
     got: Counter[str] = Counter()
     lock = threading.Lock()
@@ -89,26 +89,8 @@ def test_record_play_refuses_what_it_cannot_play(tmp_path):
 def test_record_play_live_serves_the_foxglove_websocket(recording):
     """--live: the Foxglove app's "Open connection" finds a WebSocket speaking its protocol."""
     port = free_port()
-    player = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "record",
-            "play",
-            str(recording),
-            "--speed",
-            "4",
-            "--live",
-            "--live-port",
-            str(port),
-            "--delay",
-            "3",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=ROOT,
+    player = play(
+        str(recording), "--speed", "4", "--live", "--live-port", str(port), "--delay", "3"
     )
     try:
         assert f"live: Foxglove WebSocket on ws://127.0.0.1:{port}" in player.stdout.readline()
