@@ -44,6 +44,7 @@ from seeingeye.messages import (
     WorldMap,
     encode,
 )
+from seeingeye.security import from_arg
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 
@@ -124,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         default="tcp/127.0.0.1:0",
         help="where this process listens (its host's address)",
     )
+    parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
     args = parser.parse_args(argv)
@@ -158,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
 def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) -> int:
     agent = Agent(args.id)
     resend = max(config.wall_step, 0.1)
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
+    security = from_arg(args.security, args.id)
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
         logging.getLogger().addHandler(bus.log_handler(args.id))
         bus.subscribe(f"robot/{args.id}/pose", Pose, agent.on_pose)
         bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)

@@ -36,6 +36,7 @@ from seeingeye.epuck import V_MAX
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Frame, Leds, Mission, Pose, WorldMap, encode
+from seeingeye.security import from_arg
 
 log = logging.getLogger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
@@ -217,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         default="tcp/127.0.0.1:0",
         help="where this process listens (its host's address)",
     )
+    parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--device", type=int, help="a camera's index (OpenCV VideoCapture)")
     parser.add_argument("--video", help="a video file instead of a camera")
     args = parser.parse_args(argv)
@@ -229,7 +231,8 @@ def main(argv: list[str] | None = None) -> int:
     if setup.points:
         log.info("pixels to floor: a homography fitted to %d marked points", len(setup.points))
     period = config.wall_period
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
+    security = from_arg(args.security, "camera")
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
         if args.device is not None or args.video:
             source: Rendered | Captured = Captured(

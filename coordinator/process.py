@@ -25,6 +25,7 @@ from seeingeye.bus import Bus
 from seeingeye.grid import Cell
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.messages import Command, Report
+from seeingeye.security import from_arg
 
 START_TIMEOUT = 30.0
 
@@ -41,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         default="tcp/127.0.0.1:0",
         help="where this process listens (its host's address)",
     )
+    parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--json", help="write the run as `seeingeye explore --json` does")
     parser.add_argument(
         "--checkpoint", help="the loop's state, written before every step; resumed from if there"
@@ -53,7 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.0005)
     config = LaunchConfig.read_json(args.config)
     latency: list[float] = []
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
+    security = from_arg(args.security, "coordinator")
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
         run, referee = coordinate(bus, config, latency, args.checkpoint)
         referee.final(run)

@@ -21,6 +21,7 @@ from typing import TypeVar
 import zenoh
 
 from seeingeye.messages import Log, MessageError, decode, encode
+from seeingeye.security import Security, access_rules
 
 log = logging.getLogger(__name__)
 
@@ -29,33 +30,68 @@ NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")
 M = TypeVar("M")
 
 
-def config(listen: str = "tcp/127.0.0.1:0", connect: Iterable[str] = ()) -> zenoh.Config:
-    """A peer that listens on `listen` and connects to `connect`, with no multicast scouting."""
-    c = zenoh.Config()
-    c.insert_json5("mode", json.dumps("peer"))
-    c.insert_json5("scouting/multicast/enabled", "false")
-    c.insert_json5("listen/endpoints", json.dumps([listen]))
-    c.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    c.insert_json5("adminspace/enabled", "true")  # to read the port a :0 listener got
+def settings(
+    listen: str = "tcp/127.0.0.1:0",
+    connect: Iterable[str] = (),
+    *,
+    mode: str = "peer",
+    security: Security | None = None,
+    namespace: str = "",
+) -> dict[str, object]:
+    """A peer's (or router's) Zenoh settings, key path → value: it listens on `listen` and
+    connects to `connect`, with no multicast scouting; with `security`, over TLS only, mutually
+    authenticated, under the run's access rules (`tcp/` endpoints become `tls/` ones)."""
+    listens, connects = [listen], list(connect)
+    out: dict[str, object] = {"mode": mode}
+    if security is not None:
+        listens, connects = tls_endpoints(listens), tls_endpoints(connects)
+        out["transport/link/protocols"] = ["tls"]
+        out["transport/link/tls"] = security.tls()
+        if security.acl:
+            out["access_control"] = access_rules(namespace, security.team, security.coordination)
+    out["scouting/multicast/enabled"] = False
+    out["listen/endpoints"] = listens
+    out["connect/endpoints"] = connects
+    out["adminspace/enabled"] = True  # to read the port a :0 listener got
     # a hung (not dead) process is noticed after ~1 s, not the default 10 s (notes/zenoh.md)
-    c.insert_json5("transport/link/tx/lease", "1000")
-    c.insert_json5(
-        "connect/retry",
-        json.dumps({"period_init_ms": 100, "period_max_ms": 250, "period_increase_factor": 1.5}),
-    )
+    out["transport/link/tx/lease"] = 1000
+    out["connect/retry"] = {
+        "period_init_ms": 100,
+        "period_max_ms": 250,
+        "period_increase_factor": 1.5,
+    }
+    return out
+
+
+def config(flat: dict[str, object]) -> zenoh.Config:
+    """A Zenoh configuration holding `settings(…)`."""
+    c = zenoh.Config()
+    for key, value in flat.items():
+        c.insert_json5(key, json.dumps(value))
     return c
+
+
+def tls_endpoints(endpoints: Iterable[str]) -> list[str]:
+    """The same endpoints over TLS: `tcp/host:port` → `tls/host:port`."""
+    return ["tls/" + e.removeprefix("tcp/") if e.startswith("tcp/") else e for e in endpoints]
 
 
 class Bus:
     """One process's session, with every key under `namespace/`. Use it as a context manager."""
 
     def __init__(
-        self, namespace: str, *, listen: str = "tcp/127.0.0.1:0", connect: Iterable[str] = ()
+        self,
+        namespace: str,
+        *,
+        listen: str = "tcp/127.0.0.1:0",
+        connect: Iterable[str] = (),
+        security: Security | None = None,
     ) -> None:
         if not NAMESPACE.fullmatch(namespace):
             raise ValueError(f"bad namespace {namespace!r}")
         self.namespace = namespace.rstrip("/")
-        self.session = zenoh.open(config(listen, connect))
+        flat = settings(listen, connect, security=security, namespace=self.namespace)
+        self.session = zenoh.open(config(flat))
         self.dropped: Counter[str] = Counter()
         self.closed = False
         self._lock = threading.Lock()

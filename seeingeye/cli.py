@@ -96,6 +96,25 @@ def _parser() -> argparse.ArgumentParser:
     la.add_argument("--namespace", help="the run's key prefix (default: a fresh one)")
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
+    la.add_argument(
+        "--tls",
+        action="store_true",
+        help="Zenoh over TLS, with access rules (certs: [security] certs, or fresh ones)",
+    )
+
+    ce = sub.add_parser("certs", help="a team's CA and certificates, for TLS on the bus")
+    ce.add_argument("out", help="the folder to write (a CA already there is kept)")
+    who = ce.add_mutually_exclusive_group(required=True)
+    who.add_argument("--launch", metavar="FILE", help="one certificate per process of FILE")
+    who.add_argument("--names", help="comma-separated names (robot ids, coordinator, …)")
+    ce.add_argument("--days", type=_number(int, 1, 36500), default=365, help="validity (365)")
+    ce.add_argument("--address", action="append", default=[], help="a host the certificates name")
+
+    ro = sub.add_parser("router", help="a Zenoh router for the processes to meet at")
+    ro.add_argument("--listen", default="tcp/0.0.0.0:7447", help="where (tcp/0.0.0.0:7447)")
+    ro.add_argument("--security", help="a run's security file: TLS and access rules")
+    ro.add_argument("--namespace", default="", help="the run's namespace (for the rules)")
+    ro.add_argument("--print-config", action="store_true", help="print it as a zenohd config")
 
     rec = sub.add_parser(
         "record", help="recordings: info, recover a cut file, Foxglove layout, a camera frame"
@@ -201,6 +220,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.epuck import epuck
 
             return epuck(args)
+        if args.command == "certs":
+            from seeingeye.commands.certs import certs
+
+            return certs(args)
+        if args.command == "router":
+            from seeingeye.router import serve
+
+            return serve(args)
         if args.command == "soak":
             from seeingeye.commands.soak import soak
 

@@ -24,6 +24,13 @@
     restart = true                    # a coordinator that dies is started again (the default)
     [recorder]
     restart = true                    # a recorder that dies records on into run.part2.mcap …
+    [security]                        # who may say what on the bus (leave out: plain TCP)
+    tls = true                        # Zenoh over TLS only, every process with its certificate
+    certs = "../certs"                # made by `seeingeye certs`; default: fresh ones per run
+    acl = true                        # the access rules of seeingeye/security.py (the default)
+    [router]                          # meet through a Zenoh router, not the world's listener
+    endpoint = "tcp/10.0.0.1:7447"    # one already running (zenohd); leave out to have the
+                                      # launcher start `seeingeye router` on the world's host
     [camera_gps]                      # the camera's geometry and source (all optional)
     source = 0                        # "real": a VideoCapture index or a video file
     height = 2.5                      # H, metres of the lens above the floor
@@ -153,6 +160,11 @@ class LaunchConfig:
     placed: dict[str, str] = field(default_factory=dict)  # world, coordinator, recorder → host
     faults: list[Fault] = field(default_factory=list)
     camera_gps: CameraSetup = field(default_factory=CameraSetup)
+    tls: bool = False  # [security] tls: Zenoh over TLS, mutual authentication, access rules
+    certs: str = ""  # [security] certs: a folder made by `seeingeye certs`; "": made per run
+    acl: bool = True  # [security] acl: the access rules (with TLS)
+    router: str = ""  # [router]: "" peers meet at the world; "start": the launcher starts one;
+    # else the endpoint of a router already running
 
     @property
     def observers(self) -> list[Robot]:
@@ -243,6 +255,8 @@ _TOP = {
     "coordinator",
     "recorder",
     "host",
+    "security",
+    "router",
 }
 
 
@@ -327,13 +341,15 @@ def load(path: str | Path) -> LaunchConfig:
         restart[name] = entry.get("restart", True)
         if not isinstance(restart[name], bool):
             raise InputError(f"{where}: [{name}] restart must be true or false")
+    tls, certs, acl = _security(where, path.parent, data.get("security"))
+    router = _router(where, data.get("router"))
     settings = _typed(
         where,
         {
             k: data[k]
             for k in _TOP
             - {"map", "goal", "robot", "fault", "name", "camera_gps"}
-            - {"coordinator", "recorder", "host"}
+            - {"coordinator", "recorder", "host", "security", "router"}
             if k in data
         },
     )
@@ -353,6 +369,10 @@ def load(path: str | Path) -> LaunchConfig:
         restart_recorder=restart["recorder"],
         hosts=hosts,
         placed=placed,
+        tls=tls,
+        certs=certs,
+        acl=acl,
+        router=router,
         **settings,
     )
     truth = read_map(map_path)  # a MapError names the map file
@@ -415,6 +435,39 @@ def check_clock(config: LaunchConfig, where: str) -> None:
             f"sample, under the {1e3 * MIN_WALL_TC:g} ms the loop can keep; lower the speed "
             f'(at most {config.control_period / MIN_WALL_TC:g}) or use world = "grid"'
         )
+
+
+def _security(where: str, folder: Path, table: object) -> tuple[bool, str, bool]:
+    """[security]: (tls, certs folder, acl)."""
+    if table is None:
+        return False, "", True
+    if not isinstance(table, dict) or not set(table) <= {"tls", "certs", "acl"}:
+        raise InputError(f"{where}: [security] may hold tls, certs and acl")
+    tls, acl = table.get("tls", True), table.get("acl", True)
+    if not isinstance(tls, bool) or not isinstance(acl, bool):
+        raise InputError(f"{where}: [security] tls and acl must be true or false")
+    certs = table.get("certs", "")
+    if not isinstance(certs, str):
+        raise InputError(f"{where}: [security] certs must be a folder's path")
+    if certs:
+        certs = str((folder / certs).resolve())
+        if not Path(certs).is_dir():
+            raise InputError(f"{where}: [security] certs {certs} is no folder")
+    return tls, certs, acl
+
+
+def _router(where: str, table: object) -> str:
+    """[router]: "start" (the launcher starts one) or a running router's endpoint."""
+    if table is None:
+        return ""
+    if not isinstance(table, dict) or not set(table) <= {"endpoint"}:
+        raise InputError(f"{where}: [router] may hold endpoint (a router already running)")
+    endpoint = table.get("endpoint", "start")
+    if endpoint != "start" and not (
+        isinstance(endpoint, str) and re.fullmatch(r"(tcp|tls)/[^/:]+:\d{1,5}", endpoint)
+    ):
+        raise InputError(f"{where}: [router] endpoint must be like tcp/10.0.0.1:7447")
+    return endpoint
 
 
 def _camera_setup(where: str, folder: Path, table: object) -> CameraSetup:

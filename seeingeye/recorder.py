@@ -45,6 +45,7 @@ from seeingeye.messages import (
     decode,
     kind_of,
 )
+from seeingeye.security import from_arg
 
 CELL = 0.10
 FLUSH_EVERY = 1.0
@@ -401,6 +402,7 @@ def main(argv: list[str] | None = None) -> int:
         default="tcp/127.0.0.1:0",
         help="where this process listens (its host's address)",
     )
+    parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--out", required=True)
     parser.add_argument("--roles", default="", help="id=role,id=role (colours the robots)")
     args = parser.parse_args(argv)
@@ -410,7 +412,8 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect]) as bus:
+    security = from_arg(args.security, "recorder")
+    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
 
         def receive(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:

@@ -30,6 +30,7 @@ from seeingeye.grid import FREE, Cell, inside
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Command, Goto, Pose, WorldMap, encode
+from seeingeye.security import from_arg
 
 log = logging.getLogger("world")
 LINGER = 1.0  # wall seconds the links stay up after the mission's end
@@ -87,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
     parser.add_argument("--listen", required=True)
+    parser.add_argument("--connect", help="a router (or peer) to meet the others at")
+    parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--links", type=Path, help="folder for the virtual e-pucks' ports")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
@@ -100,7 +103,12 @@ def main(argv: list[str] | None = None) -> int:
 
         physics = PhysicsWorld(config, args.links or Path(args.config).parent)
     try:
-        with Bus(args.namespace, listen=args.listen) as bus:
+        with Bus(
+            args.namespace,
+            listen=args.listen,
+            connect=[args.connect] if args.connect else [],
+            security=from_arg(args.security, "world"),
+        ) as bus:
             logging.getLogger().addHandler(bus.log_handler("world"))
 
             def serve(query: zenoh.Query) -> None:

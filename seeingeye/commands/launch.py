@@ -26,6 +26,7 @@ from seeingeye.bus import NAMESPACE, Bus
 from seeingeye.errors import InputError
 from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
 from seeingeye.messages import Mission
+from seeingeye.security import Security, make_certs, missing_certs, team_names
 
 STOP_GRACE = 5.0
 MAX_RESTARTS = 10  # a coordinator that keeps dying is a bug, not bad luck
@@ -97,6 +98,8 @@ def launch(args: argparse.Namespace) -> int:
     check_clock(config, args.file)
     if args.record:
         config = replace(config, recorded=True)
+    if args.tls:
+        config = replace(config, tls=True)
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
     if not NAMESPACE.fullmatch(namespace):
         raise InputError(
@@ -110,9 +113,20 @@ def launch(args: argparse.Namespace) -> int:
     if config.port and not port_is_free(port):
         raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
     world_host = config.host_of("world")
-    endpoint = f"tcp/{world_host.address if world_host else '127.0.0.1'}:{port}"
+    here = world_host.address if world_host else "127.0.0.1"
+    # peers meet at the world's listener, or at a router: started here, or already running
+    endpoint = config.router if config.router not in ("", "start") else f"tcp/{here}:{port}"
+    names = team_names(
+        [r.id for r in config.robots], camera=config.camera != "perfect", recorder=True
+    )
+    if config.certs and (missing := missing_certs(Path(config.certs), names)):
+        raise InputError(
+            f"{args.file}: [security] certs {config.certs} has no key pair for "
+            f"{', '.join(missing)} (make them: seeingeye certs {config.certs} --launch {args.file})"
+        )
     print(f"launch {describe(config)}", flush=True)
-    print(f"namespace {namespace} endpoint {endpoint}", flush=True)
+    shown = endpoint.replace("tcp/", "tls/") if config.tls else endpoint
+    print(f"namespace {namespace} endpoint {shown}", flush=True)
 
     def interrupted(signum: int, _frame: object) -> None:
         raise KeyboardInterrupt
@@ -123,7 +137,9 @@ def launch(args: argparse.Namespace) -> int:
         try:
             run_file = Path(folder) / "run.json"
             config.write_json(run_file)
-            common = ["--config", str(run_file), "--namespace", namespace]
+            security = secure(config, names, Path(folder))
+            sec = ["--security", str(Path(folder) / "security.json")] if security else []
+            common = ["--config", str(run_file), "--namespace", namespace, *sec]
 
             def py(process: str) -> list[str]:
                 """How to start `process` on its host, and where it listens there."""
@@ -136,7 +152,15 @@ def launch(args: argparse.Namespace) -> int:
                 host = config.host_of(process)
                 return ["--listen", f"tcp/{host.address}:0"] if host is not None else []
 
-            world = [*py("world"), "sim.world", *common, "--listen", endpoint, "--links", folder]
+            world = [*py("world"), "sim.world", *common, "--links", folder]
+            if config.router:  # the world is one peer among others
+                world += [*(listen("world") or ["--listen", "tcp/127.0.0.1:0"])]
+                world += ["--connect", endpoint]
+            else:
+                world += ["--listen", endpoint]
+            if config.router == "start":
+                router = ["seeingeye.router", "--listen", endpoint, "--namespace", namespace]
+                procs.append(Process("router", [*py("world"), *router, *sec]))
             procs.append(Process("world", world))
             if config.camera != "perfect":
                 procs.append(
@@ -169,6 +193,7 @@ def launch(args: argparse.Namespace) -> int:
                             args.record,
                             "--roles",
                             roles,
+                            *sec,
                         ],
                     )
                 )
@@ -214,10 +239,10 @@ def launch(args: argparse.Namespace) -> int:
                 )
                 procs.append(coordinator)
             for p in procs:
-                host = config.host_of("world" if p.name == "camera" else p.name)
+                host = config.host_of("world" if p.name in ("camera", "router") else p.name)
                 where = f" on {host.name} ({host.address})" if host is not None else ""
                 print(f"started {p.name} pid {p.popen.pid}{where}", flush=True)
-            return supervise(config, namespace, endpoint, procs, coordinator)
+            return supervise(config, namespace, endpoint, procs, coordinator, security)
         finally:
             shutdown(procs)
 
@@ -228,6 +253,7 @@ def supervise(
     endpoint: str,
     procs: list[Process],
     coordinator: Process | None,
+    security: Security | None = None,
 ) -> int:
     """Watch the mission to its end: the coordinator's exit, or in auction mode (no
     coordinator) the final mission state or the last agent's exit."""
@@ -247,7 +273,7 @@ def supervise(
     # the launcher runs on the world's host: it listens there, so every peer can reach it
     here = config.host_of("world")
     listen = f"tcp/{here.address}:0" if here is not None else "tcp/127.0.0.1:0"
-    with Bus(namespace, listen=listen, connect=[endpoint]) as bus:
+    with Bus(namespace, listen=listen, connect=[endpoint], security=security) as bus:
         bus.subscribe("mission", Mission, on_mission)
         agents = [p for p in procs if p.name in {r.id for r in config.robots}]
         restarts = 0
@@ -345,6 +371,19 @@ def supervise(
     return code
 
 
+def secure(config: LaunchConfig, names: list[str], folder: Path) -> Security | None:
+    """With TLS on, the run's security file in `folder` (and, without a certs folder of the
+    launch file's, a fresh CA and key pairs for the run there too); the launcher's own view."""
+    if not config.tls:
+        return None
+    certs = Path(config.certs) if config.certs else folder / "certs"
+    if not config.certs:
+        make_certs(certs, names, days=2, addresses=[h.address for h in config.hosts])
+    security = Security(certs, "launcher", names, config.coordination, config.acl)
+    security.to_json(folder / "security.json")
+    return security
+
+
 def next_part(path: Path) -> Path:
     """Where a restarted recorder writes: run.mcap → run.part2.mcap → run.part3.mcap …"""
     stem = path.stem.split(".part")[0]
@@ -371,10 +410,11 @@ def progress(mission: Mission) -> None:
 def shutdown(procs: list[Process]) -> None:
     """SIGTERM every child, then SIGKILL what is left after a grace period. The agents and the
     coordinator go first: an agent stops its robot on the way out, through the world's link,
-    and the recorder keeps their last words."""
+    and the recorder keeps their last words; a router goes last."""
     last = [p for p in procs if p.name in ("world", "camera", "recorder")]
+    hub = [p for p in procs if p.name == "router"]  # it carries the others' last words
     end = time.monotonic() + STOP_GRACE
-    for group in ([p for p in procs if p not in last], last):
+    for group in ([p for p in procs if p not in last + hub], last, hub):
         for p in group:
             p.stop()
         for p in group:

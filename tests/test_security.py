@@ -1,0 +1,225 @@
+"""TLS and access rules on the bus: who may read, who may publish what, and whole missions."""
+
+from __future__ import annotations
+
+import json
+import stat
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+from cryptography import x509
+from cryptography.x509.oid import NameOID
+
+from seeingeye.bus import Bus
+from seeingeye.commands.explore import run_json
+from seeingeye.errors import InputError
+from seeingeye.launchfile import load
+from seeingeye.messages import Command, Report
+from seeingeye.security import Security, access_rules, make_certs, missing_certs
+from sim.scenario import Scenario
+from sim.stepsim import run
+
+TEAM = ["coordinator", "world", "launcher", "obs1", "obs2"]
+WAIT = 10.0
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("certs")
+    make_certs(folder, [*TEAM, "stranger"], days=1)  # a CA signature, but no team member
+    return folder
+
+
+@pytest.fixture(scope="module")
+def foreign(tmp_path_factory) -> Path:
+    """Another team's CA, with a certificate named like one of ours."""
+    folder = tmp_path_factory.mktemp("foreign")
+    make_certs(folder, ["coordinator"], days=1)
+    return folder
+
+
+class Inbox:
+    def __init__(self) -> None:
+        self.items: list[tuple[str, object]] = []
+        self.changed = threading.Condition()
+
+    def __call__(self, key: str, message: object) -> None:
+        with self.changed:
+            self.items.append((key, message))
+            self.changed.notify_all()
+
+    def wait(self, predicate, timeout: float = WAIT) -> bool:
+        with self.changed:
+            return self.changed.wait_for(lambda: predicate(self.items), timeout)
+
+
+def member(certs: Path, name: str, namespace: str, connect=(), folder: Path | None = None) -> Bus:
+    security = Security(folder or certs, name, TEAM)
+    return Bus(namespace, connect=connect, security=security)
+
+
+def command(step: int) -> Command:
+    return Command("obs1", step, (3, 4), None)
+
+
+def report(robot: str, step: int) -> Report:
+    return Report(robot, step, (1, 2), True, [(0, 1, 0)])
+
+
+def test_the_rules_give_each_role_its_own_keys_and_nothing_by_default():
+    rules = access_rules("ns", TEAM)
+    assert rules["default_permission"] == "deny"
+    say = {r["id"]: r["key_exprs"] for r in rules["rules"] if r["id"].startswith("say-")}
+    assert "ns/robot/*/cmd" in say["say-coordinator"]
+    assert "ns/robot/obs1/report" in say["say-obs1"]
+    assert not any("cmd" in k for k in say["say-obs1"])  # an agent never commands …
+    assert not any("obs2" in k for k in say["say-obs1"])  # … nor reports for another
+    assert say["say-launcher"] == ["ns/log/launcher"]
+    auction = access_rules("ns", TEAM, "auction")
+    said = next(r["key_exprs"] for r in auction["rules"] if r["id"] == "say-obs1")
+    assert "ns/robot/obs1/cmd" in said and "ns/robot/obs2/cmd" not in said  # its own robot
+    subjects = {s["id"]: s["cert_common_names"] for s in rules["subjects"]}
+    assert subjects == {name: [name] for name in TEAM}
+
+
+def test_certificates_name_their_holder_are_signed_by_the_ca_and_keys_stay_private(tmp_path):
+    make_certs(tmp_path, ["obs1"], days=3)
+    ca = x509.load_pem_x509_certificate((tmp_path / "ca.pem").read_bytes())
+    cert = x509.load_pem_x509_certificate((tmp_path / "obs1.pem").read_bytes())
+    assert cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)[0].value == "obs1"
+    cert.verify_directly_issued_by(ca)
+    assert stat.S_IMODE((tmp_path / "obs1.key").stat().st_mode) == 0o600
+    assert stat.S_IMODE((tmp_path / "ca.key").stat().st_mode) == 0o600
+    # a later robot gets a certificate of the same CA; the CA is kept
+    before = (tmp_path / "ca.pem").read_bytes()
+    make_certs(tmp_path, ["obs2"])
+    assert (tmp_path / "ca.pem").read_bytes() == before
+    x509.load_pem_x509_certificate((tmp_path / "obs2.pem").read_bytes()).verify_directly_issued_by(
+        ca
+    )
+    assert missing_certs(tmp_path, ["obs1", "obs2", "obs3"]) == ["obs3", "obs3"]
+    other = tmp_path / "other"
+    other.mkdir()
+    assert missing_certs(other, ["obs1"]) == ["ca", "obs1", "obs1"]  # no CA at all
+
+
+def test_a_process_without_its_key_pair_is_refused_in_one_line(certs, tmp_path):
+    with pytest.raises(InputError, match="not in the team"):
+        Security(certs, "obs9", TEAM).check()
+    partial = tmp_path / "partial"
+    make_certs(partial, ["obs1"])
+    (partial / "obs1.key").unlink()
+    with pytest.raises(InputError, match=r"no obs1\.key"):
+        Security(partial, "obs1", TEAM).check()
+    file = tmp_path / "security.json"
+    file.write_text("{not json")
+    with pytest.raises(InputError, match="not a security file"):
+        Security.load(file, "obs1")
+
+
+def test_only_the_coordinator_commands_and_only_each_agent_reports(certs):
+    namespace = f"sec-{uuid.uuid4().hex[:8]}"
+    with member(certs, "obs1", namespace) as agent:
+        hub = agent.endpoints()
+        commands, reports = Inbox(), Inbox()
+        agent.subscribe("robot/*/cmd", Command, commands)
+        agent.subscribe("robot/*/report", Report, reports)
+        with (
+            member(certs, "coordinator", namespace, hub) as coordinator,
+            member(certs, "obs2", namespace, hub) as impostor,
+        ):
+            deadline = time.monotonic() + WAIT
+            step = 0
+            while time.monotonic() < deadline and not (
+                commands.wait(lambda got: any(m.step >= 1000 for _, m in got), 0.1)
+                and reports.wait(lambda got: got, 0.1)
+            ):
+                step += 1
+                impostor.publish("robot/obs1/cmd", command(step))  # an agent's command
+                impostor.publish("robot/obs1/report", report("obs1", step))  # another's report
+                impostor.publish("robot/obs2/report", report("obs2", step))  # its own: heard
+                coordinator.publish("robot/obs1/cmd", command(1000 + step))
+            assert step > 0
+            time.sleep(0.3)  # anything the impostor sent last is in by now
+    assert commands.items and reports.items  # the rightful messages crossed …
+    assert all(m.step >= 1000 for _, m in commands.items)  # … and only they did
+    assert {key.rsplit("/", 2)[1] for key, _ in reports.items} == {"obs2"}
+
+
+@pytest.mark.parametrize("intruder", ["plain tcp", "another CA", "not in the team"])
+def test_a_session_without_the_teams_credentials_neither_reads_nor_publishes(
+    certs, foreign, intruder
+):
+    namespace = f"sec-{uuid.uuid4().hex[:8]}"
+    with member(certs, "coordinator", namespace) as coordinator:
+        hub = coordinator.endpoints()
+        heard, overheard, spoken = Inbox(), Inbox(), Inbox()
+        coordinator.subscribe("robot/*/report", Report, spoken)
+        if intruder == "plain tcp":
+            outsider = Bus(namespace, connect=[e.replace("tls/", "tcp/") for e in hub])
+        elif intruder == "another CA":
+            outsider = member(certs, "coordinator", namespace, hub, folder=foreign)
+        else:
+            outsider = Bus(namespace, connect=hub, security=Security(certs, "stranger", TEAM))
+        with outsider, member(certs, "obs1", namespace, hub) as agent:
+            outsider.subscribe("robot/*/cmd", Command, overheard)
+            agent.subscribe("robot/*/cmd", Command, heard)
+            deadline = time.monotonic() + 3.0  # the member hears within this: control below
+            while time.monotonic() < deadline:
+                coordinator.publish("robot/obs1/cmd", command(1))
+                outsider.publish("robot/obs1/report", report("obs1", 1))
+                if heard.wait(lambda got: len(got) >= 20, 0.05):
+                    break
+        assert len(heard.items) >= 20  # the team member heard the coordinator …
+        assert overheard.items == []  # … the intruder heard nothing
+        assert spoken.items == []  # and nobody heard the intruder
+
+
+def test_an_agent_cannot_fake_the_coordinators_liveliness(certs):
+    namespace = f"sec-{uuid.uuid4().hex[:8]}"
+    seen = Inbox()
+    with member(certs, "world", namespace) as world:
+        world.watch_alive(seen)
+        hub = world.endpoints()
+        with member(certs, "obs1", namespace, hub) as agent:
+            agent.token("coordinator")  # a lie
+            agent.token("obs1")
+            assert seen.wait(lambda got: ("obs1", True) in got)
+            time.sleep(0.3)
+        assert ("coordinator", True) not in seen.items
+
+
+def run_launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "seeingeye", "launch", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=timeout,
+    )
+
+
+def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path):
+    out = tmp_path / "tls.json"
+    done = run_launch(
+        "launch/navlab.toml", "--world", "grid", "--speed", "300", "--tls", "--json", str(out)
+    )
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert "endpoint tls/127.0.0.1:" in done.stdout
+    over_tls = json.loads(out.read_text())
+    config = load(ROOT / "launch" / "navlab.toml")
+    scenario = Scenario(
+        config.truth(),
+        tuple(r.start for r in config.observers),
+        config.actor_robot.start,
+        config.goal,
+    )
+    alone = run_json(run(scenario, config.policy, max_steps=config.max_steps), True)
+    assert over_tls["status"] == "reached"
+    assert over_tls["steps"] == alone["steps"]  # every robot's cell at every step
