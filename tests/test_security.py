@@ -223,3 +223,53 @@ def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path):
     alone = run_json(run(scenario, config.policy, max_steps=config.max_steps), True)
     assert over_tls["status"] == "reached"
     assert over_tls["steps"] == alone["steps"]  # every robot's cell at every step
+
+
+def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line(tmp_path):
+    folder = tmp_path / "team"
+    made = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "certs", str(folder), "--launch", "launch/navlab.toml"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert made.returncode == 0, made.stderr
+    assert "certificates for launcher, world, coordinator, router, recorder, obs1" in made.stdout
+    text = (ROOT / "launch" / "navlab.toml").read_text()
+    text = text.replace('map = "../maps/navlab.txt"', f'map = "{ROOT / "maps" / "navlab.txt"}"')
+    mission = tmp_path / "mission.toml"
+    mission.write_text(text + f'\n[security]\ncerts = "{folder}"\n')
+    (folder / "obs3.pem").unlink()
+    refused = run_launch(str(mission), "--world", "grid")
+    assert refused.returncode == 2
+    assert refused.stderr.strip().count("\n") == 0  # one line, before anything started
+    assert "has no key pair for obs3" in refused.stderr and "started" not in refused.stdout
+    subprocess.run(
+        [sys.executable, "-m", "seeingeye", "certs", str(folder), "--names", "obs3"],
+        check=True,
+        capture_output=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    done = run_launch(str(mission), "--world", "grid", "--speed", "300")
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert "mission reached: 85 steps" in done.stdout
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ("[security]\ntls = 1\n", "tls and acl must be true or false"),
+        ("[security]\nkey = 2\n", "[security] may hold tls, certs and acl"),
+        ('[security]\ncerts = "nowhere"\n', "is no folder"),
+        ('[router]\nendpoint = "10.0.0.1"\n', "endpoint must be like tcp/10.0.0.1:7447"),
+    ],
+)
+def test_a_bad_security_or_router_table_is_refused(tmp_path, table, message):
+    text = (ROOT / "launch" / "navlab.toml").read_text()
+    text = text.replace('map = "../maps/navlab.txt"', f'map = "{ROOT / "maps" / "navlab.txt"}"')
+    mission = tmp_path / "mission.toml"
+    mission.write_text(text + "\n" + table)
+    with pytest.raises(InputError, match=message.replace("[", r"\[").replace(".", r"\.")):
+        load(mission)
