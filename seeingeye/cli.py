@@ -164,7 +164,7 @@ def _parser() -> argparse.ArgumentParser:
     so.add_argument("--json", metavar="OUT", help="write every mission's row as JSON")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
-    be.add_argument("which", choices=("planning", "mission", "motion", "camera", "auction"))
+    be.add_argument("which", choices=("planning", "mission", "motion", "camera", "auction", "tls"))
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
@@ -248,6 +248,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.bench_auction import bench_auction
 
             return bench_auction(args)
+        if args.which == "tls":
+            from seeingeye.commands.bench_tls import bench_tls
+
+            return bench_tls(args)
         if args.which == "mission":
             from seeingeye.commands.bench_mission import bench_mission
 
