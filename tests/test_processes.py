@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from conftest import ROOT, grid
@@ -27,6 +28,7 @@ FAST = ("--world", "grid", "--speed", SPEED)
 # real motion with headroom: at the demo's speed 30, a recorder and a busy CI machine can
 # leave control samples late enough for robots to miss cells (README, bench motion)
 PHYSICS = ("--speed", "15")
+ROBOTS = ("obs1", "obs2", "obs3", "actor")
 
 
 def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -58,6 +60,15 @@ def cli(*args: str) -> subprocess.CompletedProcess:
         cwd=ROOT,
         timeout=60,
     )
+
+
+def capped(launch_file: Path, max_steps: int, folder: Path, extra: str = "") -> Path:
+    """A copy of a shipped launch file that stops after `max_steps` (the slow worlds' tests
+    check what happens around a fault, not the whole mission, which other tests cover)."""
+    text = launch_file.read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    path = folder / launch_file.name
+    path.write_text(text.replace("max_steps = 400", f"max_steps = {max_steps}") + extra)
+    return path
 
 
 def assert_all_gone(pids: list[int]) -> None:
@@ -93,16 +104,18 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
         assert "at the end, every robot stopped" in done.stdout
 
 
-def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends():
+def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends(tmp_path):
     """No watchdog on an e-puck: SIGKILL leaves its wheels turning; the coordinator makes
     every cell its pose touches an obstacle, and the mission still ends. Where the wreck
     goes depends on the moment of the kill: it may sweep a corridor shut, so the mission ends
-    at the goal or, with the goal cut off, as stalled or goal-unreachable, never hung."""
-    done = launch(str(LAUNCH / "navlab-fault.toml"), *PHYSICS)
+    at the goal or, with the goal cut off, as stalled or goal-unreachable, never hung; the
+    test runs 40 steps, 20 of them with the wreck driving (the grid world's test below runs
+    the whole mission after a kill)."""
+    done = launch(str(capped(LAUNCH / "navlab-fault.toml", 40, tmp_path)), *PHYSICS)
     summary = re.search(r"^mission (\S+):", done.stdout, re.M)
     assert summary, done.stdout[-2000:]
     status = summary.group(1)
-    assert status in ("reached", "stalled", "goal-unreachable"), done.stdout[-2000:]
+    assert status in ("reached", "stalled", "goal-unreachable", "max-steps"), done.stdout[-2000:]
     assert done.returncode == (0 if status == "reached" else 1)
     assert "fault: step 20: SIGKILL obs2" in done.stdout
     assert "robots lost: obs2" in done.stdout
@@ -415,9 +428,13 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(world, tmp
     from seeingeye.recorder import STUCK_COLOUR
 
     out = tmp_path / "trap.mcap"
-    clock = FAST if world == "grid" else PHYSICS
-    done = launch(str(LAUNCH / "navlab-trap.toml"), *clock, "--record", str(out))
-    assert done.returncode == 0, done.stdout[-2000:]
+    if world == "grid":  # the whole mission
+        done = launch(str(LAUNCH / "navlab-trap.toml"), *FAST, "--record", str(out))
+        assert done.returncode == 0, done.stdout[-2000:]
+    else:  # trapped at step 15, stuck 5 failed moves later, then 10 steps more
+        trap = capped(LAUNCH / "navlab-trap.toml", 30, tmp_path)
+        done = launch(str(trap), *PHYSICS, "--record", str(out))
+        assert "mission max-steps: 30 steps" in done.stdout, done.stdout[-2000:]
     assert "obs1 failed to move 5 times: stuck" in done.stdout
     assert re.search(r"robots lost: .*obs1", done.stdout)
     missions, scene = [], None
@@ -473,25 +490,42 @@ def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal():
     assert frames > 1000 and checked > 3 * frames and mistaken == 0
 
 
-def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns():
-    """No frames for three steps: every pose goes stale, every agent holds its robot, and
-    the mission resumes and ends at the goal when frames come back."""
-    text = (LAUNCH / "navlab-camera.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
-    path = ROOT / "out" / "test-blind.toml"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(text + "\n[[fault]]\nat_step = 10\nblind = 3\n")
-    try:
-        done = launch(str(path), timeout=400)
-    finally:
-        path.unlink()
-    assert done.returncode == 0, done.stdout[-2000:]
+def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns(tmp_path):
+    """No frames for three steps from step 10: every pose goes stale, every agent holds its
+    robot, and the mission carries on when frames come back (to step 20 here; the lab loop's
+    test runs a whole mission with the camera)."""
+    from mcap.reader import make_reader
+
+    blind = "\n[[fault]]\nat_step = 10\nblind = 3\n"
+    path = capped(LAUNCH / "navlab-camera.toml", 20, tmp_path, blind)
+    out = tmp_path / "blind.mcap"
+    done = launch(str(path), "--record", str(out), timeout=400)
+    assert "mission max-steps: 20 steps" in done.stdout, done.stdout[-2000:]
+    assert "robots lost: none" in done.stdout
     assert "the camera delivers no frames: every pose is stale" in done.stdout
     assert re.search(r"frames again after \d+ missed", done.stdout)
-    # the robots held while blind: those steps moved nobody, so the mission took longer
-    # than the 85 steps it takes with the camera on throughout
-    steps = int(re.search(r"mission reached: (\d+) steps", done.stdout).group(1))
-    assert steps > 85
-    assert "mission reached" in done.stdout
+    # the robots held while blind: from a sixth of a step after the last frame (five stale
+    # control samples) to the next frame, no true pose moved
+    truth: dict[str, list[tuple[int, float, float]]] = {}
+    gone = back = None
+    with out.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(
+            topics=["/log/camera", *(f"/robot/{r}/truth" for r in ROBOTS)]
+        ):
+            body = json.loads(message.data)
+            if channel.topic == "/log/camera":
+                gone = message.log_time if "no frames" in body["message"] else gone
+                back = message.log_time if "frames again" in body["message"] else back
+            else:
+                truth.setdefault(body["robot"], []).append((message.log_time, body["x"], body["y"]))
+    assert gone and back and back - gone > 2e9  # three steps of a second each
+    for robot, poses in truth.items():
+        held = [(x, y) for t, x, y in poses if gone + 0.3e9 < t < back]
+        assert len(held) > 50, robot
+        drift = max(abs(x - held[0][0]) + abs(y - held[0][1]) for x, y in held)
+        assert drift < 0.002, (robot, drift)
+        travel = abs(poses[-1][1] - poses[0][1]) + abs(poses[-1][2] - poses[0][2])
+        assert travel > 0.05, robot  # and it did drive, before and after
 
 
 def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulator_does(tmp_path):
