@@ -10,7 +10,7 @@ robots that are lost mid-mission, whose last cells become obstacles.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -100,6 +100,7 @@ class Progress:
     actor_moves: int = 0
     step: int = 0
     recent: set[tuple[tuple[Cell, ...], Cell | None]] = field(default_factory=set)
+    escaping: bool = False  # a cycle was caught: EB moves the observers until a new cell
 
     @staticmethod
     def first(shape: tuple[int, int], start: Outcome, observers: list[str]) -> Progress:
@@ -134,6 +135,7 @@ class Progress:
             "recent": [
                 [[list(c) for c in here], list(a) if a else None] for here, a in self.recent
             ],
+            "escaping": self.escaping,
         }
 
     @staticmethod
@@ -157,6 +159,7 @@ class Progress:
                 (tuple(cell(c) for c in here), cell(a) if a is not None else None)
                 for here, a in data["recent"]
             },
+            bool(data.get("escaping", False)),
         )
 
 
@@ -205,17 +208,21 @@ def run_mission(
                 seen[cell] = OBSTACLE
         here = [cells[o] for o in p.team_ids]
         state = (tuple(here), actor_cell)
-        if policy.algorithm != "EB" and state in recent:
-            if may_return is None or not may_return():
+        if policy.algorithm != "EB" and not p.escaping and state in recent:
+            if may_return is not None and may_return():
+                recent.clear()
+            elif policy.escape:  # a cycle: EB's potentials take the observers out of it
+                p.escaping = True
+            else:
                 status = STALLED
                 break
-            recent.clear()
         recent.add(state)
         team = Team(seen, here, actor_cell, goal, p.potential)
+        active = replace(policy, algorithm="EB") if p.escaping else policy
         if planner is None:
-            plan = plan_step(team, policy)
+            plan = plan_step(team, active)
         else:
-            plan = planner(p.step + 1, team, list(p.team_ids), policy)
+            plan = planner(p.step + 1, team, list(p.team_ids), active)
         if on_step is not None:
             on_step(p.step, team, plan)
         if plan.explored:
@@ -259,4 +266,6 @@ def run_mission(
         if new or outcome.lost or outcome.blocked or outcome.rejoined or failed:
             # the map changed (a wreck drove on), or a move failed: not a cycle of the plan
             recent.clear()
+        if new:
+            p.escaping = False
     return Run(status, p.step, p.eta, p.gamma, p.positions, known, p.actor_moves, lost)

@@ -28,6 +28,10 @@ class Policy:
     #: Beyond the paper: observers may plan through the actor's cell, and the actor steps off
     #: the observers' paths while it has no route, so it never corks the way it waits on.
     give_way: bool = True
+    #: Beyond the paper: when C's or NC's plan comes back to a state with nothing new seen (a
+    #: cycle: the plan is a function of the state), the observers move by EB's potentials
+    #: until a new cell is seen, then go back to the algorithm. Off: the run ends `stalled`.
+    escape: bool = False
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:

@@ -58,6 +58,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("--method", choices=METHODS, default="auto", help="path planner (auto)")
     ex.add_argument("--no-give-way", action="store_true", help=_NO_GIVE_WAY)
+    ex.add_argument(
+        "--escape",
+        action="store_true",
+        help="on a cycle of C / NC's plan, move by EB until a new cell is seen (as missions do)",
+    )
     ex.add_argument("--max-steps", type=_COUNT, default=5000, help="stop after this many steps")
     ex.add_argument("--json", metavar="OUT", help="write the run as JSON")
 

@@ -5,6 +5,7 @@
     algorithm = "C"                   # C, NC or EB
     alpha = 30.0
     actor = "MA"                      # MA or NMA
+    escape = true                     # a cycle of C / NC's plan: EB until a new cell (default)
     step_time = 6.0                   # T, seconds of world time per step
     speed = 30.0                      # world time runs this many times faster than the wall
     max_steps = 1000
@@ -235,6 +236,7 @@ _TOP = {
     "actor",
     "method",
     "give_way",
+    "escape",
     "step_time",
     "speed",
     "max_steps",
@@ -353,6 +355,7 @@ def load(path: str | Path) -> LaunchConfig:
             if k in data
         },
     )
+    settings.setdefault("escape", True)  # a mission does not give up on a cycle (Policy)
     try:  # the policy's own checks; its fields are the launch file's keys
         policy = Policy(**{k: settings.pop(k) for k in _POLICY_KEYS if k in settings})
     except ValueError as err:
@@ -599,9 +602,9 @@ def _typed(where: str, settings: dict) -> dict:
             if not isinstance(value, str) or (choices and value not in choices):
                 raise InputError(f"{where}: {key} must be one of {choices}, got {value!r}")
             out[key] = value
-        elif key == "give_way":
+        elif key in ("give_way", "escape"):
             if not isinstance(value, bool):
-                raise InputError(f"{where}: give_way must be true or false")
+                raise InputError(f"{where}: {key} must be true or false")
             out[key] = value
         elif key == "max_steps":
             out[key] = _int(where, key, value, 1)

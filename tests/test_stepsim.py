@@ -2,10 +2,11 @@ import re
 
 import numpy as np
 import pytest
-from conftest import ROOT, grid
+from conftest import MAPS, ROOT, grid
 
 from coordinator.step import Policy
 from seeingeye.errors import ScenarioError
+from seeingeye.mapfile import read_map
 from sim.scenario import Scenario
 from sim.stepsim import EXPLORED, MAX_STEPS, REACHED, STALLED, UNREACHABLE, run
 
@@ -187,3 +188,25 @@ def test_a_mission_stopped_at_any_step_goes_on_from_its_checkpoint_to_the_same_e
         )
         assert again.positions == whole.positions and again.eta == whole.eta
         assert (again.known == whole.known).all()
+
+
+def test_escape_takes_a_lone_observer_out_of_cs_cycle_and_the_run_goes_on():
+    """C with one observer cycles on navlab from some starts (its V ignores walls): the
+    paper's rule ends the run `stalled`; with `escape`, EB's potentials move it until a new
+    cell is seen, and the run explores the whole map. Runs that never cycle are unchanged."""
+    from sim.experiments import exploration_starts
+
+    navlab = read_map(MAPS / "navlab.txt")
+    stalled = unchanged = 0
+    for starts in exploration_starts(1):
+        paper = run(Scenario(navlab, starts), Policy("C", 30.0), max_steps=2000)
+        ours = run(Scenario(navlab, starts), Policy("C", 30.0, escape=True), max_steps=2000)
+        if paper.status == STALLED:
+            stalled += 1
+            assert ours.status == EXPLORED, starts
+            assert ours.steps > paper.steps
+            assert ours.positions[: paper.steps + 1] == paper.positions  # the same until then
+        else:
+            unchanged += 1
+            assert (ours.status, ours.positions) == (paper.status, paper.positions)
+    assert stalled and unchanged  # the protocol's starts hold both kinds

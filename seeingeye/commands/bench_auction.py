@@ -168,7 +168,7 @@ def bench_auction(args: argparse.Namespace) -> int:
                 out.unlink()
             figures["teams"][str(team)] = rows  # type: ignore[index]
         truth = read_map(ROOT / "maps" / "navlab.txt")
-        policy = Policy("C", 30.0)
+        policy = Policy("C", 30.0, escape=True)  # as a launch file has it
         print(f"\nµN on §5.1's exploration protocol (navlab, C, α = 30, {trials} trials a team):")
         print(f"{'observers':>9} {'step sim':>9} {'coordinator':>12} {'auction':>9} {'same N':>7}")
         for team in [1, 3]:

@@ -61,6 +61,7 @@ def explore(args: argparse.Namespace) -> int:
         actor=args.actor or "MA",
         method=args.method,
         give_way=not args.no_give_way,
+        escape=args.escape,
     )
     result = run(scenario, policy, max_steps=args.max_steps)
     marks = {cell: str(i % 10) for i, cell in enumerate(result.positions[-1].values(), 1)}
