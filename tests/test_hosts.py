@@ -4,9 +4,7 @@ lab1 runs the world, the coordinator and the recorder (and the launcher); obs1 a
 lab2, obs3 and the actor on lab3. Addresses 10.77.0.0/24 exist only inside the namespaces.
 Needs root and iproute2; skipped elsewhere."""
 
-import os
 import re
-import shutil
 import subprocess
 import sys
 import threading
@@ -15,98 +13,32 @@ import time
 import pytest
 from conftest import ROOT
 
-NAME = f"se{os.getpid() % 100000}"
-
-
-def _ip(*args: str) -> None:
-    subprocess.run(["ip", *args], check=True, capture_output=True, timeout=10)
-
-
-def _can_make_namespaces() -> bool:
-    if os.geteuid() != 0 or shutil.which("ip") is None:
-        return False
-    try:
-        _ip("netns", "add", f"{NAME}-probe")
-        _ip("netns", "del", f"{NAME}-probe")
-    except (subprocess.CalledProcessError, OSError):
-        return False
-    return True
-
+from sim.netns import Lab, available
 
 pytestmark = pytest.mark.skipif(
-    not _can_make_namespaces(), reason="needs root and iproute2 network namespaces"
+    not available(), reason="needs root and iproute2 network namespaces"
 )
 
 
 @pytest.fixture(scope="module")
 def lab():
-    """lab1 holds a bridge; lab2 and lab3 hang off it by veth pairs."""
-    hosts = {h: f"{NAME}-h{h}" for h in (1, 2, 3)}
-    try:
-        for ns in hosts.values():
-            _ip("netns", "add", ns)
-            _ip("-n", ns, "link", "set", "lo", "up")
-        _ip("-n", hosts[1], "link", "add", "br0", "type", "bridge")
-        _ip("-n", hosts[1], "addr", "add", "10.77.0.1/24", "dev", "br0")
-        _ip("-n", hosts[1], "link", "set", "br0", "up")
-        for h in (2, 3):
-            a, b = f"{NAME}h{h}a", f"{NAME}h{h}b"
-            _ip("link", "add", a, "type", "veth", "peer", "name", b)
-            _ip("link", "set", a, "netns", hosts[1])
-            _ip("link", "set", b, "netns", hosts[h])
-            _ip("-n", hosts[1], "link", "set", a, "master", "br0")
-            _ip("-n", hosts[1], "link", "set", a, "up")
-            _ip("-n", hosts[h], "addr", "add", f"10.77.0.{h}/24", "dev", b)
-            _ip("-n", hosts[h], "link", "set", b, "up")
-        yield hosts
-    finally:
-        for ns in hosts.values():
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=10)
+    with Lab() as made:
+        yield made
 
 
-def launch_file(tmp_path, hosts):
-    def host(h: int, runs: str = "") -> str:
-        return (
-            f'[[host]]\nname = "lab{h}"\naddress = "10.77.0.{h}"\n'
-            f'run = ["ip", "netns", "exec", "{hosts[h]}"]\n{runs}\n'
-        )
-
-    robots = [
-        ("obs1", "observer", "[4, 3]", 2),
-        ("obs2", "observer", "[6, 3]", 2),
-        ("obs3", "observer", "[8, 3]", 3),
-        ("actor", "actor", "[2, 2]", 3),
-    ]
-    text = (
-        f'name = "navlab-hosts"\nmap = "{ROOT / "maps" / "navlab.txt"}"\ngoal = [9, 15]\n'
-        'algorithm = "C"\nalpha = 30.0\nactor = "MA"\nmax_steps = 400\nworld = "grid"\n\n'
-        + host(1, 'runs = ["world", "coordinator", "recorder"]')
-        + host(2)
-        + host(3)
-        + "".join(
-            f'[[robot]]\nid = "{i}"\nrole = "{r}"\nstart = {s}\nhost = "lab{h}"\n\n'
-            for i, r, s, h in robots
-        )
+def launch_file(tmp_path, lab: Lab):
+    text = (ROOT / "launch" / "navlab.toml").read_text()
+    text = text.replace('"../maps/', f'"{ROOT}/maps/').replace(
+        'world = "physics"', 'world = "grid"'
     )
     path = tmp_path / "hosts.toml"
-    path.write_text(text)
+    path.write_text(lab.placed(text, {"obs1": 2, "obs2": 2, "obs3": 3, "actor": 3}))
     return path
 
 
-def launcher(hosts, path, *extra):
+def launcher(lab: Lab, path, *extra):
     return subprocess.Popen(
-        [
-            "ip",
-            "netns",
-            "exec",
-            hosts[1],
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "launch",
-            str(path),
-            *extra,
-        ],
+        [*lab.run(1), sys.executable, "-m", "seeingeye", "launch", str(path), *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -146,11 +78,10 @@ def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_retu
     reader.start()
     try:
         assert cut.wait(60), "".join(lines)[-2000:]
-        link = f"{NAME}h2b"
         down = time.monotonic()
-        _ip("-n", lab[2], "link", "set", link, "down")
+        lab.cut(2)
         time.sleep(4.0)
-        _ip("-n", lab[2], "link", "set", link, "up")
+        lab.mend(2)
         up = time.monotonic()
         proc.wait(timeout=180)
         reader.join(timeout=5)

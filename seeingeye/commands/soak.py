@@ -4,9 +4,13 @@ Each mission is a shipped launch file (`navlab`, `navlab-1`, `navlab-6`, `navlab
 through `seeingeye launch` with grid motion and recording, plus one to three faults drawn from
 the seed: an observer SIGKILLed, an observer trapped, the coordinator SIGKILLed (the launcher
 restarts it), the recorder SIGKILLed (restarted into a new part), garbage on every key for the
-whole mission. A cut link needs network namespaces (`tests/test_hosts.py`) and is not drawn
-here. The table: missions completed (the actor at the goal), steps, robots lost, messages
-dropped by the processes, and how long a restarted coordinator took from its kill to resuming.
+whole mission, and — where network namespaces can be made (root and iproute2, `sim.netns`) —
+a cut link: the mission runs on three hosts (the world, coordinator and recorder on lab1, half
+the observers on lab2, the others and the actor on lab3, speed 30) and lab2's link goes down
+for 2–5 s at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin yet). The
+table: missions completed (the actor at the goal), steps, robots lost, messages dropped by the
+processes, how long a restarted coordinator took from its kill to resuming, and for cut links
+how long the loss took to be seen and the robots to rejoin.
 """
 
 from __future__ import annotations
@@ -21,14 +25,17 @@ import sys
 import tempfile
 import threading
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from seeingeye.commands.output import write_json
+from sim.netns import Lab, available
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSIONS = ("navlab.toml", "navlab-1.toml", "navlab-6.toml", "navlab-auction.toml")
 FAULTS = ("kill observer", "trap observer", "kill coordinator", "kill recorder", "garbage")
+CUT = "cut link"
 
 
 @dataclass
@@ -41,11 +48,22 @@ class Result:
     dropped: int = 0  # keys on which some process dropped a message (logged once a key)
     recovery: list[float] = field(default_factory=list)  # seconds, coordinator kill → resume
     seconds: float = 0.0
+    cut_seen: float | None = None  # seconds from the cut to the first of lab2's robots lost
+    cut_back: float | None = None  # seconds from the link's return to the last one back
 
 
-def _faults(rnd: random.Random, mission: str, observers: list[str]) -> tuple[list[str], str]:
-    """The faults of one mission, as names and as [[fault]] tables."""
-    chosen = rnd.sample(FAULTS, rnd.randint(1, 3))
+def _faults(
+    rnd: random.Random, mission: str, observers: list[str], cuts: bool
+) -> tuple[list[str], str, tuple[int, float] | None]:
+    """The faults of one mission, as names, as [[fault]] tables, and a cut link's (step,
+    seconds) when one is drawn."""
+    chosen = rnd.sample([*FAULTS, CUT] if cuts else FAULTS, rnd.randint(1, 3))
+    cut = None
+    if CUT in chosen:
+        chosen.remove(CUT)
+        if "auction" not in mission and len(observers) > 1:  # lab3 keeps one observer
+            cut = (rnd.choice((10, 20, 30)), round(rnd.uniform(2.0, 5.0), 1))
+            chosen = [f for f in chosen if f != "garbage"]  # its session is outside the lab
     if "auction" in mission:  # no coordinator to kill
         chosen = [f for f in chosen if f != "kill coordinator"] or ["kill observer"]
     if len(observers) == 1:  # the lone observer is the mission: keep it
@@ -66,7 +84,9 @@ def _faults(rnd: random.Random, mission: str, observers: list[str]) -> tuple[lis
             names.append(f"kill {who} at {step}")
         else:
             names.append("garbage")
-    return names, "\n".join(tables)
+    if cut is not None:
+        names.append(f"cut lab2 at {cut[0]} for {cut[1]:g} s")
+    return names, "\n".join(tables), cut
 
 
 def _garbage(namespace: str, endpoint: str, stop: threading.Event) -> None:
@@ -81,11 +101,33 @@ def _garbage(namespace: str, endpoint: str, stop: threading.Event) -> None:
                 n += 1
 
 
-def run_one(path: Path, mission: str, faults: list[str], folder: Path) -> Result:
+def run_one(
+    path: Path,
+    mission: str,
+    faults: list[str],
+    folder: Path,
+    lab: Lab | None = None,
+    cut: tuple[int, float] | None = None,
+) -> Result:
     result = Result(mission, faults)
     started = time.monotonic()
+    prefix = lab.run(1) if lab is not None and cut is not None else []
+    cutter: threading.Thread | None = None
+    down = up = 0.0
+    lab2 = set(re.findall(r'id = "([^"]+)"\nhost = "lab2"', path.read_text()))
+
+    def pull_the_cable(seconds: float) -> None:
+        nonlocal down, up
+        assert lab is not None
+        down = time.monotonic()
+        lab.cut(2)
+        time.sleep(seconds)
+        lab.mend(2)
+        up = time.monotonic()
+
     proc = subprocess.Popen(
         [
+            *prefix,
             sys.executable,
             "-m",
             "seeingeye",
@@ -94,7 +136,7 @@ def run_one(path: Path, mission: str, faults: list[str], folder: Path) -> Result
             "--world",
             "grid",
             "--speed",
-            "150",
+            "30" if prefix else "150",
             "--record",
             str(folder / "soak.mcap"),
         ],
@@ -109,6 +151,15 @@ def run_one(path: Path, mission: str, faults: list[str], folder: Path) -> Result
     assert proc.stdout is not None
     try:
         for line in proc.stdout:
+            if cut is not None and cutter is None and line.startswith(f"step {cut[0]}:"):
+                cutter = threading.Thread(target=pull_the_cable, args=(cut[1],))
+                cutter.start()
+            robot = re.search(r"coordinator: step \d+: (\S+) (is gone|missed|is back)", line)
+            if robot and robot.group(1) in lab2 and down:
+                if robot.group(2) != "is back" and result.cut_seen is None:
+                    result.cut_seen = time.monotonic() - down
+                elif robot.group(2) == "is back" and up:
+                    result.cut_back = time.monotonic() - up
             m = re.match(r"namespace (\S+) endpoint (\S+)", line)
             if m and "garbage" in faults and spewer is None:
                 spewer = threading.Thread(target=_garbage, args=(*m.groups(), stop))
@@ -128,6 +179,8 @@ def run_one(path: Path, mission: str, faults: list[str], folder: Path) -> Result
         proc.kill()
         if spewer is not None:
             spewer.join(timeout=5)
+        if cutter is not None:
+            cutter.join(timeout=10)
     result.seconds = time.monotonic() - started
     return result
 
@@ -137,18 +190,28 @@ def soak(args: argparse.Namespace) -> int:
 
     rnd = random.Random(args.seed)
     results: list[Result] = []
-    with tempfile.TemporaryDirectory(prefix="soak-") as tmp:
+    cuts = available()
+    if not cuts:
+        print("soak: no network namespaces here (root and iproute2): no cut links drawn")
+    with (
+        tempfile.TemporaryDirectory(prefix="soak-") as tmp,
+        Lab() if cuts else nullcontext() as lab,
+    ):
         folder = Path(tmp)
         print(f"{'#':>3} {'mission':22} {'status':10} {'steps':>5} {'lost':14} faults")
         for n in range(1, args.missions + 1):
             mission = rnd.choice(MISSIONS)
             shipped = ROOT / "launch" / mission
             observers = [r.id for r in load(shipped).observers]
-            names, tables = _faults(rnd, mission, observers)
+            names, tables, cut = _faults(rnd, mission, observers, cuts)
             text = shipped.read_text().replace('"../maps/', f'"{ROOT}/maps/')
+            if cut is not None and lab is not None:
+                half = (len(observers) + 1) // 2  # lab2 is cut, lab3 keeps the rest
+                robots = [r.id for r in load(shipped).robots]
+                text = lab.placed(text, {r: 2 if r in observers[:half] else 3 for r in robots})
             path = folder / f"soak-{n}.toml"
             path.write_text(text + "\n" + tables)
-            result = run_one(path, mission, names, folder)
+            result = run_one(path, mission, names, folder, lab, cut)
             results.append(result)
             print(
                 f"{n:>3} {mission:22} {result.status:10} {result.steps:>5} "
@@ -157,6 +220,9 @@ def soak(args: argparse.Namespace) -> int:
             )
     done = [r for r in results if r.status == "reached"]
     recovery = [t for r in results for t in r.recovery]
+    seen = [r.cut_seen for r in results if r.cut_seen is not None]
+    back = [r.cut_back for r in results if r.cut_back is not None]
+    cut_links = sum(any(f.startswith("cut") for f in r.faults) for r in results)
     print(
         f"\n{len(done)} of {len(results)} missions completed (the actor at the goal); "
         f"steps median {statistics.median(r.steps for r in results):.0f}; "
@@ -167,6 +233,13 @@ def soak(args: argparse.Namespace) -> int:
             f"worst {max(recovery):.2f} s ({len(recovery)} kills)"
             if recovery
             else "no coordinator killed"
+        )
+        + (
+            f"; {cut_links} cut links: loss seen after median {statistics.median(seen):.1f} s "
+            f"(worst {max(seen):.1f}), rejoined after median {statistics.median(back):.1f} s "
+            f"(worst {max(back):.1f}; {len(back)} of {cut_links} rejoined before the end)"
+            if seen and back
+            else f"; {cut_links} cut links"
         )
     )
     if args.json:
