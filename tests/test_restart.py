@@ -76,3 +76,31 @@ def test_a_short_soak_draws_faults_and_tabulates_the_mission(tmp_path):
     rows = json.loads(out.read_text())["missions"]
     assert [r["status"] for r in rows] == ["reached"]
     assert all(r["faults"] for r in rows)  # every mission had at least one fault
+
+
+def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
+    """A cut link goes to coordinator-mode missions with two observers or more (lab3 keeps
+    one, and the actor), never with garbage (its session is outside the namespaces)."""
+    import random
+
+    from seeingeye.commands.soak import _faults
+
+    drawn = 0
+    for seed in range(300):
+        rnd = random.Random(seed)
+        for mission, observers in (
+            ("navlab.toml", ["obs1", "obs2", "obs3"]),
+            ("navlab-1.toml", ["obs1"]),
+            ("navlab-auction.toml", ["obs1", "obs2", "obs3"]),
+        ):
+            names, _tables, cut = _faults(rnd, mission, observers, cuts=True)
+            if cut is None:
+                assert not any(n.startswith("cut") for n in names)
+                continue
+            drawn += 1
+            assert mission == "navlab.toml", mission
+            step, seconds = cut
+            assert step in (10, 20, 30) and 2.0 <= seconds <= 5.0
+            assert "garbage" not in names and names[-1].startswith("cut lab2")
+        assert _faults(random.Random(seed), "navlab.toml", ["obs1", "obs2"], cuts=False)[2] is None
+    assert drawn > 30
