@@ -16,6 +16,7 @@ import os
 import signal
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 from coordinator.mission import SUCCESS, Outcome, Progress, Run, run_mission
@@ -59,7 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
         run, referee = coordinate(bus, config, latency, args.checkpoint)
-        referee.final(run)
+        final = referee.final(run)
+    if args.checkpoint:  # the launcher reads it: a mission that ended is not restarted
+        Path(f"{args.checkpoint}.final").write_text(json.dumps(asdict(final)), encoding="utf-8")
     log.info(
         "%s after %d steps, η = %.1f %%, lost: %s",
         run.status,

@@ -271,11 +271,13 @@ class Referee:
         obstacles for them are freed. Stuck robots stay lost: their process never left."""
         for robot in sorted(self.lost - self.stuck):
             report = self.reports.latest.get(robot)
-            if robot in commands or report is None or robot not in self.reports.alive:
-                continue
             fresh = self.reports.heard.get(robot, 0.0) > self.lost_at.get(robot, 0.0) + REJOIN_AFTER
-            if robot in self.reports.gone or not fresh:
+            if robot in commands or report is None or not fresh:
                 continue  # no sign of life since it was lost
+            if robot not in self.reports.alive and self.bus.is_alive(robot):
+                self.reports.on_alive(robot, True)  # reports, and a token: the DELETE was stale
+            if robot not in self.reports.alive or robot in self.reports.gone:
+                continue
             self.lost.discard(robot)
             self.misses[robot] = self.not_reached[robot] = 0
             outcome.rejoined.append(robot)
@@ -321,7 +323,7 @@ class Referee:
             ),
         )
 
-    def final(self, run: Run, repeat: int = 5) -> None:
+    def final(self, run: Run, repeat: int = 5) -> Mission:
         """The mission's end, said more than once: the launcher and the agents stop on it."""
         final = Mission(
             run.steps,
@@ -335,6 +337,7 @@ class Referee:
         for _ in range(repeat):
             self.bus.publish("mission", final)
             time.sleep(0.05)
+        return final
 
 
 def first_reports(

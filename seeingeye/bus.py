@@ -55,6 +55,9 @@ def settings(
     out["adminspace/enabled"] = True  # to read the port a :0 listener got
     # a hung (not dead) process is noticed after ~1 s, not the default 10 s (notes/zenoh.md)
     out["transport/link/tx/lease"] = 1000
+    # a link opened while the network is down hangs in TCP's SYN backoff: give up on it after
+    # 1 s (not 10) and try afresh, so a link that returns is used within about a second
+    out["transport/unicast/open_timeout"] = 1000
     out["connect/retry"] = {
         "period_init_ms": 100,
         "period_max_ms": 250,
@@ -175,6 +178,12 @@ class Bus:
     def token(self, name: str) -> None:
         """Declare this process alive as `alive/<name>` until the bus closes or the process dies."""
         self._keep.append(self.session.liveliness().declare_token(self.key(f"alive/{name}")))
+
+    def is_alive(self, name: str, timeout: float = 0.3) -> bool:
+        """Is `alive/<name>` declared now? (A query: it corrects a stale DELETE, which Zenoh
+        can deliver after the token's new PUT when a cut link returns.)"""
+        replies = self.session.liveliness().get(self.key(f"alive/{name}"), timeout=timeout)
+        return any(reply.ok is not None for reply in replies)
 
     def watch_alive(self, callback: Callable[[str, bool], None]) -> None:
         """Call `callback(name, alive)` as tokens appear and vanish (history included)."""

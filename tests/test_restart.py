@@ -104,3 +104,27 @@ def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
             assert "garbage" not in names and names[-1].startswith("cut lab2")
         assert _faults(random.Random(seed), "navlab.toml", ["obs1", "obs2"], cuts=False)[2] is None
     assert drawn > 30
+
+
+def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_words_were_lost(
+    tmp_path,
+):
+    """The coordinator writes its final state beside the checkpoint; the launcher takes a
+    coordinator that exited with one as the mission's end (once, with lab2 cut, the final
+    message never reached the launcher, which then restarted the ended mission ten times)."""
+    from types import SimpleNamespace
+
+    from seeingeye.commands.launch import ended
+
+    checkpoint = tmp_path / "coordinator.checkpoint.json"
+    coordinator = SimpleNamespace(
+        argv=["python", "-m", "coordinator", "--checkpoint", str(checkpoint)]
+    )
+    assert ended(coordinator) is None  # died mid-mission: restart it
+    checkpoint.with_name(checkpoint.name + ".final").write_text(
+        json.dumps(
+            {"step": 13, "status": "actor-lost", "eta": 17.2, "alive": [], "lost": ["actor"]}
+        )
+    )
+    mission = ended(coordinator)
+    assert mission is not None and (mission.status, mission.step) == ("actor-lost", 13)

@@ -10,6 +10,7 @@ coordinator's: 0 when the mission succeeded.
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import socket
 import subprocess
@@ -312,6 +313,8 @@ def supervise(
                 return not over() and any(a.popen.poll() is None for a in agents)
             if coordinator.popen.poll() is None:
                 return True
+            if ended(coordinator) is not None and not over():  # its last words were lost
+                last[:] = [ended(coordinator)]
             if over() or not config.restart_coordinator or restarts >= MAX_RESTARTS:
                 return False
             # it died mid-mission: a new one carries on from its checkpoint
@@ -382,6 +385,16 @@ def secure(config: LaunchConfig, names: list[str], folder: Path) -> Security | N
     security = Security(certs, "launcher", names, config.coordination, config.acl)
     security.to_json(folder / "security.json")
     return security
+
+
+def ended(coordinator: Process) -> Mission | None:
+    """The final state a coordinator wrote beside its checkpoint when the mission ended."""
+    argv = coordinator.argv
+    final = Path(argv[argv.index("--checkpoint") + 1] + ".final")
+    try:
+        return Mission(**json.loads(final.read_text(encoding="utf-8")))
+    except (OSError, ValueError, TypeError):
+        return None
 
 
 def next_part(path: Path) -> Path:
