@@ -194,8 +194,8 @@ def run_mission(
         if actor is not None and actor in lost:
             status = ACTOR_LOST
             break
-        if not p.team_ids and (may_return is None or not may_return()):
-            status = NO_OBSERVERS  # (observers lost to a cut link may yet come back: wait)
+        if not p.team_ids:
+            status = NO_OBSERVERS
             break
         actor_cell = cells[actor] if actor is not None else None
         if actor_cell is not None and actor_cell == goal:

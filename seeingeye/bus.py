@@ -55,9 +55,6 @@ def settings(
     out["adminspace/enabled"] = True  # to read the port a :0 listener got
     # a hung (not dead) process is noticed after ~1 s, not the default 10 s (notes/zenoh.md)
     out["transport/link/tx/lease"] = 1000
-    # a link opened while the network is down hangs in TCP's SYN backoff: give up on it after
-    # 1 s (not 10) and try afresh, so a link that returns is used within about a second
-    out["transport/unicast/open_timeout"] = 1000
     out["connect/retry"] = {
         "period_init_ms": 100,
         "period_max_ms": 250,

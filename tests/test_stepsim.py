@@ -210,37 +210,3 @@ def test_escape_takes_a_lone_observer_out_of_cs_cycle_and_the_run_goes_on():
             unchanged += 1
             assert (ours.status, ours.positions) == (paper.status, paper.positions)
     assert stalled and unchanged  # the protocol's starts hold both kinds
-
-
-def test_a_team_lost_to_a_cut_link_is_waited_for_and_the_mission_goes_on_when_it_is_back():
-    """Every observer lost at step 3 (their host's link cut): while `may_return` says they may
-    come back, the mission waits instead of ending `no-observers`; they rejoin at step 6 and
-    the map is explored. Without `may_return` the same loss ends the mission."""
-    from coordinator.mission import NO_OBSERVERS, Outcome, run_mission
-    from seeingeye.grid import sv_states
-
-    truth = grid("""
-        ........
-        ........
-    """)
-    where = {"obs1": (0, 0), "obs2": (1, 0)}
-
-    def execute(step, commands, plan):
-        if step == 3:  # the link goes: no reports, both lost where they were commanded
-            return Outcome({}, [], lost=["obs1", "obs2"])
-        if 3 < step < 6:  # nobody to command, nobody reports
-            return Outcome({}, [])
-        if step == 6:  # back, at the cells they reported
-            return Outcome(dict(where), [], rejoined=["obs1", "obs2"], freed=list(where.values()))
-        where.update(commands)
-        return Outcome(dict(commands), [s for c in commands.values() for s in sv_states(truth, c)])
-
-    start = Outcome(dict(where), [s for c in where.values() for s in sv_states(truth, c)])
-    waited = run_mission(
-        truth.shape, start, ["obs1", "obs2"], Policy(), execute, may_return=lambda: True
-    )
-    assert waited.status == EXPLORED and waited.lost == []
-    assert waited.steps > 6
-    where.update({"obs1": (0, 0), "obs2": (1, 0)})
-    gave_up = run_mission(truth.shape, start, ["obs1", "obs2"], Policy(), execute)
-    assert (gave_up.status, gave_up.steps) == (NO_OBSERVERS, 3)
