@@ -115,11 +115,9 @@ def _parser() -> argparse.ArgumentParser:
     ce.add_argument("--days", type=_number(int, 1, 36500), default=365, help="validity (365)")
     ce.add_argument("--address", action="append", default=[], help="a host the certificates name")
 
-    ro = sub.add_parser("router", help="a Zenoh router for the processes to meet at")
-    ro.add_argument("--listen", default="tcp/0.0.0.0:7447", help="where (tcp/0.0.0.0:7447)")
-    ro.add_argument("--security", help="a run's security file: TLS and access rules")
-    ro.add_argument("--namespace", default="", help="the run's namespace (for the rules)")
-    ro.add_argument("--print-config", action="store_true", help="print it as a zenohd config")
+    from seeingeye.router import add_arguments
+
+    add_arguments(sub.add_parser("router", help="a Zenoh router for the processes to meet at"))
 
     rec = sub.add_parser(
         "record", help="recordings: info, recover a cut file, Foxglove layout, a camera frame"

@@ -652,6 +652,14 @@ def _typed(where: str, settings: dict) -> dict:
 _HIGHEST = {"step_time": 3600.0, "control_period": 60.0, "speed": 10_000.0, "report_timeout": 600.0}
 
 
+def relocated(path: str | Path) -> str:
+    """A launch file's text with its map's path made absolute: the text can then be changed
+    and written anywhere (the soak's, the benchmarks' and the tests' variants of shipped
+    files)."""
+    path = Path(path)
+    return path.read_text(encoding="utf-8").replace('"../maps/', f'"{path.parent.parent}/maps/')
+
+
 def describe(config: LaunchConfig) -> str:
     team = ", ".join(f"{r.id} ({r.role}) at {cell_label(r.start)}" for r in config.robots)
     return f"{config.name}: {Path(config.map).name}, {config.policy.algorithm}, {team}"

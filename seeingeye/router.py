@@ -18,9 +18,6 @@ import signal
 import sys
 import threading
 
-import zenoh
-
-from seeingeye.bus import config, settings
 from seeingeye.errors import InputError
 from seeingeye.security import from_arg
 
@@ -39,12 +36,17 @@ def nested(flat: dict[str, object]) -> dict:
     return out
 
 
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The router's options, for `python -m seeingeye.router` and `seeingeye router` alike."""
+    parser.add_argument("--listen", default="tcp/0.0.0.0:7447", help="where (tcp/0.0.0.0:7447)")
+    parser.add_argument("--security", help="a run's security file: TLS and access rules")
+    parser.add_argument("--namespace", default="", help="the run's namespace (for the rules)")
+    parser.add_argument("--print-config", action="store_true", help="print it as a zenohd config")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m seeingeye.router")
-    parser.add_argument("--listen", default="tcp/0.0.0.0:7447", help="where it listens")
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--namespace", default="", help="the run's namespace (access rules)")
-    parser.add_argument("--print-config", action="store_true", help="print a zenohd config")
+    add_arguments(parser)
     logging.basicConfig(level=logging.INFO, format="router: %(message)s")
     try:
         return serve(parser.parse_args(argv))
@@ -55,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def serve(args: argparse.Namespace) -> int:
     """Run the router (or print its zenohd config) until SIGTERM or Ctrl-C."""
+    import zenoh  # here, not at the top: `seeingeye --help` builds this module's options
+
+    from seeingeye.bus import config, settings
+
     security = from_arg(args.security, "router")
     if security is not None and not args.namespace:
         raise InputError("access rules are per run: give --namespace too")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,24 @@ from seeingeye.mapfile import parse_map
 
 ROOT = Path(__file__).resolve().parent.parent
 MAPS = ROOT / "maps"
+
+
+def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """`seeingeye launch ARGS` to its end, output captured."""
+    return subprocess.run(
+        [sys.executable, "-m", "seeingeye", "launch", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=timeout,
+    )
+
+
+def shipped(name: str) -> str:
+    """A shipped launch file's text, ready to be changed and written anywhere."""
+    from seeingeye.launchfile import relocated
+
+    return relocated(ROOT / "launch" / name)
 
 
 def grid(text: str) -> np.ndarray:

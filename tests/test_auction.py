@@ -12,9 +12,9 @@ import time
 from collections import defaultdict
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, launch
 from mcap.reader import make_reader
-from test_processes import FAST, LAUNCH, launch, start
+from test_processes import FAST, LAUNCH, start
 
 AUCTION = LAUNCH / "navlab-auction.toml"
 

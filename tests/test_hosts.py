@@ -11,7 +11,7 @@ import threading
 import time
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, shipped
 
 from sim.netns import Lab, available
 
@@ -27,10 +27,7 @@ def lab():
 
 
 def launch_file(tmp_path, lab: Lab):
-    text = (ROOT / "launch" / "navlab.toml").read_text()
-    text = text.replace('"../maps/', f'"{ROOT}/maps/').replace(
-        'world = "physics"', 'world = "grid"'
-    )
+    text = shipped("navlab.toml").replace('world = "physics"', 'world = "grid"')
     path = tmp_path / "hosts.toml"
     path.write_text(lab.placed(text, {"obs1": 2, "obs2": 2, "obs3": 3, "actor": 3}))
     return path

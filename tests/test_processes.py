@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, grid
+from conftest import ROOT, grid, launch, shipped
 
 from seeingeye.bus import Bus
 from seeingeye.commands.explore import run_json
@@ -29,16 +29,6 @@ FAST = ("--world", "grid", "--speed", SPEED)
 # leave control samples late enough for robots to miss cells (README, bench motion)
 PHYSICS = ("--speed", "15")
 ROBOTS = ("obs1", "obs2", "obs3", "actor")
-
-
-def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "seeingeye", "launch", *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=timeout,
-    )
 
 
 def start(*args: str) -> subprocess.Popen:
@@ -65,7 +55,7 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 def capped(launch_file: Path, max_steps: int, folder: Path, extra: str = "") -> Path:
     """A copy of a shipped launch file that stops after `max_steps` (the slow worlds' tests
     check what happens around a fault, not the whole mission, which other tests cover)."""
-    text = launch_file.read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    text = shipped(launch_file.name)
     path = folder / launch_file.name
     path.write_text(text.replace("max_steps = 400", f"max_steps = {max_steps}") + extra)
     return path
@@ -199,7 +189,7 @@ def test_garbage_on_every_key_never_stops_the_mission():
 
 
 def test_a_mission_whose_observers_all_die_ends_with_a_clear_status(tmp_path):
-    text = (LAUNCH / "navlab-1.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    text = shipped("navlab-1.toml")
     path = tmp_path / "doomed.toml"
     path.write_text(text + '\n[[fault]]\nat_step = 3\nkill = "obs1"\n')
     done = launch(str(path), *FAST)
@@ -531,7 +521,7 @@ def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns
 def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulator_does(tmp_path):
     """Scale through real processes: 20 agents, the coordinator and the world, grid motion;
     the first 150 of the mission's 373 steps (the whole mission is the README's figure)."""
-    text = (LAUNCH / "scale-20.toml").read_text().replace('"../maps/', f'"{ROOT}/maps/')
+    text = shipped("scale-20.toml")
     path = tmp_path / "scale.toml"
     path.write_text(text.replace("max_steps = 2000", "max_steps = 150"))
     out = tmp_path / "run.json"

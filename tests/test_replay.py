@@ -10,8 +10,8 @@ import time
 from collections import Counter
 
 import pytest
-from conftest import ROOT
-from test_processes import FAST, LAUNCH, cli, launch
+from conftest import ROOT, launch
+from test_processes import FAST, LAUNCH, cli
 
 from seeingeye.bus import Bus
 from seeingeye.commands.launch import free_port

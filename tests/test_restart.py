@@ -10,8 +10,8 @@ import subprocess
 import sys
 import time
 
-from conftest import ROOT
-from test_processes import FAST, LAUNCH, launch, start
+from conftest import ROOT, launch
+from test_processes import FAST, LAUNCH, start
 
 
 def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_same(tmp_path):

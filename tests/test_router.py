@@ -7,19 +7,9 @@ import socket
 import subprocess
 import sys
 
-from conftest import ROOT
+from conftest import ROOT, launch, shipped
 
 FAST = ("--world", "grid", "--speed", "300")
-
-
-def launch(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "seeingeye", "launch", *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=120,
-    )
 
 
 def test_the_secure_launch_file_meets_at_its_own_router_over_tls():
@@ -41,8 +31,7 @@ def test_processes_meet_at_a_router_that_was_already_running(tmp_path):
     )
     try:
         assert "listening on" in router.stdout.readline()
-        text = (ROOT / "launch" / "navlab.toml").read_text()
-        text = text.replace('map = "../maps/navlab.txt"', f'map = "{ROOT / "maps/navlab.txt"}"')
+        text = shipped("navlab.toml")
         mission = tmp_path / "mission.toml"
         mission.write_text(text + f'\n[router]\nendpoint = "tcp/127.0.0.1:{port}"\n')
         done = launch(str(mission), *FAST)

@@ -12,7 +12,7 @@ import uuid
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, launch, shipped
 from cryptography import x509
 from cryptography.x509.oid import NameOID
 
@@ -195,19 +195,9 @@ def test_an_agent_cannot_fake_the_coordinators_liveliness(certs):
         assert ("coordinator", True) not in seen.items
 
 
-def run_launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "seeingeye", "launch", *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=timeout,
-    )
-
-
 def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path):
     out = tmp_path / "tls.json"
-    done = run_launch(
+    done = launch(
         "launch/navlab.toml", "--world", "grid", "--speed", "300", "--tls", "--json", str(out)
     )
     assert done.returncode == 0, done.stdout[-3000:]
@@ -236,12 +226,11 @@ def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line
     )
     assert made.returncode == 0, made.stderr
     assert "certificates for launcher, world, coordinator, router, recorder, obs1" in made.stdout
-    text = (ROOT / "launch" / "navlab.toml").read_text()
-    text = text.replace('map = "../maps/navlab.txt"', f'map = "{ROOT / "maps" / "navlab.txt"}"')
+    text = shipped("navlab.toml")
     mission = tmp_path / "mission.toml"
     mission.write_text(text + f'\n[security]\ncerts = "{folder}"\n')
     (folder / "obs3.pem").unlink()
-    refused = run_launch(str(mission), "--world", "grid")
+    refused = launch(str(mission), "--world", "grid")
     assert refused.returncode == 2
     assert refused.stderr.strip().count("\n") == 0  # one line, before anything started
     assert "has no key pair for obs3" in refused.stderr and "started" not in refused.stdout
@@ -252,7 +241,7 @@ def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line
         cwd=ROOT,
         timeout=60,
     )
-    done = run_launch(str(mission), "--world", "grid", "--speed", "300")
+    done = launch(str(mission), "--world", "grid", "--speed", "300")
     assert done.returncode == 0, done.stdout[-3000:]
     assert "mission reached: 85 steps" in done.stdout
 
@@ -267,8 +256,7 @@ def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line
     ],
 )
 def test_a_bad_security_or_router_table_is_refused(tmp_path, table, message):
-    text = (ROOT / "launch" / "navlab.toml").read_text()
-    text = text.replace('map = "../maps/navlab.txt"', f'map = "{ROOT / "maps" / "navlab.txt"}"')
+    text = shipped("navlab.toml")
     mission = tmp_path / "mission.toml"
     mission.write_text(text + "\n" + table)
     with pytest.raises(InputError, match=message.replace("[", r"\[").replace(".", r"\.")):

@@ -26,6 +26,7 @@ from pathlib import Path
 from seeingeye.bus import Bus
 from seeingeye.commands.bench_auction import _percentile
 from seeingeye.commands.output import write_json
+from seeingeye.launchfile import relocated
 from seeingeye.messages import Command, Report
 from seeingeye.security import Security, make_certs
 
@@ -100,8 +101,7 @@ def round_trips(folder: Path, transport: str, count: int) -> list[float]:
 
 
 def mission(folder: Path, transport: str, router: bool) -> dict[str, float]:
-    text = (ROOT / "launch" / "navlab.toml").read_text()
-    text = text.replace('map = "../maps/navlab.txt"', f'map = "{ROOT / "maps" / "navlab.txt"}"')
+    text = relocated(ROOT / "launch" / "navlab.toml")
     if transport != "tcp":
         text += f"\n[security]\nacl = {'true' if transport == 'tls+acl' else 'false'}\n"
     if router:

@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from coordinator.mission import SUCCESS
-from seeingeye.bus import NAMESPACE, Bus
+from seeingeye.bus import NAMESPACE, Bus, tls_endpoints
 from seeingeye.errors import InputError
 from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
 from seeingeye.messages import Mission
@@ -126,7 +126,7 @@ def launch(args: argparse.Namespace) -> int:
             f"{', '.join(missing)} (make them: seeingeye certs {config.certs} --launch {args.file})"
         )
     print(f"launch {describe(config)}", flush=True)
-    shown = endpoint.replace("tcp/", "tls/") if config.tls else endpoint
+    shown = tls_endpoints([endpoint])[0] if config.tls else endpoint
     print(f"namespace {namespace} endpoint {shown}", flush=True)
 
     def interrupted(signum: int, _frame: object) -> None:
@@ -313,8 +313,8 @@ def supervise(
                 return not over() and any(a.popen.poll() is None for a in agents)
             if coordinator.popen.poll() is None:
                 return True
-            if ended(coordinator) is not None and not over():  # its last words were lost
-                last[:] = [ended(coordinator)]
+            if not over() and (final := ended(coordinator)) is not None:
+                last[:] = [final]  # it ended the mission, but its last words were lost
             if over() or not config.restart_coordinator or restarts >= MAX_RESTARTS:
                 return False
             # it died mid-mission: a new one carries on from its checkpoint

@@ -108,13 +108,15 @@ def run_one(
     folder: Path,
     lab: Lab | None = None,
     cut: tuple[int, float] | None = None,
+    lab2: frozenset[str] = frozenset(),
 ) -> Result:
+    """One mission through the launcher; with `cut`, on `lab`, `lab2` naming the robots the
+    cut takes off."""
     result = Result(mission, faults)
     started = time.monotonic()
     prefix = lab.run(1) if lab is not None and cut is not None else []
     cutter: threading.Thread | None = None
     down = up = 0.0
-    lab2 = set(re.findall(r'id = "([^"]+)"\nhost = "lab2"', path.read_text()))
 
     def pull_the_cable(seconds: float) -> None:
         nonlocal down, up
@@ -186,7 +188,7 @@ def run_one(
 
 
 def soak(args: argparse.Namespace) -> int:
-    from seeingeye.launchfile import load
+    from seeingeye.launchfile import load, relocated
 
     rnd = random.Random(args.seed)
     results: list[Result] = []
@@ -204,14 +206,15 @@ def soak(args: argparse.Namespace) -> int:
             shipped = ROOT / "launch" / mission
             observers = [r.id for r in load(shipped).observers]
             names, tables, cut = _faults(rnd, mission, observers, cuts)
-            text = shipped.read_text().replace('"../maps/', f'"{ROOT}/maps/')
+            text = relocated(shipped)
+            lab2: frozenset[str] = frozenset()
             if cut is not None and lab is not None:
-                half = (len(observers) + 1) // 2  # lab2 is cut, lab3 keeps the rest
+                lab2 = frozenset(observers[: (len(observers) + 1) // 2])  # lab3 keeps the rest
                 robots = [r.id for r in load(shipped).robots]
-                text = lab.placed(text, {r: 2 if r in observers[:half] else 3 for r in robots})
+                text = lab.placed(text, {r: 2 if r in lab2 else 3 for r in robots})
             path = folder / f"soak-{n}.toml"
             path.write_text(text + "\n" + tables)
-            result = run_one(path, mission, names, folder, lab, cut)
+            result = run_one(path, mission, names, folder, lab, cut, lab2)
             results.append(result)
             print(
                 f"{n:>3} {mission:22} {result.status:10} {result.steps:>5} "
