@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import logging
 import queue
-import signal
 import sys
 import threading
 import time
@@ -45,6 +44,7 @@ from seeingeye.messages import (
     encode,
 )
 from seeingeye.security import from_arg
+from seeingeye.stopping import leave_on
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 
@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"{args.id}: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
     if config.coordination == "auction":
         # the peer waits on states Zenoh delivers on its own threads: a 0.5 ms GIL switch

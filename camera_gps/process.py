@@ -18,9 +18,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import signal
 import statistics
-import sys
 import threading
 import time
 from collections import Counter
@@ -37,6 +35,7 @@ from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Frame, Leds, Mission, Pose, WorldMap, encode
 from seeingeye.security import from_arg
+from seeingeye.stopping import leave_on
 
 log = logging.getLogger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
@@ -223,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--video", help="a video file instead of a camera")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="camera: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
     truth = config.truth()
     setup = config.camera_gps

@@ -13,7 +13,6 @@ import argparse
 import json
 import logging
 import os
-import signal
 import sys
 import time
 from dataclasses import asdict
@@ -27,6 +26,7 @@ from seeingeye.grid import Cell
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.messages import Command, Report
 from seeingeye.security import from_arg
+from seeingeye.stopping import leave_on
 
 START_TIMEOUT = 30.0
 
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="coordinator: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    leave_on(lambda: SystemExit(143))
     # Zenoh delivers on its own threads; a 0.5 ms GIL switch interval (not 5 ms) lets the step
     # loop wake as soon as the last report is in (shared/notes/zenoh.md measured the same)
     sys.setswitchinterval(0.0005)

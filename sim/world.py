@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import signal
-import sys
 import threading
 import time
 from pathlib import Path
@@ -31,6 +29,7 @@ from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Command, Goto, Pose, WorldMap, encode
 from seeingeye.security import from_arg
+from seeingeye.stopping import leave_on
 
 log = logging.getLogger("world")
 LINGER = 1.0  # wall seconds the links stay up after the mission's end
@@ -93,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--links", type=Path, help="folder for the virtual e-pucks' ports")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
     truth = config.truth()
     rows = format_map(truth)

@@ -28,6 +28,7 @@ from seeingeye.errors import InputError
 from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
 from seeingeye.messages import Mission
 from seeingeye.security import Security, make_certs, missing_certs, team_names
+from seeingeye.stopping import leave_on
 
 STOP_GRACE = 5.0
 MAX_RESTARTS = 10  # a coordinator that keeps dying is a bug, not bad luck
@@ -129,10 +130,8 @@ def launch(args: argparse.Namespace) -> int:
     shown = tls_endpoints([endpoint])[0] if config.tls else endpoint
     print(f"namespace {namespace} endpoint {shown}", flush=True)
 
-    def interrupted(signum: int, _frame: object) -> None:
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, interrupted)  # before the first child: none is left behind
+    # before the first child, so none is left behind; raised only where no lock is cut short
+    leave_on(KeyboardInterrupt, (signal.SIGTERM, signal.SIGINT))
     procs: list[Process] = []
     with tempfile.TemporaryDirectory(prefix="seeingeye-") as folder:
         try:
@@ -435,6 +434,9 @@ def shutdown(procs: list[Process]) -> None:
                 p.popen.wait(max(0.0, end - time.monotonic()))
             except subprocess.TimeoutExpired:
                 p.kill()
-                p.popen.wait()
+                try:
+                    p.popen.wait(STOP_GRACE)
+                except subprocess.TimeoutExpired:  # stuck in the kernel: say so, go on
+                    print(f"launch: {p.name} (pid {p.popen.pid}) outlived SIGKILL", flush=True)
     for p in procs:
         p.pump.join(timeout=1.0)
