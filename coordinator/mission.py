@@ -163,6 +163,22 @@ class Progress:
         )
 
 
+def take_back(
+    outcome: Outcome, lost: list[str], cells: dict[str, Cell], wrecks: list[Cell]
+) -> None:
+    """The outcome's robots that rejoined are robots again, where they now are; the cells
+    made obstacles for them are freed."""
+    for robot in outcome.rejoined:  # its cell is a robot's again, not a wreck's
+        if robot in lost:
+            lost.remove(robot)
+            if cells.get(robot) in wrecks:
+                wrecks.remove(cells[robot])
+    for cell in outcome.freed:
+        if cell in wrecks:
+            wrecks.remove(cell)
+    cells.update(outcome.cells)
+
+
 def run_mission(
     shape: tuple[int, int],
     start: Outcome,
@@ -178,24 +194,30 @@ def run_mission(
     resume: Progress | None = None,
     checkpoint: Callable[[Progress], None] | None = None,
     may_return: Callable[[], bool] | None = None,
+    await_return: Callable[[int, list[str]], Outcome] | None = None,
 ) -> Run:
     """Run the outer loop from the robots' first reports (`start`) to the mission's end.
     `planner` decides each step (default: `plan_step` here; the auction's peers plan it over
     the bus, and must reach the same plan). `checkpoint` sees the loop's state before every
     step; `resume` starts from such a state (then `start` is not used). While `may_return`
     says a lost robot may yet come back, a state seen before is no stall: its return would
-    change the plan."""
+    change the plan. With the actor or every observer lost, `await_return(step, needed)` may
+    bring robots back (a cut link that returns) before the mission ends; no step is counted
+    meanwhile."""
     p = resume if resume is not None else Progress.first(shape, start, observers)
     known, cells, lost, wrecks, recent = p.known, p.cells, p.lost, p.wrecks, p.recent
     status = MAX_STEPS
     while True:
         if checkpoint is not None:
             checkpoint(p)
-        if actor is not None and actor in lost:
-            status = ACTOR_LOST
-            break
-        if not p.team_ids:
-            status = NO_OBSERVERS
+        if (actor is not None and actor in lost) or not p.team_ids:
+            needed = [actor] if actor is not None and actor in lost else observers
+            if await_return is not None and (back := await_return(p.step, needed)).rejoined:
+                take_back(back, lost, cells, wrecks)
+                p.team_ids = [o for o in observers if o not in lost]
+                recent.clear()
+                continue
+            status = ACTOR_LOST if actor is not None and actor in lost else NO_OBSERVERS
             break
         actor_cell = cells[actor] if actor is not None else None
         if actor_cell is not None and actor_cell == goal:
@@ -244,15 +266,7 @@ def run_mission(
         new = fuse(known, outcome.sensed)
         if actor is not None and outcome.cells.get(actor, actor_cell) != actor_cell:
             p.actor_moves += 1
-        for robot in outcome.rejoined:  # back: its cell is a robot's again, not a wreck's
-            if robot in lost:
-                lost.remove(robot)
-                if cells.get(robot) in wrecks:
-                    wrecks.remove(cells[robot])
-        for cell in outcome.freed:
-            if cell in wrecks:
-                wrecks.remove(cell)
-        cells.update(outcome.cells)
+        take_back(outcome, lost, cells, wrecks)
         for robot in outcome.lost:
             if robot not in lost:
                 lost.append(robot)

@@ -151,6 +151,7 @@ def coordinate(
         resume=resume,
         checkpoint=save if checkpoint else None,
         may_return=referee.may_return,
+        await_return=referee.await_return,
     )
     for held in pending:  # the last step's plan had no commands to follow
         referee.announce(*held)

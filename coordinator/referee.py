@@ -15,7 +15,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -258,12 +258,26 @@ class Referee:
         outcome.blocked.extend(touched)
         return outcome
 
-    def may_return(self) -> bool:
-        """Was a robot lost to liveliness or silence lately (it may be a cut link)?"""
+    def may_return(self, robots: Iterable[str] | None = None) -> bool:
+        """Was a robot (of `robots`) lost to liveliness or silence lately (a cut link)?"""
         now = time.perf_counter()
-        return self.rejoin and any(
-            now - self.lost_at.get(r, 0.0) < REJOIN_WINDOW for r in self.lost - self.stuck
-        )
+        which = self.lost - self.stuck if robots is None else (self.lost - self.stuck) & set(robots)
+        return self.rejoin and any(now - self.lost_at.get(r, 0.0) < REJOIN_WINDOW for r in which)
+
+    def await_return(self, step: int, needed: list[str]) -> Outcome:
+        """The mission cannot go on without one of `needed` (the actor, or any observer), but
+        one was lost to liveliness or silence lately and may come back (a cut link): wait for
+        a lost robot to rejoin while that holds. No robot is commanded meanwhile."""
+        outcome = Outcome({}, [])
+        if self.may_return(needed):
+            waiting = ", ".join(sorted((self.lost - self.stuck) & set(needed)))
+            log.warning("after step %d: waiting for %s to come back", step, waiting)
+        while not outcome.rejoined and self.may_return(needed):
+            with self.reports.changed:
+                self.reports.changed.wait(REJOIN_AFTER)
+            self._rejoin(step, {}, outcome)
+        self.cells.update(outcome.cells)
+        return outcome
 
     def _rejoin(self, step: int, commands: dict[str, Cell], outcome: Outcome) -> None:
         """Robots lost to liveliness or silence whose process is back, with a report: they

@@ -189,11 +189,10 @@ def from_arg(path: str | None, me: str) -> Security | None:
 
 
 def missing_certs(folder: Path, names: list[str]) -> list[str]:
-    """The names (and the CA) a certificate folder has no key pair for."""
-    wanted = [CA, *names]
-    return [n for n in wanted if not (folder / f"{n}.pem").is_file()] + [
-        n for n in names if not (folder / f"{n}.key").is_file()
-    ]
+    """The names (and the CA) a certificate folder lacks a certificate or a key for, once
+    each."""
+    no_cert = [n for n in [CA, *names] if not (folder / f"{n}.pem").is_file()]
+    return no_cert + [n for n in names if n not in no_cert and not (folder / f"{n}.key").is_file()]
 
 
 def make_certs(

@@ -56,10 +56,17 @@ def test_three_hosts_run_the_mission_to_the_goal(lab, tmp_path):
     assert "robots lost: none" in out
 
 
-def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_returns(lab, tmp_path):
-    """lab2's link goes down for 4 s mid-mission: its robots are lost (their cells held as
-    obstacles), the others carry on; when the link returns they rejoin, and the mission
-    reaches the goal with nobody lost."""
+HOSTS = {2: ("obs1", "obs2"), 3: ("obs3", "actor")}
+
+
+@pytest.mark.parametrize("host", [2, 3])
+def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_returns(
+    lab, tmp_path, host
+):
+    """A host's link goes down for 4 s mid-mission: its robots are lost (their cells held as
+    obstacles). With lab2 cut the others carry on; with lab3 cut the actor is gone too, and
+    the coordinator waits for it, no step counted. When the link returns they rejoin, and
+    the mission reaches the goal with nobody lost."""
     proc = launcher(lab, launch_file(tmp_path, lab), "--speed", "30")
     lines, stamps = [], []
     cut = threading.Event()
@@ -76,9 +83,9 @@ def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_retu
     try:
         assert cut.wait(60), "".join(lines)[-2000:]
         down = time.monotonic()
-        lab.cut(2)
+        lab.cut(host)
         time.sleep(4.0)
-        lab.mend(2)
+        lab.mend(host)
         up = time.monotonic()
         proc.wait(timeout=180)
         reader.join(timeout=5)
@@ -87,14 +94,15 @@ def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_retu
     out = "".join(lines)
     assert proc.returncode == 0, out[-3000:]
     assert "Traceback" not in out
-    gone = [
-        t
-        for t, line in zip(stamps, lines, strict=True)
-        if re.search(r"obs[12] is gone|obs[12] missed", line)
-    ]
-    back = [t for t, line in zip(stamps, lines, strict=True) if re.search(r"obs[12] is back", line)]
+    here = "|".join(HOSTS[host])
+    there = "|".join(HOSTS[5 - host])
+    timed = list(zip(stamps, lines, strict=True))
+    gone = [t for t, line in timed if re.search(rf"({here}) (is gone|missed)", line)]
+    back = [t for t, line in timed if re.search(rf"({here}) is back", line)]
     assert gone and back, out[-3000:]
-    assert not re.search(r"(obs3|actor) (is gone|missed)", out)  # lab3 never noticed
+    assert not re.search(rf"({there}) (is gone|missed)", out)  # the other host never noticed
     assert min(gone) > down and max(back) > up
+    if host == 3:
+        assert re.search(r"waiting for .*actor.* to come back", out), out[-3000:]
     assert re.search(r"mission reached: .*robots lost: none", out), out[-3000:]
     print(f"lost {min(gone) - down:.1f} s after the cut; back {max(back) - up:.1f} s after")

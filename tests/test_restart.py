@@ -79,13 +79,14 @@ def test_a_short_soak_draws_faults_and_tabulates_the_mission(tmp_path):
 
 
 def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
-    """A cut link goes to coordinator-mode missions with two observers or more (lab3 keeps
-    one, and the actor), never with garbage (its session is outside the namespaces)."""
+    """A cut link goes to coordinator-mode missions with two observers or more (one on each
+    side), to lab2 (observers) or lab3 (observers and the actor), never with garbage (its
+    session is outside the namespaces)."""
     import random
 
     from seeingeye.commands.soak import _faults
 
-    drawn = 0
+    drawn, hosts = 0, set()
     for seed in range(300):
         rnd = random.Random(seed)
         for mission, observers in (
@@ -99,11 +100,12 @@ def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
                 continue
             drawn += 1
             assert mission == "navlab.toml", mission
-            step, seconds = cut
+            step, seconds, host = cut
+            hosts.add(host)
             assert step in (10, 20, 30) and 2.0 <= seconds <= 5.0
-            assert "garbage" not in names and names[-1].startswith("cut lab2")
+            assert "garbage" not in names and names[-1].startswith(f"cut lab{host} ")
         assert _faults(random.Random(seed), "navlab.toml", ["obs1", "obs2"], cuts=False)[2] is None
-    assert drawn > 30
+    assert drawn > 30 and hosts == {2, 3}
 
 
 def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_words_were_lost(

@@ -103,10 +103,12 @@ def test_certificates_name_their_holder_are_signed_by_the_ca_and_keys_stay_priva
     x509.load_pem_x509_certificate((tmp_path / "obs2.pem").read_bytes()).verify_directly_issued_by(
         ca
     )
-    assert missing_certs(tmp_path, ["obs1", "obs2", "obs3"]) == ["obs3", "obs3"]
+    assert missing_certs(tmp_path, ["obs1", "obs2", "obs3"]) == ["obs3"]
+    (tmp_path / "obs2.key").unlink()
+    assert missing_certs(tmp_path, ["obs1", "obs2", "obs3"]) == ["obs3", "obs2"]
     other = tmp_path / "other"
     other.mkdir()
-    assert missing_certs(other, ["obs1"]) == ["ca", "obs1", "obs1"]  # no CA at all
+    assert missing_certs(other, ["obs1"]) == ["ca", "obs1"]  # no CA at all
 
 
 def test_a_process_without_its_key_pair_is_refused_in_one_line(certs, tmp_path):

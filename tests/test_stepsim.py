@@ -210,3 +210,59 @@ def test_escape_takes_a_lone_observer_out_of_cs_cycle_and_the_run_goes_on():
             unchanged += 1
             assert (ours.status, ours.positions) == (paper.status, paper.positions)
     assert stalled and unchanged  # the protocol's starts hold both kinds
+
+
+@pytest.mark.parametrize(
+    ("cut", "comes_back", "status"),
+    [
+        (["actor"], True, REACHED),
+        (["actor"], False, "actor-lost"),
+        (["obs1", "obs2", "obs3"], True, REACHED),
+        (["obs1", "obs2", "obs3"], False, "no-observers"),
+    ],
+)
+def test_a_mission_with_the_actor_or_every_observer_cut_off_waits_for_them_uncounted(
+    cut, comes_back, status
+):
+    """A cut link takes the actor (or the whole team) at step 6: the loop asks for them back
+    before it ends, commands nobody meanwhile, and goes on where they are when they return."""
+    from coordinator.mission import Outcome, run_mission
+    from seeingeye.grid import sv_states
+
+    truth = read_map(ROOT / "maps" / "navlab.txt")
+    starts = {"obs1": (3, 2), "obs2": (5, 2), "obs3": (7, 2), "actor": (1, 1)}
+    where = dict(starts)
+    steps, waits = [], []
+
+    def execute(step, commands, _plan):
+        steps.append(step)
+        moved = {r: c for r, c in commands.items() if not (step == 6 and r in cut)}
+        where.update(moved)
+        seen = [s for r, c in moved.items() if r != "actor" for s in sv_states(truth, c)]
+        return Outcome(moved, seen, lost=cut if step == 6 else [])
+
+    def await_return(step, needed):
+        assert needed == (["actor"] if cut == ["actor"] else ["obs1", "obs2", "obs3"])
+        waits.append(step)
+        if not comes_back or len(waits) > 1:
+            return Outcome({}, [])
+        return Outcome({r: where[r] for r in cut}, [], rejoined=list(cut))
+
+    first = Outcome(dict(starts), [s for c in starts.values() for s in sv_states(truth, c)])
+    run = run_mission(
+        truth.shape,
+        first,
+        ["obs1", "obs2", "obs3"],
+        Policy("C", 30.0),
+        execute,
+        actor="actor",
+        goal=(8, 14),
+        max_steps=300,
+        await_return=await_return,
+    )
+    assert run.status == status
+    assert waits[0] == 6 and steps == list(range(1, run.steps + 1))  # no step while waiting
+    if comes_back:
+        assert waits == [6] and run.lost == [] and run.positions[-1]["actor"] == (8, 14)
+    else:
+        assert waits == [6] and run.steps == 6 and sorted(run.lost) == sorted(cut)

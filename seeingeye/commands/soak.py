@@ -6,8 +6,9 @@ the seed: an observer SIGKILLed, an observer trapped, the coordinator SIGKILLed 
 restarts it), the recorder SIGKILLed (restarted into a new part), garbage on every key for the
 whole mission, and — where network namespaces can be made (root and iproute2, `sim.netns`) —
 a cut link: the mission runs on three hosts (the world, coordinator and recorder on lab1, half
-the observers on lab2, the others and the actor on lab3, speed 30) and lab2's link goes down
-for 2–5 s at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin yet). The
+the observers on lab2, the others and the actor on lab3, speed 30) and lab2's or lab3's link
+goes down for 2–5 s at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin
+yet; with lab3 cut, the coordinator waits for the actor). The
 table: missions completed (the actor at the goal), steps, robots lost, messages dropped by the
 processes, how long a restarted coordinator took from its kill to resuming, and for cut links
 how long the loss took to be seen and the robots to rejoin.
@@ -48,21 +49,21 @@ class Result:
     dropped: int = 0  # keys on which some process dropped a message (logged once a key)
     recovery: list[float] = field(default_factory=list)  # seconds, coordinator kill → resume
     seconds: float = 0.0
-    cut_seen: float | None = None  # seconds from the cut to the first of lab2's robots lost
+    cut_seen: float | None = None  # seconds from the cut to the first of its robots lost
     cut_back: float | None = None  # seconds from the link's return to the last one back
 
 
 def _faults(
     rnd: random.Random, mission: str, observers: list[str], cuts: bool
-) -> tuple[list[str], str, tuple[int, float] | None]:
+) -> tuple[list[str], str, tuple[int, float, int] | None]:
     """The faults of one mission, as names, as [[fault]] tables, and a cut link's (step,
-    seconds) when one is drawn."""
+    seconds, lab host) when one is drawn."""
     chosen = rnd.sample([*FAULTS, CUT] if cuts else FAULTS, rnd.randint(1, 3))
     cut = None
     if CUT in chosen:
         chosen.remove(CUT)
-        if "auction" not in mission and len(observers) > 1:  # lab3 keeps one observer
-            cut = (rnd.choice((10, 20, 30)), round(rnd.uniform(2.0, 5.0), 1))
+        if "auction" not in mission and len(observers) > 1:  # an observer on either side
+            cut = (rnd.choice((10, 20, 30)), round(rnd.uniform(2.0, 5.0), 1), rnd.choice((2, 3)))
             chosen = [f for f in chosen if f != "garbage"]  # its session is outside the lab
     if "auction" in mission:  # no coordinator to kill
         chosen = [f for f in chosen if f != "kill coordinator"] or ["kill observer"]
@@ -85,7 +86,7 @@ def _faults(
         else:
             names.append("garbage")
     if cut is not None:
-        names.append(f"cut lab2 at {cut[0]} for {cut[1]:g} s")
+        names.append(f"cut lab{cut[2]} at {cut[0]} for {cut[1]:g} s")
     return names, "\n".join(tables), cut
 
 
@@ -107,24 +108,24 @@ def run_one(
     faults: list[str],
     folder: Path,
     lab: Lab | None = None,
-    cut: tuple[int, float] | None = None,
-    lab2: frozenset[str] = frozenset(),
+    cut: tuple[int, float, int] | None = None,
+    cut_off: frozenset[str] = frozenset(),
 ) -> Result:
-    """One mission through the launcher; with `cut`, on `lab`, `lab2` naming the robots the
-    cut takes off."""
+    """One mission through the launcher; with `cut`, on `lab`, `cut_off` naming the robots
+    the cut takes off."""
     result = Result(mission, faults)
     started = time.monotonic()
     prefix = lab.run(1) if lab is not None and cut is not None else []
     cutter: threading.Thread | None = None
     down = up = 0.0
 
-    def pull_the_cable(seconds: float) -> None:
+    def pull_the_cable(seconds: float, host: int) -> None:
         nonlocal down, up
         assert lab is not None
         down = time.monotonic()
-        lab.cut(2)
+        lab.cut(host)
         time.sleep(seconds)
-        lab.mend(2)
+        lab.mend(host)
         up = time.monotonic()
 
     proc = subprocess.Popen(
@@ -154,10 +155,10 @@ def run_one(
     try:
         for line in proc.stdout:
             if cut is not None and cutter is None and line.startswith(f"step {cut[0]}:"):
-                cutter = threading.Thread(target=pull_the_cable, args=(cut[1],))
+                cutter = threading.Thread(target=pull_the_cable, args=(cut[1], cut[2]))
                 cutter.start()
             robot = re.search(r"coordinator: step \d+: (\S+) (is gone|missed|is back)", line)
-            if robot and robot.group(1) in lab2 and down:
+            if robot and robot.group(1) in cut_off and down:
                 if robot.group(2) != "is back" and result.cut_seen is None:
                     result.cut_seen = time.monotonic() - down
                 elif robot.group(2) == "is back" and up:
@@ -207,14 +208,15 @@ def soak(args: argparse.Namespace) -> int:
             observers = [r.id for r in load(shipped).observers]
             names, tables, cut = _faults(rnd, mission, observers, cuts)
             text = relocated(shipped)
-            lab2: frozenset[str] = frozenset()
+            cut_off: frozenset[str] = frozenset()
             if cut is not None and lab is not None:
-                lab2 = frozenset(observers[: (len(observers) + 1) // 2])  # lab3 keeps the rest
+                lab2 = set(observers[: (len(observers) + 1) // 2])  # lab3: the rest, the actor
                 robots = [r.id for r in load(shipped).robots]
                 text = lab.placed(text, {r: 2 if r in lab2 else 3 for r in robots})
+                cut_off = frozenset(r for r in robots if (r in lab2) == (cut[2] == 2))
             path = folder / f"soak-{n}.toml"
             path.write_text(text + "\n" + tables)
-            result = run_one(path, mission, names, folder, lab, cut, lab2)
+            result = run_one(path, mission, names, folder, lab, cut, cut_off)
             results.append(result)
             print(
                 f"{n:>3} {mission:22} {result.status:10} {result.steps:>5} "
