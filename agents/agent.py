@@ -126,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         help="where this process listens (its host's address)",
     )
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
+    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
     args = parser.parse_args(argv)
@@ -161,7 +162,13 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
     agent = Agent(args.id)
     resend = max(config.wall_step, 0.1)
     security = from_arg(args.security, args.id)
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
+    with Bus(
+        args.namespace,
+        listen=args.listen,
+        connect=[args.connect],
+        security=security,
+        client=args.client,
+    ) as bus:
         logging.getLogger().addHandler(bus.log_handler(args.id))
         bus.subscribe(f"robot/{args.id}/pose", Pose, agent.on_pose)
         bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)

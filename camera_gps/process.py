@@ -218,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
         help="where this process listens (its host's address)",
     )
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
+    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--device", type=int, help="a camera's index (OpenCV VideoCapture)")
     parser.add_argument("--video", help="a video file instead of a camera")
     args = parser.parse_args(argv)
@@ -231,7 +232,13 @@ def main(argv: list[str] | None = None) -> int:
         log.info("pixels to floor: a homography fitted to %d marked points", len(setup.points))
     period = config.wall_period
     security = from_arg(args.security, "camera")
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
+    with Bus(
+        args.namespace,
+        listen=args.listen,
+        connect=[args.connect],
+        security=security,
+        client=args.client,
+    ) as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
         if args.device is not None or args.video:
             source: Rendered | Captured = Captured(

@@ -44,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         help="where this process listens (its host's address)",
     )
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
+    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--json", help="write the run as `seeingeye explore --json` does")
     parser.add_argument(
         "--checkpoint", help="the loop's state, written before every step; resumed from if there"
@@ -57,7 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     config = LaunchConfig.read_json(args.config)
     latency: list[float] = []
     security = from_arg(args.security, "coordinator")
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
+    with Bus(
+        args.namespace,
+        listen=args.listen,
+        connect=[args.connect],
+        security=security,
+        client=args.client,
+    ) as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
         run, referee = coordinate(bus, config, latency, args.checkpoint)
         final = referee.final(run)

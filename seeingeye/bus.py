@@ -20,7 +20,7 @@ from typing import TypeVar
 
 import zenoh
 
-from seeingeye.messages import Log, MessageError, decode, encode
+from seeingeye.messages import Log, MessageError, WrongKind, decode, encode
 from seeingeye.security import Security, access_rules
 
 log = logging.getLogger(__name__)
@@ -28,6 +28,7 @@ log = logging.getLogger(__name__)
 #: A run's key prefix: plain key-expression chunks, no wildcards or special characters.
 NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")
 M = TypeVar("M")
+CLIENT_WAIT = 15.0  # seconds a client waits for its router at start-up
 
 
 def settings(
@@ -38,10 +39,11 @@ def settings(
     security: Security | None = None,
     namespace: str = "",
 ) -> dict[str, object]:
-    """A peer's (or router's) Zenoh settings, key path → value: it listens on `listen` and
-    connects to `connect`, with no multicast scouting; with `security`, over TLS only, mutually
-    authenticated, under the run's access rules (`tcp/` endpoints become `tls/` ones)."""
-    listens, connects = [listen], list(connect)
+    """A peer's (or router's, or client's) Zenoh settings, key path → value: it listens on
+    `listen` (a client does not) and connects to `connect`, with no multicast scouting; with
+    `security`, over TLS only, mutually authenticated, under the run's access rules (`tcp/`
+    endpoints become `tls/` ones)."""
+    listens, connects = ([] if mode == "client" else [listen]), list(connect)
     out: dict[str, object] = {"mode": mode}
     if security is not None:
         listens, connects = tls_endpoints(listens), tls_endpoints(connects)
@@ -55,6 +57,8 @@ def settings(
     out["adminspace/enabled"] = True  # to read the port a :0 listener got
     # a hung (not dead) process is noticed after ~1 s, not the default 10 s (notes/zenoh.md)
     out["transport/link/tx/lease"] = 1000
+    if mode == "client":  # its router may still be starting: wait for it, within reason
+        out["connect/timeout_ms"] = int(1000 * CLIENT_WAIT)
     out["connect/retry"] = {
         "period_init_ms": 100,
         "period_max_ms": 250,
@@ -86,16 +90,22 @@ class Bus:
         listen: str = "tcp/127.0.0.1:0",
         connect: Iterable[str] = (),
         security: Security | None = None,
+        client: bool = False,
     ) -> None:
+        """With `client`, a client of the router at `connect`: all its traffic through it."""
         if not NAMESPACE.fullmatch(namespace):
             raise ValueError(f"bad namespace {namespace!r}")
         self.namespace = namespace.rstrip("/")
-        flat = settings(listen, connect, security=security, namespace=self.namespace)
+        mode = "client" if client else "peer"
+        flat = settings(listen, connect, mode=mode, security=security, namespace=self.namespace)
         self.session = zenoh.open(config(flat))
         self.dropped: Counter[str] = Counter()
         self.closed = False
         self._lock = threading.Lock()
         self._keep: list[object] = []  # declared entities live as long as the bus
+        self._subscribers: list[list] = []  # [key, callback, subscriber]: declared again on
+        self._renewing = False  # a misdelivery (see `_misdelivered`)
+        self.renewed = 0
 
     def __enter__(self) -> Bus:
         return self
@@ -106,6 +116,7 @@ class Bus:
     def close(self) -> None:
         self.closed = True
         self._keep.clear()
+        self._subscribers.clear()
         self.session.close()
 
     def key(self, suffix: str) -> str:
@@ -133,6 +144,9 @@ class Bus:
                 return
             try:
                 message = decode(sample.payload.to_bytes(), kind)
+            except WrongKind as err:
+                self._misdelivered(key, err)
+                return
             except MessageError as err:
                 with self._lock:
                     self.dropped[key] += 1
@@ -145,7 +159,39 @@ class Bus:
             except Exception:  # Zenoh would print and swallow it; log it with its traceback
                 log.exception("handler for %s failed", key)
 
-        self._keep.append(self.session.declare_subscriber(self.key(suffix), receive))
+        key = self.key(suffix)
+        self._subscribers.append([key, receive, self.session.declare_subscriber(key, receive)])
+
+    def _misdelivered(self, key: str, err: MessageError) -> None:
+        """Another key's message under `key`. Measured after a cut link came back: a peer
+        resolved the other side's key-expression ids with the wrong table and went on
+        delivering every key's samples to another subscriber. Declaring the subscribers
+        again (new ids, sent to every peer) mends it; once a second at most."""
+        with self._lock:
+            self.dropped[key] += 1
+            if self._renewing or self.closed:
+                return
+            self._renewing = True
+        log.warning(
+            "a message on %s belongs elsewhere (%s): declaring the subscribers again", key, err
+        )
+        threading.Thread(target=self._renew, daemon=True).start()
+
+    def _renew(self) -> None:
+        try:
+            for entry in list(self._subscribers):
+                if self.closed:
+                    return
+                old = entry[2]
+                entry[2] = self.session.declare_subscriber(entry[0], entry[1])
+                old.undeclare()
+            self.renewed += 1
+        except zenoh.ZError as err:
+            log.warning("could not declare the subscribers again: %s", err)
+        finally:
+            time.sleep(1.0)
+            with self._lock:
+                self._renewing = False
 
     def keep(self, entity: object) -> None:
         """Hold a declared Zenoh entity (a subscriber made directly on `session`) until close."""

@@ -28,6 +28,10 @@ class MessageError(ValueError):
     """A payload that is not a valid message of the expected kind."""
 
 
+class WrongKind(MessageError):
+    """A well-formed message of another kind than its key carries."""
+
+
 @dataclass(frozen=True)
 class Pose:
     """Where a robot is, as the camera (or the world's perfect camera) sees it; metres, radians;
@@ -288,7 +292,9 @@ def decode(payload: bytes, kind: type[M]) -> M:
     if not isinstance(body, dict):
         raise MessageError(f"expected a map, got {type(body).__name__}")
     if body.get("kind") != kind.KIND:  # type: ignore[attr-defined]
-        raise MessageError(f"expected kind {kind.KIND!r}, got {body.get('kind')!r}")  # type: ignore[attr-defined]
+        raise (WrongKind if isinstance(body.get("kind"), str) else MessageError)(
+            f"expected kind {kind.KIND!r}, got {body.get('kind')!r}"
+        )  # type: ignore[attr-defined]
     if body.get("v") != VERSION:
         raise MessageError(f"schema version {body.get('v')!r}, this build reads {VERSION}")
     fields = _fields(kind)

@@ -403,6 +403,7 @@ def main(argv: list[str] | None = None) -> int:
         help="where this process listens (its host's address)",
     )
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
+    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--out", required=True)
     parser.add_argument("--roles", default="", help="id=role,id=role (colours the robots)")
     args = parser.parse_args(argv)
@@ -413,7 +414,13 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     security = from_arg(args.security, "recorder")
-    with Bus(args.namespace, listen=args.listen, connect=[args.connect], security=security) as bus:
+    with Bus(
+        args.namespace,
+        listen=args.listen,
+        connect=[args.connect],
+        security=security,
+        client=args.client,
+    ) as bus:
 
         def receive(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:

@@ -89,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--listen", required=True)
     parser.add_argument("--connect", help="a router (or peer) to meet the others at")
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
+    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--links", type=Path, help="folder for the virtual e-pucks' ports")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
@@ -107,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             listen=args.listen,
             connect=[args.connect] if args.connect else [],
             security=from_arg(args.security, "world"),
+            client=args.client,
         ) as bus:
             logging.getLogger().addHandler(bus.log_handler("world"))
 

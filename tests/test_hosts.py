@@ -26,10 +26,13 @@ def lab():
         yield made
 
 
-def launch_file(tmp_path, lab: Lab):
+def launch_file(tmp_path, lab: Lab, router: bool = False):
+    """navlab on three hosts: peers meeting at the world's listener, or with `router` every
+    process a client of a router on lab1."""
     text = shipped("navlab.toml").replace('world = "physics"', 'world = "grid"')
     path = tmp_path / "hosts.toml"
-    path.write_text(lab.placed(text, {"obs1": 2, "obs2": 2, "obs3": 3, "actor": 3}))
+    placed = lab.placed(text, {"obs1": 2, "obs2": 2, "obs3": 3, "actor": 3})
+    path.write_text(placed + ("\n[router]\n" if router else ""))
     return path
 
 
@@ -63,11 +66,12 @@ HOSTS = {2: ("obs1", "obs2"), 3: ("obs3", "actor")}
 def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_returns(
     lab, tmp_path, host
 ):
-    """A host's link goes down for 4 s mid-mission: its robots are lost (their cells held as
+    """Every process a client of a router on lab1 (a peer mesh is not cut-proof: README). A
+    host's link goes down for 4 s mid-mission: its robots are lost (their cells held as
     obstacles). With lab2 cut the others carry on; with lab3 cut the actor is gone too, and
     the coordinator waits for it, no step counted. When the link returns they rejoin, and
     the mission reaches the goal with nobody lost."""
-    proc = launcher(lab, launch_file(tmp_path, lab), "--speed", "30")
+    proc = launcher(lab, launch_file(tmp_path, lab, router=True), "--speed", "30")
     lines, stamps = [], []
     cut = threading.Event()
 

@@ -139,7 +139,9 @@ def launch(args: argparse.Namespace) -> int:
             config.write_json(run_file)
             security = secure(config, names, Path(folder))
             sec = ["--security", str(Path(folder) / "security.json")] if security else []
-            common = ["--config", str(run_file), "--namespace", namespace, *sec]
+            # with a router, every process is its client: all traffic goes through it
+            client = ["--client"] if config.router else []
+            common = ["--config", str(run_file), "--namespace", namespace, *sec, *client]
 
             def py(process: str) -> list[str]:
                 """How to start `process` on its host, and where it listens there."""
@@ -194,6 +196,7 @@ def launch(args: argparse.Namespace) -> int:
                             "--roles",
                             roles,
                             *sec,
+                            *client,
                         ],
                     )
                 )
@@ -273,7 +276,20 @@ def supervise(
     # the launcher runs on the world's host: it listens there, so every peer can reach it
     here = config.host_of("world")
     listen = f"tcp/{here.address}:0" if here is not None else "tcp/127.0.0.1:0"
-    with Bus(namespace, listen=listen, connect=[endpoint], security=security) as bus:
+    import zenoh
+
+    try:
+        bus = Bus(
+            namespace,
+            listen=listen,
+            connect=[endpoint],
+            security=security,
+            client=bool(config.router),
+        )
+    except zenoh.ZError as err:  # a router that is not there
+        print(f"launch: cannot join the bus at {endpoint}: {err}", flush=True)
+        return 1
+    with bus:
         bus.subscribe("mission", Mission, on_mission)
         agents = [p for p in procs if p.name in {r.id for r in config.robots}]
         restarts = 0

@@ -5,8 +5,9 @@ through `seeingeye launch` with grid motion and recording, plus one to three fau
 the seed: an observer SIGKILLed, an observer trapped, the coordinator SIGKILLed (the launcher
 restarts it), the recorder SIGKILLed (restarted into a new part), garbage on every key for the
 whole mission, and — where network namespaces can be made (root and iproute2, `sim.netns`) —
-a cut link: the mission runs on three hosts (the world, coordinator and recorder on lab1, half
-the observers on lab2, the others and the actor on lab3, speed 30) and lab2's or lab3's link
+a cut link: the mission runs on three hosts (the world, coordinator, recorder and a router whose
+clients they all are on lab1, half the observers on lab2, the others and the actor on lab3,
+speed 30) and lab2's or lab3's link
 goes down for 2–5 s at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin
 yet; with lab3 cut, the coordinator waits for the actor). The
 table: missions completed (the actor at the goal), steps, robots lost, messages dropped by the
@@ -212,7 +213,8 @@ def soak(args: argparse.Namespace) -> int:
             if cut is not None and lab is not None:
                 lab2 = set(observers[: (len(observers) + 1) // 2])  # lab3: the rest, the actor
                 robots = [r.id for r in load(shipped).robots]
-                text = lab.placed(text, {r: 2 if r in lab2 else 3 for r in robots})
+                # every process a client of a router on lab1: a peer mesh is not cut-proof
+                text = lab.placed(text, {r: 2 if r in lab2 else 3 for r in robots}) + "\n[router]\n"
                 cut_off = frozenset(r for r in robots if (r in lab2) == (cut[2] == 2))
             path = folder / f"soak-{n}.toml"
             path.write_text(text + "\n" + tables)
