@@ -102,6 +102,14 @@ def _parser() -> argparse.ArgumentParser:
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
     la.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the mission live to the Foxglove app (WebSocket, ws://127.0.0.1:8765)",
+    )
+    la.add_argument(
+        "--live-port", type=_number(int, 1, 65535), default=8765, help="--live's port (8765)"
+    )
+    la.add_argument(
         "--tls",
         action="store_true",
         help="Zenoh over TLS, with access rules (certs: [security] certs, or fresh ones)",

@@ -34,6 +34,7 @@ from mcap.writer import CompressionType, Writer
 
 from seeingeye.bus import Bus, watch_end
 from seeingeye.grid import FREE, OBSTACLE, Cell
+from seeingeye.live import Live, LiveError
 from seeingeye.messages import (
     Frame,
     KnownMap,
@@ -250,7 +251,9 @@ def scene_view(
 class Recorder:
     """Writes samples as they come; one lock, since Zenoh calls from its own thread."""
 
-    def __init__(self, path: Path, namespace: str, roles: dict[str, str]) -> None:
+    def __init__(
+        self, path: Path, namespace: str, roles: dict[str, str], live: Live | None = None
+    ) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = path.open("wb")
         self.writer = Writer(self.file, compression=CompressionType.ZSTD)
@@ -266,6 +269,8 @@ class Recorder:
         self.lost: set[str] = set()
         self.stuck: set[str] = set()
         self.last_scene = 0
+        self.live = live  # the JSON channels also go to a Foxglove WebSocket as they come
+        self.schema_text: dict[str, bytes] = {}
 
     def _channel(
         self, topic: str, encoding: str, schema: str | None, body: dict | None, key: str
@@ -274,8 +279,9 @@ class Recorder:
             schema_id = 0
             if schema is not None:
                 if schema not in self.schemas:
+                    self.schema_text[schema] = json.dumps(body).encode()
                     self.schemas[schema] = self.writer.register_schema(
-                        schema, "jsonschema", json.dumps(body).encode()
+                        schema, "jsonschema", self.schema_text[schema]
                     )
                 schema_id = self.schemas[schema]
             self.channels[topic] = self.writer.register_channel(
@@ -296,6 +302,8 @@ class Recorder:
         channel = self._channel(topic, encoding, schema, body, key)
         self.counts[topic] += 1
         self.writer.add_message(channel, ns, data, ns, sequence=self.counts[topic])
+        if self.live is not None and encoding == "json":
+            self.live.log(topic, schema, self.schema_text.get(schema or ""), data, ns)
 
     def on_sample(self, key: str, payload: bytes, ns: int) -> None:
         relative = key[len(self.namespace) + 1 :]
@@ -406,10 +414,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--out", required=True)
     parser.add_argument("--roles", default="", help="id=role,id=role (colours the robots)")
+    parser.add_argument("--live", type=int, help="also serve Foxglove live on this port")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="recorder: %(message)s")
     roles = dict(p.split("=", 1) for p in args.roles.split(",") if "=" in p)
-    recorder = Recorder(Path(args.out), args.namespace, roles)
+    live = None
+    if args.live is not None:
+        try:
+            host = args.listen.split("/", 1)[-1].rsplit(":", 1)[0]  # where it listens, too
+            live = Live(args.live, host)
+            log.info("live: Foxglove WebSocket on %s", live.url)
+        except LiveError as err:  # the recording matters more: it goes on without
+            log.error("live view off: %s", err)
+    recorder = Recorder(Path(args.out), args.namespace, roles, live)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -437,6 +454,8 @@ def main(argv: list[str] | None = None) -> int:
                 break
             recorder.flush()
     recorder.finish()
+    if live is not None:
+        live.stop()
     total = sum(recorder.counts.values())
     log.info(
         "wrote %d messages on %d channels to %s (%d undecodable)",

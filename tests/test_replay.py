@@ -1,8 +1,6 @@
 """`seeingeye record play`: a recording back onto the bus, counted by an independent subscriber."""
 
-import base64
-import os
-import socket
+import json
 import subprocess
 import sys
 import threading
@@ -11,6 +9,7 @@ from collections import Counter
 
 import pytest
 from conftest import ROOT, launch
+from foxglove_ws import FoxgloveClient
 from test_processes import FAST, LAUNCH, cli
 
 from seeingeye.bus import Bus
@@ -87,26 +86,26 @@ def test_record_play_refuses_what_it_cannot_play(tmp_path):
 
 
 def test_record_play_live_serves_the_foxglove_websocket(recording):
-    """--live: the Foxglove app's "Open connection" finds a WebSocket speaking its protocol."""
+    """--live: the Foxglove app's "Open connection" finds a WebSocket speaking its protocol,
+    advertising the recording's JSON channels and sending their messages."""
     port = free_port()
     player = play(
-        str(recording), "--speed", "4", "--live", "--live-port", str(port), "--delay", "3"
+        str(recording), "--speed", "4", "--live", "--live-port", str(port), "--delay", "1"
     )
+    client = None
     try:
         assert f"live: Foxglove WebSocket on ws://127.0.0.1:{port}" in player.stdout.readline()
-        key = base64.b64encode(os.urandom(16)).decode()
-        with socket.create_connection(("127.0.0.1", port), timeout=5) as ws:
-            ws.sendall(
-                (
-                    f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-                    f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
-                    "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n"
-                ).encode()
-            )
-            reply = ws.recv(4096).decode(errors="replace")
-        assert reply.startswith("HTTP/1.1 101") and "foxglove.sdk.v1" in reply, reply
+        client = FoxgloveClient(port)
+        assert client.handshake.startswith("HTTP/1.1 101"), client.handshake
+        assert "foxglove.sdk.v1" in client.handshake
+        client.until_advertised({"/mission", "/views/robots"}, timeout=30)
+        client.subscribe("/mission")
+        states = [json.loads(m) for _, m in client.messages(1, 3, timeout=30)]
+        assert len(states) == 3 and all(s["status"] == "running" for s in states)
         text = player.communicate(timeout=120)[0]
     finally:
         player.kill()
+        if client is not None:
+            client.close()
     assert player.returncode == 0, text
     assert "played" in text

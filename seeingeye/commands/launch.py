@@ -98,7 +98,7 @@ def launch(args: argparse.Namespace) -> int:
     if args.coordination is not None:
         config = replace(config, coordination=args.coordination)
     check_clock(config, args.file)
-    if args.record:
+    if args.record or args.live:
         config = replace(config, recorded=True)
     if args.tls:
         config = replace(config, tls=True)
@@ -111,6 +111,8 @@ def launch(args: argparse.Namespace) -> int:
         _writable(args.record, "recording")
     if args.json:
         _writable(args.json, "run's JSON")
+    if args.live and not port_is_free(args.live_port):
+        raise InputError(f"--live: port {args.live_port} is already taken on 127.0.0.1")
     port = config.port or free_port()
     if config.port and not port_is_free(port):
         raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
@@ -178,8 +180,10 @@ def launch(args: argparse.Namespace) -> int:
                         ],
                     )
                 )
-            if args.record:
+            if args.record or args.live:  # the live view is the recorder's, file or not
                 roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
+                out = args.record or str(Path(folder) / "live.mcap")
+                live = ["--live", str(args.live_port)] if args.live else []
                 procs.append(
                     Process(
                         "recorder",
@@ -192,9 +196,10 @@ def launch(args: argparse.Namespace) -> int:
                             "--connect",
                             endpoint,
                             "--out",
-                            args.record,
+                            out,
                             "--roles",
                             roles,
+                            *live,
                             *sec,
                             *client,
                         ],

@@ -10,7 +10,6 @@ a Foxglove WebSocket server (the app's "Open connection", ws://127.0.0.1:8765), 
 from __future__ import annotations
 
 import argparse
-import json
 import struct
 import time
 from collections import Counter
@@ -45,13 +44,15 @@ def play(args: argparse.Namespace) -> int:
     if args.namespace and not NAMESPACE.fullmatch(args.namespace):
         raise InputError(f"--namespace {args.namespace!r}: use letters, digits, _ and -")
     speed = args.speed or 1.0
-    live: dict[str, object] = {}
-    server = None
+    live = None
     if args.live:
-        import foxglove
+        from seeingeye.live import Live, LiveError
 
-        server = foxglove.start_server(host="127.0.0.1", port=args.live_port)
-        print(f"live: Foxglove WebSocket on ws://127.0.0.1:{server.port}", flush=True)
+        try:
+            live = Live(args.live_port)
+        except LiveError as err:
+            raise InputError(f"--live: {err}") from err
+        print(f"live: Foxglove WebSocket on {live.url}", flush=True)
     sent: Counter[str] = Counter()
     listen = args.listen or "tcp/127.0.0.1:0"
     first_ns = None
@@ -79,25 +80,12 @@ def play(args: argparse.Namespace) -> int:
                     key = bus.key(relative)
                 bus.session.put(key, data)
                 sent[relative] += 1
-            elif server is not None and channel.message_encoding == "json":
-                live_channel = live.get(channel.topic)
-                if live_channel is None:
-                    import foxglove
-
-                    body = json.loads(schema.data) if schema is not None and schema.data else None
-                    live_channel = live[channel.topic] = foxglove.Channel(
-                        channel.topic,
-                        schema=foxglove.Schema(
-                            name=schema.name, encoding="jsonschema", data=schema.data
-                        )
-                        if body is not None
-                        else None,
-                        message_encoding="json",
-                    )
-                live_channel.log(data, log_time=log_time)  # type: ignore[attr-defined]
+            elif live is not None and channel.message_encoding == "json":
+                name, body = (schema.name, schema.data) if schema is not None else (None, None)
+                live.log(channel.topic, name, body, data, log_time)
         took = time.monotonic() - started
-    if server is not None:
-        server.stop()
+    if live is not None:
+        live.stop()
     total = sum(sent.values())
     print(f"played {total} messages on {len(sent)} keys in {took:.1f} s", flush=True)
     return 0
