@@ -9,7 +9,7 @@ import uuid
 import pytest
 
 from seeingeye.bus import Bus
-from seeingeye.messages import Report
+from seeingeye.messages import Command, Report
 
 WAIT = 10.0  # seconds; every wait ends on an event long before this on a healthy machine
 
@@ -64,6 +64,27 @@ def test_a_message_crosses_between_two_sessions(hub, namespace):
     key, message = inbox.items[0]
     assert key == f"{namespace}/robot/obs1/report"
     assert message == report(1)
+
+
+def test_another_kinds_message_is_dropped_and_the_subscribers_are_declared_again(hub, namespace):
+    """What a subscriber sees when Zenoh resolves a key with the wrong table (measured after a
+    cut link came back): the message is dropped and counted, the process's subscribers are
+    declared again, and they go on receiving, once each."""
+    inbox = Inbox()
+    hub.subscribe("robot/*/report", Report, inbox)
+    with Bus(namespace, connect=hub.endpoints()) as other:
+        send_until(other, inbox, lambda: report(1), lambda items: len(items) >= 1)
+        other.publish("robot/obs1/report", Command("obs1", 2, (0, 0)))
+        deadline = time.monotonic() + WAIT
+        while hub.renewed < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert hub.renewed == 1
+        time.sleep(0.5)  # the new declaration reaches the other session
+        other.publish("robot/obs1/report", report(2))
+        assert inbox.wait(lambda items: any(m.step == 2 for _, m in items))
+        time.sleep(0.3)  # a second copy, if the old subscriber were still there
+    assert hub.dropped[f"{namespace}/robot/obs1/report"] == 1
+    assert [m.step for _, m in inbox.items].count(2) == 1
 
 
 def test_garbage_is_dropped_and_counted_and_the_bus_goes_on(hub, namespace):
