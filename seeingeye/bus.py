@@ -154,6 +154,11 @@ class Bus:
                 if first:
                     log.warning("dropped a message on %s: %s (counting further ones)", key, err)
                 return
+            if (robot := getattr(message, "robot", None)) is not None and not self._addressed(
+                key, robot
+            ):
+                self._misdelivered(key, WrongKind(f"{kind.KIND} of {robot!r}"))  # type: ignore[attr-defined]
+                return
             try:
                 callback(key, message)
             except Exception:  # Zenoh would print and swallow it; log it with its traceback
@@ -161,6 +166,11 @@ class Bus:
 
         key = self.key(suffix)
         self._subscribers.append([key, receive, self.session.declare_subscriber(key, receive)])
+
+    def _addressed(self, key: str, robot: str) -> bool:
+        """Does a message about `robot` belong under `key`? Under `robot/<id>/…`, only <id>'s."""
+        parts = key[len(self.namespace) + 1 :].split("/")
+        return len(parts) < 2 or parts[0] != "robot" or parts[1] == robot
 
     def _misdelivered(self, key: str, err: MessageError) -> None:
         """Another key's message under `key`. Measured after a cut link came back: a peer

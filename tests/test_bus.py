@@ -66,7 +66,14 @@ def test_a_message_crosses_between_two_sessions(hub, namespace):
     assert message == report(1)
 
 
-def test_another_kinds_message_is_dropped_and_the_subscribers_are_declared_again(hub, namespace):
+@pytest.mark.parametrize(
+    "stray",
+    [Command("obs1", 2, (0, 0)), Report("obs2", 2, (0, 0), True, [])],
+    ids=["another kind", "another robot's"],
+)
+def test_a_message_under_another_key_is_dropped_and_the_subscribers_are_declared_again(
+    hub, namespace, stray
+):
     """What a subscriber sees when Zenoh resolves a key with the wrong table (measured after a
     cut link came back): the message is dropped and counted, the process's subscribers are
     declared again, and they go on receiving, once each."""
@@ -74,7 +81,7 @@ def test_another_kinds_message_is_dropped_and_the_subscribers_are_declared_again
     hub.subscribe("robot/*/report", Report, inbox)
     with Bus(namespace, connect=hub.endpoints()) as other:
         send_until(other, inbox, lambda: report(1), lambda items: len(items) >= 1)
-        other.publish("robot/obs1/report", Command("obs1", 2, (0, 0)))
+        other.publish("robot/obs1/report", stray)
         deadline = time.monotonic() + WAIT
         while hub.renewed < 1 and time.monotonic() < deadline:
             time.sleep(0.05)
