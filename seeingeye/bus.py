@@ -173,18 +173,20 @@ class Bus:
         return len(parts) < 2 or parts[0] != "robot" or parts[1] == robot
 
     def _misdelivered(self, key: str, err: MessageError) -> None:
-        """Another key's message under `key`. Measured after a cut link came back: a peer
-        resolved the other side's key-expression ids with the wrong table and went on
-        delivering every key's samples to another subscriber. Declaring the subscribers
-        again (new ids, sent to every peer) mends it; once a second at most."""
+        """Another key's message under `key`. Measured after a cut link came back: Zenoh
+        resolved key-expression ids with the wrong table and went on delivering samples to
+        another subscriber (in a peer mesh for good; at a router's client once, at the
+        moment the link returned). The subscribers are declared again (new ids, sent to
+        every session), once a second at most; that once, the run went on as uncut."""
         with self._lock:
             self.dropped[key] += 1
             if self._renewing or self.closed:
                 return
             self._renewing = True
-        log.warning(
-            "a message on %s belongs elsewhere (%s): declaring the subscribers again", key, err
-        )
+        if self.renewed < 3:  # then only counted: it may go on for the whole mission
+            log.warning(
+                "a message on %s belongs elsewhere (%s): declaring the subscribers again", key, err
+            )
         threading.Thread(target=self._renew, daemon=True).start()
 
     def _renew(self) -> None:
