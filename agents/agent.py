@@ -43,7 +43,6 @@ from seeingeye.messages import (
     WorldMap,
     encode,
 )
-from seeingeye.security import from_arg
 from seeingeye.stopping import leave_on
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
@@ -161,14 +160,7 @@ def main(argv: list[str] | None = None) -> int:
 def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) -> int:
     agent = Agent(args.id)
     resend = max(config.wall_step, 0.1)
-    security = from_arg(args.security, args.id)
-    with Bus(
-        args.namespace,
-        listen=args.listen,
-        connect=[args.connect],
-        security=security,
-        client=args.client,
-    ) as bus:
+    with Bus.of_process(args, args.id) as bus:
         logging.getLogger().addHandler(bus.log_handler(args.id))
         bus.subscribe(f"robot/{args.id}/pose", Pose, agent.on_pose)
         bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)

@@ -34,7 +34,6 @@ from seeingeye.epuck import V_MAX
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Frame, Leds, Mission, Pose, WorldMap, encode
-from seeingeye.security import from_arg
 from seeingeye.stopping import leave_on
 
 log = logging.getLogger("camera")
@@ -231,14 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     if setup.points:
         log.info("pixels to floor: a homography fitted to %d marked points", len(setup.points))
     period = config.wall_period
-    security = from_arg(args.security, "camera")
-    with Bus(
-        args.namespace,
-        listen=args.listen,
-        connect=[args.connect],
-        security=security,
-        client=args.client,
-    ) as bus:
+    with Bus.of_process(args, "camera") as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
         if args.device is not None or args.video:
             source: Rendered | Captured = Captured(

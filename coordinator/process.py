@@ -25,7 +25,6 @@ from seeingeye.bus import Bus
 from seeingeye.grid import Cell
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.messages import Command, Report
-from seeingeye.security import from_arg
 from seeingeye.stopping import leave_on
 
 START_TIMEOUT = 30.0
@@ -57,14 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.0005)
     config = LaunchConfig.read_json(args.config)
     latency: list[float] = []
-    security = from_arg(args.security, "coordinator")
-    with Bus(
-        args.namespace,
-        listen=args.listen,
-        connect=[args.connect],
-        security=security,
-        client=args.client,
-    ) as bus:
+    with Bus.of_process(args, "coordinator") as bus:
         logging.getLogger().addHandler(bus.log_handler("coordinator"))
         run, referee = coordinate(bus, config, latency, args.checkpoint)
         final = referee.final(run)

@@ -9,6 +9,7 @@ payload is dropped and counted, never raised inside Zenoh's callback thread.
 
 from __future__ import annotations
 
+import argparse
 import json
 import logging
 import re
@@ -21,7 +22,7 @@ from typing import TypeVar
 import zenoh
 
 from seeingeye.messages import Log, MessageError, WrongKind, decode, encode
-from seeingeye.security import Security, access_rules
+from seeingeye.security import Security, access_rules, from_arg
 
 log = logging.getLogger(__name__)
 
@@ -106,6 +107,19 @@ class Bus:
         self._subscribers: list[list] = []  # [key, callback, subscriber]: declared again on
         self._renewing = False  # a misdelivery (see `_misdelivered`)
         self.renewed = 0
+
+    @classmethod
+    def of_process(cls, args: argparse.Namespace, me: str) -> Bus:
+        """The bus of a process started by the launcher, from its `--namespace`, `--listen`,
+        `--connect`, `--security` (`me`'s credentials) and `--client` arguments."""
+        connect = args.connect
+        return cls(
+            args.namespace,
+            listen=args.listen,
+            connect=[connect] if connect else [],
+            security=from_arg(args.security, me),
+            client=args.client,
+        )
 
     def __enter__(self) -> Bus:
         return self

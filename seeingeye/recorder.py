@@ -46,7 +46,6 @@ from seeingeye.messages import (
     decode,
     kind_of,
 )
-from seeingeye.security import from_arg
 
 CELL = 0.10
 FLUSH_EVERY = 1.0
@@ -430,14 +429,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    security = from_arg(args.security, "recorder")
-    with Bus(
-        args.namespace,
-        listen=args.listen,
-        connect=[args.connect],
-        security=security,
-        client=args.client,
-    ) as bus:
+    with Bus.of_process(args, "recorder") as bus:
 
         def receive(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:

@@ -28,7 +28,6 @@ from seeingeye.grid import FREE, Cell, inside
 from seeingeye.launchfile import LaunchConfig
 from seeingeye.mapfile import format_map
 from seeingeye.messages import Command, Goto, Pose, WorldMap, encode
-from seeingeye.security import from_arg
 from seeingeye.stopping import leave_on
 
 log = logging.getLogger("world")
@@ -103,13 +102,7 @@ def main(argv: list[str] | None = None) -> int:
 
         physics = PhysicsWorld(config, args.links or Path(args.config).parent)
     try:
-        with Bus(
-            args.namespace,
-            listen=args.listen,
-            connect=[args.connect] if args.connect else [],
-            security=from_arg(args.security, "world"),
-            client=args.client,
-        ) as bus:
+        with Bus.of_process(args, "world") as bus:
             logging.getLogger().addHandler(bus.log_handler("world"))
 
             def serve(query: zenoh.Query) -> None:
