@@ -1,7 +1,8 @@
 """A live Foxglove view: the app's "Open connection" (Foxglove WebSocket, ws://HOST:PORT) shows
-the JSON channels as they are written — the recorder's during a mission (`launch --live`), the
-recording's on a replay (`record play --live`). The same topics and schemas as the MCAP file, so
-the shipped layout (`record layout`) works on both."""
+the channels as they are written — the recorder's during a mission (`launch --live`), the
+recording's on a replay (`record play --live`): the same topics, encodings and schemas as the
+MCAP file (protobuf views, JSON messages), so the shipped layout (`record layout`) works on
+both. Raw msgpack channels stay off it: the app does not decode msgpack."""
 
 from __future__ import annotations
 
@@ -19,26 +20,36 @@ class Live:
         import foxglove
 
         self._foxglove = foxglove
+        self.context = foxglove.Context()  # its own channels, not the process's global ones
         try:
-            self.server = foxglove.start_server(name="seeingeye", host=host, port=port)
+            self.server = foxglove.start_server(
+                name="seeingeye", host=host, port=port, context=self.context
+            )
         except Exception as err:  # the SDK raises its own error types from Rust
             raise LiveError(f"cannot serve Foxglove on {host}:{port} ({err})") from err
         self.url = f"ws://{host}:{self.server.port}"
         self.channels: dict[str, Any] = {}
 
-    def log(self, topic: str, schema: str | None, body: bytes | None, data: bytes, ns: int) -> None:
-        """One JSON message on `topic`, with its JSON Schema (`schema` its name, `body` its
-        text), stamped `ns` nanoseconds since the epoch."""
+    def log(
+        self,
+        topic: str,
+        encoding: str,
+        schema: tuple[str, str, bytes] | None,
+        data: bytes,
+        ns: int,
+    ) -> None:
+        """One message on `topic` in `encoding` ("json" or "protobuf"), with its schema
+        (name, schema encoding, text), stamped `ns` nanoseconds since the epoch."""
         channel = self.channels.get(topic)
         if channel is None:
             fox = self._foxglove
             described = (
-                fox.Schema(name=schema, encoding="jsonschema", data=body)
-                if schema is not None and body
+                fox.Schema(name=schema[0], encoding=schema[1], data=schema[2])
+                if schema is not None
                 else None
             )
             channel = self.channels[topic] = fox.Channel(
-                topic, schema=described, message_encoding="json"
+                topic, schema=described, message_encoding=encoding, context=self.context
             )
         channel.log(data, log_time=ns)
 

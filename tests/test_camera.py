@@ -295,9 +295,11 @@ def test_a_bad_calibration_is_one_clear_error(points, says):
 
 
 def test_recorded_frames_carry_their_detections_as_foxglove_image_annotations(navlab):
+    from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
+
     from camera_gps.process import Tracker, snapshot
+    from seeingeye import views
     from seeingeye.messages import Frame, decode, encode
-    from seeingeye.recorder import marks_view
 
     cam, renderer, empty = navlab
     a, b = Seen(*centre((5, 5)), 0.3), Seen(*centre((12, 20)), -1.0)
@@ -309,18 +311,18 @@ def test_recorded_frames_carry_their_detections_as_foxglove_image_annotations(na
     sent = snapshot(frame, empty, cam, tracker, seen, 1.5)
     got = decode(encode(sent), Frame)
     assert (got.width, got.height) == (640, 480) and got.data[:2] == b"\xff\xd8"  # a JPEG
-    view = marks_view(got, 1_500_000_000)
-    assert len(view["points"][0]["points"]) == 3  # obs1's three LEDs
+    # read back by Foxglove's own compiled schema, as the app reads /views/camera_marks
+    view = ImageAnnotations.FromString(views.marks(got, 1_500_000_000).encode())
+    assert len(view.points[0].points) == 3  # obs1's three LEDs
     ring = {
-        t["text"]: (c["position"], c["outline_color"])
-        for t, c in zip(view["texts"], view["circles"], strict=True)
+        t.text: (c.position, c.outline_color) for t, c in zip(view.texts, view.circles, strict=True)
     }
     for robot, truth in (("obs1", a), ("obs2", b)):
         u, v = cam.project(truth.x, truth.y, LED_HEIGHT)
         position, _ = ring[robot]
-        assert math.dist((position["x"], position["y"]), (u / 2, v / 2)) < 2
-    assert ring["obs1"][1]["g"] > 0.5 and ring["obs2"][1]["r"] > 0.5  # seen green, stale red
-    spots = [(p["x"], p["y"]) for p in view["points"][0]["points"]]
+        assert math.dist((position.x, position.y), (u / 2, v / 2)) < 2
+    assert ring["obs1"][1].g > 0.5 and ring["obs2"][1].r > 0.5  # seen green, stale red
+    spots = [(p.x, p.y) for p in view.points[0].points]
     for lx, ly in front_leds(a.x, a.y, a.theta, 0.034):
         u, v = cam.project(lx, ly, LED_HEIGHT)
         assert min(math.dist(s, (u / 2, v / 2)) for s in spots) < 1

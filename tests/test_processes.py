@@ -329,7 +329,7 @@ def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.message_encoding != "json" or channel.topic.startswith("/views"):
+            if channel.message_encoding != "json":
                 continue
             body = json.loads(message.data)
             jsonschema.validate(body, json.loads(schema.data))
@@ -413,9 +413,10 @@ def test_sigterm_to_the_launcher_stops_every_process_and_every_robot():
 
 @pytest.mark.parametrize("world", ["grid", "physics"])
 def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(world, tmp_path):
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
     from mcap.reader import make_reader
 
-    from seeingeye.recorder import STUCK_COLOUR
+    from seeingeye.views import STUCK_COLOUR
 
     out = tmp_path / "trap.mcap"
     if world == "grid":  # the whole mission
@@ -435,15 +436,15 @@ def test_a_trapped_observer_is_declared_stuck_and_the_mission_goes_on(world, tmp
             if channel.topic == "/mission":
                 missions.append(json.loads(message.data))
             else:
-                scene = json.loads(message.data)
+                scene = SceneUpdate.FromString(message.data)
     running = [m for m in missions if m["status"] == "running" and m["stuck"]]
     assert running and all(m["stuck"] == ["obs1"] and "obs1" in m["lost"] for m in running)
     assert all("obs1" not in m["alive"] for m in running)  # its process lives, the robot is lost
     assert missions[-1]["stuck"] == ["obs1"]
-    assert scene is not None  # the last scene shows obs1 in the stuck colour
-    colours = [s["color"] for s in scene["entities"][0]["spheres"]]
-    stuck = {"r": STUCK_COLOUR[0], "g": STUCK_COLOUR[1], "b": STUCK_COLOUR[2]}
-    assert sum(all(c[k] == v for k, v in stuck.items()) for c in colours) == 1
+    assert scene is not None  # the last scene shows obs1, and only obs1, in the stuck colour
+    colours = {e.id: e.cylinders[0].color for e in scene.entities if e.id.startswith("robot/")}
+    stuck = [r for r, c in colours.items() if (c.r, c.g, c.b) == pytest.approx(STUCK_COLOUR)]
+    assert stuck == ["robot/obs1"]
 
 
 def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):

@@ -1,6 +1,5 @@
 """`seeingeye record play`: a recording back onto the bus, counted by an independent subscriber."""
 
-import json
 import subprocess
 import sys
 import threading
@@ -9,7 +8,6 @@ from collections import Counter
 
 import pytest
 from conftest import ROOT, launch
-from foxglove_ws import FoxgloveClient
 from test_processes import FAST, LAUNCH, cli
 
 from seeingeye.bus import Bus
@@ -86,26 +84,24 @@ def test_record_play_refuses_what_it_cannot_play(tmp_path):
 
 
 def test_record_play_live_serves_the_foxglove_websocket(recording):
-    """--live: the Foxglove app's "Open connection" finds a WebSocket speaking its protocol,
-    advertising the recording's JSON channels and sending their messages."""
+    """--live: the Foxglove app's "Open connection" (here Foxglove's own client) finds the
+    recording's views and messages, each decodable as the app decodes it."""
+    from app_ws import ensure_client, unavailable_reason
+    from test_live import check_views, watch
+
+    if ensure_client() is None:
+        pytest.skip(unavailable_reason)
     port = free_port()
     player = play(
         str(recording), "--speed", "4", "--live", "--live-port", str(port), "--delay", "1"
     )
-    client = None
     try:
         assert f"live: Foxglove WebSocket on ws://127.0.0.1:{port}" in player.stdout.readline()
-        client = FoxgloveClient(port)
-        assert client.handshake.startswith("HTTP/1.1 101"), client.handshake
-        assert "foxglove.sdk.v1" in client.handshake
-        client.until_advertised({"/mission", "/views/robots"}, timeout=30)
-        client.subscribe("/mission")
-        states = [json.loads(m) for _, m in client.messages(1, 3, timeout=30)]
-        assert len(states) == 3 and all(s["status"] == "running" for s in states)
+        got = watch(f"ws://127.0.0.1:{port}", count=3, seconds=30)
         text = player.communicate(timeout=120)[0]
     finally:
         player.kill()
-        if client is not None:
-            client.close()
+    check_views(got)
+    assert all(s["status"] == "running" for s in got["/mission"][:3])
     assert player.returncode == 0, text
     assert "played" in text

@@ -181,7 +181,6 @@ def launch(args: argparse.Namespace) -> int:
                     )
                 )
             if args.record or args.live:  # the live view is the recorder's, file or not
-                roles = ",".join(f"{r.id}={r.role}" for r in config.robots)
                 out = args.record or str(Path(folder) / "live.mcap")
                 live = ["--live", str(args.live_port)] if args.live else []
                 procs.append(
@@ -197,8 +196,10 @@ def launch(args: argparse.Namespace) -> int:
                             endpoint,
                             "--out",
                             out,
-                            "--roles",
-                            roles,
+                            "--config",
+                            str(run_file),
+                            "--launch-file",
+                            str(Path(args.file).resolve()),
                             *live,
                             *sec,
                             *client,

@@ -3,8 +3,9 @@
 Like `ros2 bag play`: every raw channel (`raw/<key>`, the msgpack exactly as it travelled) is
 republished on its Zenoh key, under the recorded namespace or `--namespace`, with the gaps the
 recorder saw, divided by `--speed`; so any subscriber (a coordinator under test, a Foxglove live
-view, `seeingeye record` itself) sees the run again. With `--live` the JSON channels also go to
-a Foxglove WebSocket server (the app's "Open connection", ws://127.0.0.1:8765), at the same pace.
+view, `seeingeye record` itself) sees the run again. With `--live` the other channels (the
+protobuf views, the JSON messages) also go to a Foxglove WebSocket server (the app's "Open
+connection", ws://127.0.0.1:8765), at the same pace.
 """
 
 from __future__ import annotations
@@ -80,9 +81,11 @@ def play(args: argparse.Namespace) -> int:
                     key = bus.key(relative)
                 bus.session.put(key, data)
                 sent[relative] += 1
-            elif live is not None and channel.message_encoding == "json":
-                name, body = (schema.name, schema.data) if schema is not None else (None, None)
-                live.log(channel.topic, name, body, data, log_time)
+            elif live is not None:  # the views (protobuf) and the readable JSON copies
+                described = (
+                    (schema.name, schema.encoding, schema.data) if schema is not None else None
+                )
+                live.log(channel.topic, channel.message_encoding, described, data, log_time)
         took = time.monotonic() - started
     if live is not None:
         live.stop()

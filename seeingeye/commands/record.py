@@ -201,7 +201,7 @@ def frame(args: argparse.Namespace) -> int:
     import numpy as np
 
     from seeingeye.messages import Frame, MessageError, decode
-    from seeingeye.recorder import marks_view
+    from seeingeye.views import LED_COLOUR, SEEN_COLOUR, STALE_COLOUR
 
     path = Path(args.file)
     if not path.is_file():
@@ -228,21 +228,17 @@ def frame(args: argparse.Namespace) -> int:
     image = cv2.imdecode(np.frombuffer(shot.data, np.uint8), cv2.IMREAD_COLOR)
     if image is None:
         raise InputError(f"{path}: the frame at {(ns - first) / 1e9:.1f} s is not a JPEG")
-    marks = marks_view(shot, ns)
+    # drawn as the app draws /views/camera_marks (seeingeye.views.marks) over the frame
+    def bgr(rgb: tuple[float, float, float]) -> tuple[int, int, int]:
+        return int(255 * rgb[2]), int(255 * rgb[1]), int(255 * rgb[0])
 
-    def bgr(colour: dict) -> tuple[int, int, int]:
-        return int(255 * colour["b"]), int(255 * colour["g"]), int(255 * colour["r"])
-
-    for points in marks["points"]:
-        for p in points["points"]:
-            cv2.circle(image, (round(p["x"]), round(p["y"])), 2, bgr(points["fill_color"]), -1)
-    for circle, text in zip(marks["circles"], marks["texts"], strict=True):
-        at_px = (round(circle["position"]["x"]), round(circle["position"]["y"]))
-        cv2.circle(image, at_px, round(circle["diameter"] / 2), bgr(circle["outline_color"]), 2)
-        spot = (round(text["position"]["x"]), round(text["position"]["y"]))
-        cv2.putText(
-            image, text["text"], spot, cv2.FONT_HERSHEY_SIMPLEX, 0.45, bgr(text["text_color"]), 1
-        )
+    for u, v in shot.leds:
+        cv2.circle(image, (round(u), round(v)), 2, bgr(LED_COLOUR), -1)
+    for robot, (u, v), seen in zip(shot.robots, shot.centres, shot.seen, strict=True):
+        rgb = bgr(SEEN_COLOUR if seen else STALE_COLOUR)
+        cv2.circle(image, (round(u), round(v)), 14, rgb, 2)
+        spot = (round(u + 16), round(v + 5))
+        cv2.putText(image, robot, spot, cv2.FONT_HERSHEY_SIMPLEX, 0.45, rgb, 1)
     out = Path(args.out or path.with_suffix(".png"))
     if not cv2.imwrite(str(out), image):
         raise InputError(f"{out}: cannot write the PNG")

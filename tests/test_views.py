@@ -1,0 +1,189 @@
+"""Recordings decoded the way the Foxglove app decodes them, never with our own reader.
+
+Protobuf channels go through the official decoders (`mcap-protobuf-support` builds each
+message class from the schema in the file; `foxglove-schemas-protobuf` holds Foxglove's own
+compiled classes, which must read the same bytes). JSON channels go through `foxglove_app`, a
+restatement of the app's JSON Schema reader and its base64 rules, and through `jsonschema`,
+which holds every message to its schema's `required` and `additionalProperties`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from collections import Counter, defaultdict
+
+import jsonschema
+import pytest
+from conftest import launch
+from foxglove_app import json_reader, normalize_byte_array
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+from test_processes import FAST, LAUNCH, capped
+
+from seeingeye.launchfile import load
+from seeingeye.mapfile import parse_map
+
+ROBOTS = ("obs1", "obs2", "obs3", "actor")
+JPEG = b"\xff\xd8\xff"
+
+
+@pytest.fixture(scope="module")
+def navlab(tmp_path_factory):
+    out = tmp_path_factory.mktemp("views") / "navlab.mcap"
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
+    assert done.returncode == 0, done.stdout[-2000:]
+    return out
+
+
+@pytest.fixture(scope="module")
+def camera(tmp_path_factory):
+    """A camera mission's first steps: rendered frames, true poses beside measured ones."""
+    folder = tmp_path_factory.mktemp("camera")
+    out = folder / "camera.mcap"
+    done = launch(
+        str(capped(LAUNCH / "navlab-camera.toml", 6, folder)), "--record", str(out), timeout=400
+    )
+    assert "mission max-steps: 6 steps" in done.stdout, done.stdout[-2000:]
+    return out
+
+
+def official(schema_name: str):
+    """Foxglove's own compiled class for a schema name (foxglove.Grid → Grid_pb2.Grid)."""
+    short = schema_name.removeprefix("foxglove.")
+    return getattr(importlib.import_module(f"foxglove_schemas_protobuf.{short}_pb2"), short)
+
+
+def decoded(path):
+    """(topic, encoding, schema name, log time, publish time, value) of every message, each
+    decoded as the app would; a channel the app would refuse fails the test."""
+    factory = DecoderFactory()
+    readers: dict[int, object] = {}
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.message_encoding == "msgpack":
+                continue  # the lossless copy for replay; the app does not decode msgpack
+            if channel.id not in readers:
+                if channel.message_encoding == "protobuf":
+                    readers[channel.id] = factory.decoder_for("protobuf", schema)
+                else:
+                    readers[channel.id] = json_reader(schema.name, schema.encoding, schema.data)
+            value = readers[channel.id](message.data)
+            if channel.message_encoding == "protobuf":
+                again = official(schema.name).FromString(message.data)
+                assert again.SerializeToString() == value.SerializeToString(), channel.topic
+            yield channel, schema, message, value
+
+
+def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navlab):
+    counts: Counter[str] = Counter()
+    schemas: dict[str, dict] = {}
+    known_maps: dict[int, list[str]] = {}
+    grids: list[object] = []
+    with navlab.open("rb") as f:
+        raw = Counter(c.topic for _, c, _ in make_reader(f).iter_messages())
+    for channel, schema, message, value in decoded(navlab):
+        counts[channel.topic] += 1
+        if channel.message_encoding == "json":
+            body = schemas.setdefault(schema.name, json.loads(schema.data))
+            jsonschema.validate(json.loads(message.data), body)
+            assert body["additionalProperties"] is False and body["required"]
+            if channel.topic == "/map":
+                known_maps[message.log_time] = value["rows"]
+        elif channel.topic == "/views/map":
+            grids.append((message.log_time, value))
+    for topic, n in raw.items():  # every valid message is kept twice, readable and raw
+        if topic.startswith("raw/"):
+            assert counts[topic[3:]] == n, topic
+    for topic in ("/views/map", "/views/robots", "/views/plan", "/tf", "/views/log"):
+        assert counts[topic] > 0, topic
+    # the Grid is the known map: whole rows of bytes, each cell's colour and occupancy
+    assert len(grids) == len(known_maps) > 50
+    for ns, grid in grids:
+        known = parse_map("\n".join(known_maps[ns]), "map")
+        data = normalize_byte_array(grid.data)
+        assert grid.row_stride == grid.column_count * grid.cell_stride
+        assert len(data) == grid.row_stride * known.shape[1]
+        assert grid.column_count == known.shape[0]
+        names = {f.name: f.offset for f in grid.fields}
+        assert {"red", "green", "blue", "alpha", "occupancy"} <= names.keys()
+        for (k, j), state in [((0, 0), known[0, 0]), ((9, 15), known[9, 15])]:
+            at = j * grid.row_stride + k * grid.cell_stride
+            occupancy = int.from_bytes(data[at + names["occupancy"] :][:1], signed=True)
+            assert occupancy == {-1: -1, 0: 0, 1: 100}[int(state)]
+    last = known_maps[max(known_maps)]
+    colours = {data[i : i + 3] for i in range(0, len(data), grid.cell_stride)}
+    assert len(colours) == 3, last  # unknown, free and obstacle each have their colour
+
+
+def test_every_robot_has_a_pose_a_heading_a_label_and_a_frame(navlab):
+    scenes, frames = [], set()
+    for channel, _, _, value in decoded(navlab):
+        if channel.topic == "/views/robots":
+            scenes.append(value)
+        elif channel.topic == "/tf":
+            frames |= {(t.parent_frame_id, t.child_frame_id) for t in value.transforms}
+        elif channel.topic == "/views/plan":
+            for entity in value.entities:
+                assert entity.frame_id == "floor"
+                assert all(len(line.points) > 1 for line in entity.lines)
+    assert frames == {("floor", f"robot/{r}") for r in ROBOTS}
+    last = {e.id: e for e in scenes[-1].entities}
+    assert set(last) == {f"robot/{r}" for r in ROBOTS}
+    for entity in last.values():
+        assert entity.frame_id == "floor"
+        (body,), (arrow,), (text,) = entity.cylinders, entity.arrows, entity.texts
+        for shape in (body, arrow, text):
+            assert shape.HasField("pose")
+        assert text.text.split()[0] == entity.id.removeprefix("robot/")
+        assert abs(arrow.pose.orientation.w**2 + arrow.pose.orientation.z**2 - 1) < 1e-9
+    observer, actor = last["robot/obs1"].cylinders[0].color, last["robot/actor"].cylinders[0].color
+    assert (observer.b, observer.r) > (0.9, 0.1) and actor.r > 0.9 > actor.b  # blue, orange
+
+
+def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab):
+    config = load(LAUNCH / "navlab.toml")
+    with navlab.open("rb") as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        (meta,) = [m for m in reader.iter_metadata() if m.name == "seeingeye"]
+        attached = {a.name: a.data for a in reader.iter_attachments()}
+        late = []
+        for _, _, message in reader.iter_messages(topics=["/robot/obs1/pose"]):
+            sent = json.loads(message.data)["stamp"]
+            assert message.publish_time == int(sent * 1e9)
+            late.append(message.log_time - message.publish_time)
+    assert header.profile == "seeingeye" and header.library.startswith("seeingeye ")
+    assert meta.metadata["launch_file"] == str((LAUNCH / "navlab.toml").resolve())
+    assert meta.metadata["algorithm"] == "C" and meta.metadata["map"] == config.map
+    assert meta.metadata["robots"] == "obs1:observer,obs2:observer,obs3:observer,actor:actor"
+    assert len(meta.metadata["git_commit"]) >= 7
+    assert attached["navlab.toml"] == (LAUNCH / "navlab.toml").read_bytes()
+    assert parse_map(attached["navlab.txt"].decode(), "map").shape == config.truth().shape
+    assert json.loads(attached["run.json"])["name"] == config.name
+    assert min(late) >= 0 and max(late) < 5e9  # received after it was sent, not long after
+
+
+def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):
+    counts: Counter[str] = Counter()
+    truth_seen = defaultdict(int)
+    for channel, _, _, value in decoded(camera):
+        counts[channel.topic] += 1
+        if channel.topic == "/views/camera":
+            data = normalize_byte_array(value.data)
+            assert data[:3] == JPEG and value.format == "jpeg"
+        elif channel.topic == "/views/camera_marks":
+            assert {t.text for t in value.texts} <= set(ROBOTS)
+        elif channel.topic == "/camera/frame":
+            assert normalize_byte_array(value["data"])[:3] == JPEG
+        elif channel.topic == "/views/robots":
+            for entity in value.entities:
+                assert entity.frame_id == "floor"
+                for shape in (*entity.cylinders, *entity.arrows, *entity.texts):
+                    assert shape.HasField("pose")
+                if entity.id.startswith("truth/"):
+                    truth_seen[entity.id] += 1
+    assert counts["/views/camera"] == counts["/camera/frame"] >= 6  # one a step
+    assert counts["/views/camera_marks"] == counts["/views/camera"]
+    assert set(truth_seen) == {f"truth/{r}" for r in ROBOTS}
