@@ -36,12 +36,13 @@ Nothing here is their code; these are the rules, in our words:
    be one schema whose type is "boolean", "string" (without contentEncoding), "number",
    "integer" or "object"; an array of arrays, of base64 strings, of nulls, of unions is refused.
 3. Message. Bytes are decoded as UTF-8 (bad bytes become U+FFFD, a leading BOM is dropped) and
-   JSON.parse'd (no NaN or Infinity; every number is a double). Then, walking the schema: a
-   base64 property whose value is a string becomes bytes (the panels' Uint8Array), anything
-   else there is left alone; an object property's value, if it is an object, is walked the
-   same way; an array-of-objects property's value, if it is a list, has each item walked,
-   at any depth. A bad base64 string fails the message. A property the schema does not name
-   is left as parsed: a base64 string the schema does not declare stays a string.
+   JSON.parse'd (no NaN or Infinity; integers past 2**53 lose precision, as doubles). Then,
+   walking the schema: a base64 property whose value is a string becomes bytes (the panels'
+   Uint8Array), anything else there is left alone; an object property's value, if it is an
+   object, is walked the same way; an array-of-objects property's value, if it is a list, has
+   each item walked, at any depth. A bad base64 string fails the message. A property the
+   schema does not name is left as parsed: a base64 string the schema does not declare stays
+   a string.
 4. base64 (@protobufjs/base64 1.1.2): only A-Z a-z 0-9 + / (no URL-safe alphabet, no
    whitespace); "=" ends the data once two characters of a quantum are read, anywhere else it
    is invalid; padding may be left out; one lone character in the last quantum is invalid; if

@@ -187,3 +187,51 @@ def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):
     assert counts["/views/camera"] == counts["/camera/frame"] >= 6  # one a step
     assert counts["/views/camera_marks"] == counts["/views/camera"]
     assert set(truth_seen) == {f"truth/{r}" for r in ROBOTS}
+
+
+def test_every_panel_of_the_shipped_layout_names_a_topic_recorded_with_the_schema_it_reads(
+    navlab, camera
+):
+    layout = json.loads((LAUNCH / "foxglove-layout.json").read_text())
+    panels: list[dict] = []
+
+    def walk(node: object) -> None:
+        if isinstance(node, dict):
+            if node.get("type") == "panel":
+                panels.append(node)
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for value in node:
+                walk(value)
+
+    walk(layout)
+    schemas: dict[str, tuple[str, bytes]] = {}
+    for path in (navlab, camera):
+        with path.open("rb") as f:
+            summary = make_reader(f).get_summary()
+        for channel in summary.channels.values():
+            schema = summary.schemas[channel.schema_id] if channel.schema_id else None
+            if schema is not None:
+                schemas[channel.topic] = (schema.name, schema.data)
+    wanted: list[tuple[str, str]] = []
+    for panel in panels:
+        config = panel["config"]
+        if panel["panelType"] == "ThreeDee":
+            for topic in config["topics"]:
+                wanted.append((topic, "foxglove.Grid" if topic == "/views/map" else "SceneUpdate"))
+        elif panel["panelType"] == "Image":
+            wanted.append((config["imageMode"]["imageTopic"], "foxglove.CompressedImage"))
+            for topic in config["imageMode"]["annotations"]:
+                wanted.append((topic, "foxglove.ImageAnnotations"))
+        elif panel["panelType"] == "Log":
+            wanted.append((config["topicToRender"], "foxglove.Log"))
+        elif panel["panelType"] == "Plot":
+            for series in config["paths"]:
+                topic, field = series["value"].split(".", 1)
+                _, text = schemas[topic]
+                assert json.loads(text)["properties"][field]["type"] == "number", series
+    assert len(wanted) >= 6, panels
+    for topic, schema_name in wanted:
+        assert topic in schemas, topic
+        assert schemas[topic][0].endswith(schema_name), (topic, schemas[topic][0])

@@ -86,8 +86,9 @@ def recording_parts(path: Path) -> list[Path]:
 
 
 def layout_json() -> str:
-    """The project's Foxglove layout: the floor in 3D (map, robots, plan), the camera's
-    frames (with camera = "rendered" or a real camera), η, and the log."""
+    """The project's Foxglove layout: the floor in 3D (map, robots, plan; /tf gives each
+    robot's frame, to follow one), the camera's frames with their detections (with camera =
+    "rendered" or a real camera), η, and the log."""
     import foxglove.layouts as fl
 
     three = fl.ThreeDeePanel(
@@ -95,8 +96,10 @@ def layout_json() -> str:
         config=fl.ThreeDeeConfig(
             fixed_frame="floor",
             follow_tf="floor",
-            topics={
-                "/views/map": fl.BaseRendererGridTopicSettings(visible=True),
+            topics={  # each map cell carries its colour: unknown grey, free white, obstacle black
+                "/views/map": fl.BaseRendererGridTopicSettings(
+                    visible=True, color_mode="rgba-fields"
+                ),
                 "/views/plan": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
                 "/views/robots": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
             },
