@@ -373,7 +373,8 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     assert info.returncode == 0, info.stderr
     assert "the file was cut" in info.stdout
     assert re.search(
-        r"parts of this recording:\n  cut\.mcap: \d+ messages, cut\n"
+        r"parts of this recording \(`record play` plays them all, in order\):\n"
+        r"  cut\.mcap: \d+ messages, cut\n"
         r"  cut\.part2\.mcap: \d+ messages\n",
         info.stdout,
     ), info.stdout

@@ -105,3 +105,60 @@ def test_record_play_live_serves_the_foxglove_websocket(recording):
     assert all(s["status"] == "running" for s in got["/mission"][:3])
     assert player.returncode == 0, text
     assert "played" in text
+
+
+def test_record_play_plays_every_part_of_a_restarted_recording_in_order(recording, tmp_path):
+    for name in ("run.mcap", "run.part2.mcap"):
+        (tmp_path / name).write_bytes(recording.read_bytes())
+    raw = sum(
+        int(line.split()[-1])
+        for line in cli("record", "info", str(recording)).stdout.splitlines()
+        if line.split() and line.split()[0].startswith("raw/")
+    )
+    player = play(str(tmp_path / "run.mcap"), "--speed", "1000", "--delay", "0")
+    text = player.communicate(timeout=120)[0]
+    assert player.returncode == 0, text
+    assert "play run.mcap + run.part2.mcap at ×1000" in text
+    assert f"played {2 * raw} messages" in text
+
+
+def test_record_play_joins_a_tls_team_that_hears_it_and_refuses_a_team_without_certs(
+    recording, tmp_path
+):
+    from conftest import shipped
+
+    from seeingeye.bus import tls_endpoints
+    from seeingeye.launchfile import load
+    from seeingeye.messages import Mission
+    from seeingeye.security import Security, team_names
+
+    certs = tmp_path / "certs"
+    fresh = tmp_path / "fresh.toml"
+    fresh.write_text(shipped("navlab-secure.toml"))
+    made = cli("certs", str(certs), "--launch", str(fresh))
+    assert made.returncode == 0, made.stderr
+    team = tmp_path / "secure.toml"
+    team.write_text(fresh.read_text().replace("tls = true", f'tls = true\ncerts = "{certs}"'))
+    refused = cli("record", "play", str(recording), "--launch", str(fresh))
+    assert refused.returncode == 2 and "needs lasting certificates" in refused.stderr
+
+    port = free_port()
+    player = play(
+        str(recording),
+        *("--launch", str(team), "--namespace", "replay-tls", "--speed", "4", "--delay", "2"),
+        *("--listen", f"tcp/127.0.0.1:{port}"),
+    )
+    config = load(team)
+    names = team_names([r.id for r in config.robots], camera=False, recorder=True)
+    heard: list[Mission] = []
+    try:
+        assert "play run.mcap" in player.stdout.readline()
+        endpoint = tls_endpoints([f"tcp/127.0.0.1:{port}"])
+        member = Security(certs, "recorder", names)
+        with Bus("replay-tls", connect=endpoint, security=member) as bus:
+            bus.subscribe("mission", Mission, lambda _key, m: heard.append(m))
+            text = player.communicate(timeout=120)[0]
+    finally:
+        player.kill()
+    assert player.returncode == 0, text
+    assert len(heard) > 10 and heard[-1].status == "reached"

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import re
 from collections import Counter, defaultdict
 
 import jsonschema
@@ -19,7 +20,7 @@ from conftest import launch
 from foxglove_app import json_reader, normalize_byte_array
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
-from test_processes import FAST, LAUNCH, capped
+from test_processes import FAST, LAUNCH, capped, cli
 
 from seeingeye.launchfile import load
 from seeingeye.mapfile import parse_map
@@ -163,6 +164,12 @@ def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab):
     assert parse_map(attached["navlab.txt"].decode(), "map").shape == config.truth().shape
     assert json.loads(attached["run.json"])["name"] == config.name
     assert min(late) >= 0 and max(late) < 5e9  # received after it was sent, not long after
+    shown = cli("record", "info", str(navlab))
+    assert shown.returncode == 0, shown.stderr
+    assert re.search(r"\n  duration \d+\.\d s, from 20\d\d-\d\d-\d\dT", shown.stdout)
+    assert re.search(r"\n  size [\d.]+ KiB; \d+ chunks, zstd, ", shown.stdout)
+    assert "run: navlab (" in shown.stdout and "map navlab.txt, C + MA" in shown.stdout
+    assert "attached: navlab.toml, navlab.txt, run.json" in shown.stdout
 
 
 def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):

@@ -1,5 +1,9 @@
 """`seeingeye record play FILE`: a recording back onto the bus, at its recorded pace.
 
+A restarted recorder's parts (run.part2.mcap …) are played after run.mcap, in order. With
+`--launch FILE` whose team has `[security] tls` and lasting `certs`, the replay joins that
+team over TLS (as its router: see `_security`), so its members hear it.
+
 Like `ros2 bag play`: every raw channel (`raw/<key>`, the msgpack exactly as it travelled) is
 republished on its Zenoh key, under the recorded namespace or `--namespace`, with the gaps the
 recorder saw, divided by `--speed`; so any subscriber (a coordinator under test, a Foxglove live
@@ -22,26 +26,59 @@ from mcap.reader import make_reader
 from seeingeye.errors import InputError
 
 
-def _messages(path: Path):
-    """(log time ns, channel, schema, data) of every message, in log-time order."""
-    try:
-        with path.open("rb") as f:
-            reader = make_reader(f)
-            for schema, channel, message in reader.iter_messages(log_time_order=True):
-                yield message.log_time, channel, schema, message.data
-    except (McapError, OSError, ValueError, struct.error) as err:
+def _messages(paths: list[Path]):
+    """(log time ns, channel, schema, data) of every message of every part, in log-time
+    order (a restarted recorder's parts follow one another in time)."""
+    for path in paths:
+        try:
+            with path.open("rb") as f:
+                reader = make_reader(f)
+                for schema, channel, message in reader.iter_messages(log_time_order=True):
+                    yield message.log_time, channel, schema, message.data
+        except (McapError, OSError, ValueError, struct.error) as err:
+            raise InputError(
+                f"{path}: not a readable MCAP file ({err or type(err).__name__}); "
+                f"try `seeingeye record recover`"
+            ) from err
+
+
+def _security(launch_file: str | None, tls: bool):
+    """A replay onto a TLS team: the team of `launch_file`'s lasting certificates, seen as
+    its router, the one name whose puts the access rules take on every key (a replay forwards
+    what every role said). None: plain TCP."""
+    if launch_file is None:
+        if tls:
+            raise InputError("--tls: name the team's launch file with --launch")
+        return None
+    from seeingeye.launchfile import load
+    from seeingeye.security import Security, missing_certs, team_names
+
+    config = load(launch_file)
+    if not (config.tls or tls):
+        return None
+    if not config.certs:
         raise InputError(
-            f"{path}: not a readable MCAP file ({err or type(err).__name__}); "
-            f"try `seeingeye record recover`"
-        ) from err
+            f"{launch_file}: a replay onto its TLS team needs lasting certificates "
+            f"([security] certs; made by `seeingeye certs DIR --launch {launch_file}`)"
+        )
+    names = team_names(
+        [r.id for r in config.robots], camera=config.camera != "perfect", recorder=True
+    )
+    certs = Path(config.certs)
+    if missing := missing_certs(certs, ["router"]):
+        raise InputError(f"{certs}: no key pair for {', '.join(missing)}")
+    return Security(certs, "router", names, config.coordination, config.acl)
 
 
 def play(args: argparse.Namespace) -> int:
     from seeingeye.bus import NAMESPACE, Bus
+    from seeingeye.commands.record import recording_parts
 
     path = Path(args.file)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
+    parts = recording_parts(path) if ".part" not in path.stem else [path]
+    security = _security(args.launch, args.tls)
     if args.namespace and not NAMESPACE.fullmatch(args.namespace):
         raise InputError(f"--namespace {args.namespace!r}: use letters, digits, _ and -")
     speed = args.speed or 1.0
@@ -60,14 +97,20 @@ def play(args: argparse.Namespace) -> int:
     import zenoh
 
     try:
-        bus = Bus(args.namespace or "replay", listen=listen, connect=args.connect or [])
+        bus = Bus(
+            args.namespace or "replay",
+            listen=listen,
+            connect=args.connect or [],
+            security=security,
+        )
     except zenoh.ZError as err:
         raise InputError(f"cannot open the bus on {listen} ({err})") from err
     with bus:
-        print(f"play {path} at ×{speed:g} on {', '.join(bus.endpoints())}", flush=True)
+        names = " + ".join(p.name for p in parts)
+        print(f"play {names} at ×{speed:g} on {', '.join(bus.endpoints())}", flush=True)
         time.sleep(args.delay)  # subscribers that connect to us meet us first
         started = time.monotonic()
-        for log_time, channel, schema, data in _messages(path):
+        for log_time, channel, schema, data in _messages(parts):
             if first_ns is None:
                 first_ns = log_time
             due = started + (log_time - first_ns) / 1e9 / speed

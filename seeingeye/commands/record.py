@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import struct
 from collections import Counter
+from datetime import UTC, datetime
 from pathlib import Path
 
 from mcap.exceptions import McapError
@@ -50,6 +51,56 @@ def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Coun
     return channels, schemas, counts, False
 
 
+def _when(ns: int) -> str:
+    return datetime.fromtimestamp(ns / 1e9, tz=UTC).isoformat(timespec="milliseconds")
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return ""
+
+
+def describe(path: Path) -> list[str]:
+    """What an indexed file's summary says: its span, size, compression, what made it and
+    what it carries besides messages; nothing for a cut file (it has no summary)."""
+    try:
+        with path.open("rb") as f:
+            reader = make_reader(f)
+            header, summary = reader.get_header(), reader.get_summary()
+            metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    except (McapError, OSError, ValueError, struct.error):
+        return []
+    if summary is None or summary.statistics is None:
+        return []
+    stats = summary.statistics
+    span = (stats.message_end_time - stats.message_start_time) / 1e9
+    packed = sum(c.compressed_size for c in summary.chunk_indexes)
+    whole = sum(c.uncompressed_size for c in summary.chunk_indexes)
+    kinds = sorted({c.compression or "none" for c in summary.chunk_indexes}) or ["none"]
+    lines = [
+        f"  duration {span:.1f} s, from {_when(stats.message_start_time)} "
+        f"to {_when(stats.message_end_time)}",
+        f"  size {_size(path.stat().st_size)}; {len(summary.chunk_indexes)} chunks, "
+        f"{'/'.join(kinds)}, {_size(whole)} → {_size(packed)}",
+        f"  written by {header.library or '?'} (profile {header.profile or 'none'})",
+    ]
+    run = metadata.get("seeingeye")
+    if run:
+        lines.append(
+            f"  run: {run.get('launch_name', '?')} ({run.get('launch_file', '?')}), "
+            f"map {Path(run.get('map', '?')).name}, {run.get('algorithm', '?')} + "
+            f"{run.get('actor_policy', '?')}, {run.get('robots', '?')}; "
+            f"seeingeye {run.get('version', '?')} at {run.get('git_commit', '?')[:12]}"
+        )
+    if summary.attachment_indexes:
+        names = ", ".join(a.name for a in summary.attachment_indexes)
+        lines.append(f"  attached: {names}")
+    return lines
+
+
 def info(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if not path.is_file():
@@ -59,13 +110,15 @@ def info(args: argparse.Namespace) -> int:
         f"{path}: {len(channels)} channels, {sum(counts.values())} messages"
         + ("" if complete else " (no summary: the file was cut; counted what is readable)")
     )
+    for line in describe(path):
+        print(line)
     for cid, channel in sorted(channels.items(), key=lambda kv: kv[1].topic):
         schema = schemas.get(channel.schema_id)
         name = schema.name if schema is not None else "-"
         print(f"  {channel.topic:32s} {channel.message_encoding:8s} {name:22s} {counts[cid]:7d}")
     parts = recording_parts(path)
     if len(parts) > 1:  # a restarted recorder went on in these (open them together in Foxglove)
-        print("parts of this recording:")
+        print("parts of this recording (`record play` plays them all, in order):")
         for part in parts:
             _, _, part_counts, whole = read_counts(part)
             print(f"  {part.name}: {sum(part_counts.values())} messages{'' if whole else ', cut'}")
