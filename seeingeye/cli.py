@@ -128,15 +128,26 @@ def _parser() -> argparse.ArgumentParser:
     add_arguments(sub.add_parser("router", help="a Zenoh router for the processes to meet at"))
 
     rec = sub.add_parser(
-        "record", help="recordings: info, recover a cut file, Foxglove layout, a camera frame"
+        "record",
+        help="recordings: info, recover a cut file, Foxglove layout, a camera frame, replay, "
+        "the mission drawn (plot a step, video of all)",
     )
-    rec.add_argument("which", choices=("info", "recover", "layout", "frame", "play"))
+    rec.add_argument(
+        "which", choices=("info", "recover", "layout", "frame", "play", "plot", "video")
+    )
     rec.add_argument("file", help="an MCAP file written by --record (layout: where to write)")
     rec.add_argument(
-        "--out", help="recover: the rebuilt file (FILE.recovered.mcap); frame: the PNG (FILE.png)"
+        "--out",
+        help="recover: the rebuilt file (FILE.recovered.mcap); frame, plot: the PNG (FILE.png); "
+        "video: the MP4 (FILE.mp4)",
     )
     rec.add_argument(
-        "--at", type=_number(float, 0, 1e6), help="frame: seconds into the recording (half-way)"
+        "--at",
+        type=_number(float, 0, 1e6),
+        help="frame: seconds into the recording (half-way); plot: the step (the last)",
+    )
+    rec.add_argument(
+        "--fps", type=_number(float, 0.5, 60), default=5.0, help="video: steps a second (5)"
     )
     rec.add_argument(
         "--speed", type=_number(float, 0.01, 1000), help="play: times the recorded pace (1)"
@@ -148,6 +159,10 @@ def _parser() -> argparse.ArgumentParser:
         "--delay", type=_number(float, 0, 60), default=1.0, help="play: seconds before (1)"
     )
     rec.add_argument("--live", action="store_true", help="play: also serve Foxglove live")
+    rec.add_argument(
+        "--launch", metavar="FILE", help="play: join this launch file's team ([security])"
+    )
+    rec.add_argument("--tls", action="store_true", help="play: TLS even if FILE says not")
     rec.add_argument(
         "--live-port", type=_number(int, 0, 65535), default=8765, help="play: --live's port"
     )
@@ -198,6 +213,18 @@ def _play(args: argparse.Namespace) -> int:
     return play(args)
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from seeingeye.commands.picture import plot
+
+    return plot(args)
+
+
+def _video(args: argparse.Namespace) -> int:
+    from seeingeye.commands.picture import video
+
+    return video(args)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
@@ -222,6 +249,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "layout": record.layout,
                 "frame": record.frame,
                 "play": _play,
+                "plot": _plot,
+                "video": _video,
             }[args.which](args)
         if args.command == "launch":
             from seeingeye.commands.launch import launch

@@ -23,21 +23,21 @@ import math
 import numpy as np
 from foxglove import messages as fm
 
+from seeingeye import palette
 from seeingeye.epuck import CELL, RADIUS, centre
 from seeingeye.grid import FREE, OBSTACLE, Cell
 from seeingeye.messages import Frame, Log, Plan, Pose
 
 FLOOR = "floor"
-ROLE_COLOUR = {"observer": (0.2, 0.5, 1.0), "actor": (1.0, 0.6, 0.1)}
-OTHER_COLOUR = (0.6, 0.6, 0.6)
-STUCK_COLOUR = (0.7, 0.2, 0.9)  # purple: alive, but its robot would not move
-LOST_COLOUR = (0.9, 0.1, 0.1)  # red: its process died or went silent
-# a map cell's colour, RGBA 0–255: unknown, free, obstacle
-UNKNOWN_RGBA, FREE_RGBA, OBSTACLE_RGBA = (
-    (140, 140, 140, 255),
-    (245, 245, 245, 255),
-    (30, 30, 30, 255),
-)
+ROLE_COLOUR = {role: palette.unit(c) for role, c in palette.ROLES.items()}
+OTHER_COLOUR = palette.unit(palette.OTHER)
+STUCK_COLOUR = palette.unit(palette.STUCK)
+LOST_COLOUR = palette.unit(palette.LOST)
+PATH_COLOUR = palette.unit(palette.PATH)
+GOAL_COLOUR = palette.unit(palette.GOAL)
+FRONTIER_COLOUR = palette.unit(palette.FRONTIER)
+SEEN_COLOUR, STALE_COLOUR = palette.unit(palette.SEEN), palette.unit(palette.STALE)
+LED_COLOUR = palette.unit(palette.LED)
 
 
 def stamp(ns: int) -> fm.Timestamp:
@@ -82,9 +82,9 @@ def _at(cell: Cell, z: float) -> fm.Pose:
 def grid(known: np.ndarray, ns: int) -> fm.Grid:
     """The known map: Foxglove's rows run along y (our columns j), its columns along x (k)."""
     cells = np.empty((*known.shape, 5), np.uint8)
-    cells[...] = (*UNKNOWN_RGBA, 255)  # occupancy −1 as an int8 byte
-    cells[known == FREE] = (*FREE_RGBA, 0)
-    cells[known == OBSTACLE] = (*OBSTACLE_RGBA, 100)
+    cells[...] = (*palette.UNKNOWN, 255, 255)  # opaque; occupancy −1 as an int8 byte
+    cells[known == FREE] = (*palette.FREE, 255, 0)
+    cells[known == OBSTACLE] = (*palette.OBSTACLE, 255, 100)
     data = np.ascontiguousarray(cells.transpose(1, 0, 2))  # row-major in y, then x
     u8, i8 = fm.PackedElementFieldNumericType.Uint8, fm.PackedElementFieldNumericType.Int8
     fields = [
@@ -196,14 +196,11 @@ def transforms(poses: dict[str, Pose], ns: int) -> fm.FrameTransforms:
     return fm.FrameTransforms(transforms=out)
 
 
-PATH_COLOUR = (0.2, 0.5, 1.0)
-
-
 def plan(step_plan: Plan, ns: int) -> fm.SceneUpdate:
     """The goal (green), each target (a blue square), each planned path (a blue line) and
     the frontier cells (faint yellow tiles)."""
     flat = fm.Vector3(x=CELL, y=CELL, z=0.002)
-    tint = fm.Color(r=1.0, g=1.0, b=0.3, a=0.35)
+    tint = colour(FRONTIER_COLOUR, 0.5)
     cubes = [
         fm.CubePrimitive(pose=_at(c, 0.001), size=flat, color=tint) for c in step_plan.frontier
     ]
@@ -212,7 +209,7 @@ def plan(step_plan: Plan, ns: int) -> fm.SceneUpdate:
             fm.CubePrimitive(
                 pose=_at(step_plan.goal, 0.01),
                 size=fm.Vector3(x=0.08, y=0.08, z=0.02),
-                color=fm.Color(r=0.1, g=0.9, b=0.2, a=1.0),
+                color=colour(GOAL_COLOUR),
             )
         )
     square = fm.Vector3(x=0.05, y=0.05, z=0.02)
@@ -242,9 +239,6 @@ def camera(frame: Frame, ns: int) -> fm.CompressedImage:
     return fm.CompressedImage(
         timestamp=stamp(ns), frame_id="camera", data=frame.data, format=frame.format
     )
-
-
-SEEN_COLOUR, STALE_COLOUR, LED_COLOUR = (0.1, 0.85, 0.1), (0.95, 0.15, 0.1), (1.0, 0.9, 0.0)
 
 
 def marks(frame: Frame, ns: int) -> fm.ImageAnnotations:
