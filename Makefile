@@ -13,6 +13,9 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/seeingeye launch launch/navlab.toml --record out/navlab.mcap
 	$(VENV)/bin/seeingeye record info out/navlab.mcap
+	$(VENV)/bin/seeingeye record plot out/navlab.mcap --out out/navlab.png
+	@echo "Look at it: open out/navlab.mcap in the Foxglove app with the layout launch/foxglove-layout.json,"
+	@echo "or without the app: out/navlab.png, and '.venv/bin/seeingeye record video out/navlab.mcap' for out/navlab.mp4."
 
 experiment: $(STAMP)
 	$(VENV)/bin/seeingeye experiment exploration

@@ -190,7 +190,13 @@ def _parser() -> argparse.ArgumentParser:
     so.add_argument("--json", metavar="OUT", help="write every mission's row as JSON")
 
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
-    be.add_argument("which", choices=("planning", "mission", "motion", "camera", "auction", "tls"))
+    be.add_argument(
+        "which",
+        choices=("planning", "mission", "motion", "camera", "auction", "tls", "recording"),
+    )
+    be.add_argument(
+        "--against", metavar="REV", help="recording: also measure this git revision, side by side"
+    )
     be.add_argument("--kills", type=_COUNT, default=10, help="mission: SIGKILLs to time (10)")
     be.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
@@ -296,6 +302,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from seeingeye.commands.bench_mission import bench_mission
 
             return bench_mission(args)
+        if args.which == "recording":
+            from seeingeye.commands.bench_recording import bench_recording
+
+            return bench_recording(args)
         from seeingeye.commands.bench import bench
 
         return bench(args)
