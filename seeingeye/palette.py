@@ -18,6 +18,7 @@ PATH: Colour = (30, 90, 220)  # planned paths and targets
 SEEN: Colour = (26, 217, 26)  # camera: a track seen in this frame
 STALE: Colour = (242, 38, 26)  # camera: a track not seen, its pose carried forward
 LED: Colour = (255, 230, 0)  # camera: an LED spot found
+INK: Colour = (30, 30, 30)  # text, headings and outlines over the floor
 
 ROLES: dict[str, Colour] = {"observer": OBSERVER, "actor": ACTOR}
 STATES: dict[str, Colour] = {"stuck": STUCK, "lost": LOST}

@@ -65,6 +65,9 @@ def run_metadata(config: LaunchConfig, launch_file: str, namespace: str) -> dict
         "max_steps": str(config.max_steps),
         "robots": ",".join(f"{r.id}:{r.role}" for r in config.robots),
         "namespace": namespace,
+        # a launch file names no seed: the world's and the rendered camera's noise come from
+        # seed 0 in every run (sim/physics_world.py, sim/camera.py)
+        "seed": "0",
     }
 
 

@@ -38,6 +38,7 @@ GOAL_COLOUR = palette.unit(palette.GOAL)
 FRONTIER_COLOUR = palette.unit(palette.FRONTIER)
 SEEN_COLOUR, STALE_COLOUR = palette.unit(palette.SEEN), palette.unit(palette.STALE)
 LED_COLOUR = palette.unit(palette.LED)
+INK = palette.unit(palette.INK)
 
 
 def stamp(ns: int) -> fm.Timestamp:
@@ -118,14 +119,14 @@ def _robot(pose: Pose, rgb: tuple[float, ...], ns: int) -> fm.SceneEntity:
         shaft_diameter=0.01,
         head_length=0.025,
         head_diameter=0.025,
-        color=fm.Color(r=1.0, g=1.0, b=1.0, a=alpha),
+        color=colour(INK, alpha),
     )
     label = fm.TextPrimitive(
         pose=_pose(pose.x, pose.y, 0.12),
         billboard=True,
         font_size=14.0,
         scale_invariant=True,
-        color=fm.Color(r=1.0, g=1.0, b=1.0, a=1.0),
+        color=colour(rgb),  # type: ignore[arg-type]
         text=pose.robot + (" (stale)" if pose.stale else ""),
     )
     return fm.SceneEntity(
@@ -139,17 +140,17 @@ def _robot(pose: Pose, rgb: tuple[float, ...], ns: int) -> fm.SceneEntity:
 
 
 def _truth(pose: Pose, ns: int) -> fm.SceneEntity:
-    """The world's true pose: a ring and a thin arrow, where the camera's disc should be."""
+    """The world's true pose: a dark ring and a thin arrow, where the camera's disc should be."""
     ring = [
         fm.Point3(x=pose.x + RADIUS * math.cos(a), y=pose.y + RADIUS * math.sin(a), z=0.002)
         for a in np.linspace(0, 2 * math.pi, 25)
     ]
-    white = fm.Color(r=1.0, g=1.0, b=1.0, a=0.8)
+    ink = colour(INK, 0.8)  # dark: the free floor is white
     return fm.SceneEntity(
         timestamp=stamp(ns),
         frame_id=FLOOR,
         id=f"truth/{pose.robot}",
-        lines=[fm.LinePrimitive(thickness=0.004, points=ring, color=white)],
+        lines=[fm.LinePrimitive(thickness=0.004, points=ring, color=ink)],
         arrows=[
             fm.ArrowPrimitive(
                 pose=_pose(pose.x, pose.y, 0.003, pose.theta),
@@ -157,7 +158,7 @@ def _truth(pose: Pose, ns: int) -> fm.SceneEntity:
                 shaft_diameter=0.004,
                 head_length=0.015,
                 head_diameter=0.012,
-                color=white,
+                color=ink,
             )
         ],
     )

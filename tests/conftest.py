@@ -13,6 +13,10 @@ from seeingeye.mapfile import parse_map
 
 ROOT = Path(__file__).resolve().parent.parent
 MAPS = ROOT / "maps"
+LAUNCH = ROOT / "launch"
+SPEED = "300"  # 6 s steps in 20 ms of wall time
+# the distributed machinery, fast: cell hops instead of physics
+FAST = ("--world", "grid", "--speed", SPEED)
 
 
 def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -44,3 +48,13 @@ def navlab() -> np.ndarray:
     from seeingeye.mapfile import read_map
 
     return read_map(MAPS / "navlab.txt")
+
+
+@pytest.fixture(scope="session")
+def navlab_recording(tmp_path_factory) -> Path:
+    """The navlab mission (grid motion, fast) recorded once for every test that reads a
+    recording."""
+    out = tmp_path_factory.mktemp("recording") / "run.mcap"
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
+    assert done.returncode == 0, done.stdout[-2000:]
+    return out

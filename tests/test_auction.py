@@ -16,22 +16,23 @@ from conftest import ROOT, launch
 from mcap.reader import make_reader
 from test_processes import FAST, LAUNCH, start
 
+from seeingeye.messages import Command, Report, decode
+
 AUCTION = LAUNCH / "navlab-auction.toml"
 
 
 def recorded(path):
     """(step, robot) → (commanded cell, target), and step → every robot's reported cell."""
     commands, cells = {}, defaultdict(dict)
-    with path.open("rb") as f:
+    with path.open("rb") as f:  # the raw copies, decoded as the processes decode them
         for _, channel, message in make_reader(f).iter_messages():
             topic = channel.topic
-            if topic.startswith("/robot/") and topic.endswith(("/cmd", "/report")):
-                body = json.loads(message.data)
-                if topic.endswith("/cmd"):
-                    target = tuple(body["target"]) if body["target"] else None
-                    commands[(body["step"], body["robot"])] = (tuple(body["cell"]), target)
-                else:
-                    cells[body["step"]][body["robot"]] = tuple(body["cell"])
+            if topic.startswith("raw/robot/") and topic.endswith("/cmd"):
+                command = decode(message.data, Command)
+                commands[(command.step, command.robot)] = (command.cell, command.target)
+            elif topic.startswith("raw/robot/") and topic.endswith("/report"):
+                report = decode(message.data, Report)
+                cells[report.step][report.robot] = report.cell
     return commands, cells
 
 

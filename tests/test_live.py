@@ -86,10 +86,10 @@ def test_a_mission_launched_live_is_on_the_foxglove_websocket_while_it_runs():
     assert f"live: Foxglove WebSocket on ws://127.0.0.1:{port}" in out
     assert "mission reached" in out
     check_views(got)
-    states = got["/mission"]
+    states = got["/mission"]  # 5 at least: the client reads until every topic has its 5
     steps = [s["step"] for s in states]
-    assert len(states) == 5 and steps == sorted(steps)  # the mission, as it goes
-    assert all(s["status"] == "running" for s in states)
+    assert len(states) >= 5 and steps == sorted(steps)  # the mission, as it goes
+    assert all(s["status"] == "running" for s in states[:5])
 
 
 def test_live_on_a_port_already_taken_is_one_line_before_anything_starts():

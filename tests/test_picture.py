@@ -7,10 +7,10 @@ import sys
 import cv2
 import numpy as np
 import pytest
-from conftest import ROOT, grid, launch
+from conftest import ROOT, grid
 from mcap.reader import make_reader
 from mcap.writer import Writer
-from test_processes import FAST, LAUNCH
+from test_processes import LAUNCH
 
 from seeingeye import picture
 from seeingeye.epuck import cell_at, centre
@@ -31,12 +31,9 @@ def record(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    out = tmp_path_factory.mktemp("picture") / "run.mcap"
-    done = launch(str(LAUNCH / "navlab-1.toml"), *FAST, "--record", str(out))
-    assert done.returncode == 0, done.stdout[-2000:]
-    return out
+@pytest.fixture
+def recording(navlab_recording):
+    return navlab_recording
 
 
 def raw_messages(path) -> list[tuple[int, str, object]]:
@@ -73,7 +70,7 @@ def test_plot_draws_each_robot_in_its_role_colour_at_its_recorded_cell(recording
     for ns, key, m in messages:
         if isinstance(m, Pose) and key.endswith("/pose") and ns <= map_ns:
             poses[m.robot] = m
-    roles = {r.id: r.role for r in load(LAUNCH / "navlab-1.toml").robots}
+    roles = {r.id: r.role for r in load(LAUNCH / "navlab.toml").robots}
     assert set(poses) == set(roles)
     colours = {"observer": picture.OBSERVER_COLOUR, "actor": picture.ACTOR_COLOUR}
     cells = {}

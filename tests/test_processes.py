@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, grid, launch, shipped
+from conftest import FAST, LAUNCH, ROOT, grid, launch, shipped
 
 from seeingeye.bus import Bus
 from seeingeye.commands.explore import run_json
@@ -21,10 +21,6 @@ from seeingeye.messages import Report
 from sim.scenario import Scenario
 from sim.stepsim import run
 
-LAUNCH = ROOT / "launch"
-SPEED = "300"  # 6 s steps in 20 ms of wall time
-# the distributed machinery, fast: cell hops instead of physics
-FAST = ("--world", "grid", "--speed", SPEED)
 # real motion with headroom: at the demo's speed 30, a recorder and a busy CI machine can
 # leave control samples late enough for robots to miss cells (README, bench motion)
 PHYSICS = ("--speed", "15")

@@ -7,8 +7,8 @@ import time
 from collections import Counter
 
 import pytest
-from conftest import ROOT, launch
-from test_processes import FAST, LAUNCH, cli
+from conftest import ROOT
+from test_processes import cli
 
 from seeingeye.bus import Bus
 from seeingeye.commands.launch import free_port
@@ -25,12 +25,9 @@ def play(*args: str) -> subprocess.Popen:
     )
 
 
-@pytest.fixture(scope="module")
-def recording(tmp_path_factory):
-    out = tmp_path_factory.mktemp("replay") / "run.mcap"
-    done = launch(str(LAUNCH / "navlab-1.toml"), *FAST, "--record", str(out))
-    assert done.returncode == 0, done.stdout[-2000:]
-    return out
+@pytest.fixture
+def recording(navlab_recording):
+    return navlab_recording
 
 
 def test_record_play_republishes_every_raw_message_and_a_subscriber_gets_them_all(recording):

@@ -20,7 +20,7 @@ from conftest import launch
 from foxglove_app import json_reader, normalize_byte_array
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
-from test_processes import FAST, LAUNCH, capped, cli
+from test_processes import LAUNCH, capped, cli
 
 from seeingeye.launchfile import load
 from seeingeye.mapfile import parse_map
@@ -30,20 +30,15 @@ JPEG = b"\xff\xd8\xff"
 
 
 @pytest.fixture(scope="module")
-def navlab(tmp_path_factory):
-    out = tmp_path_factory.mktemp("views") / "navlab.mcap"
-    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
-    assert done.returncode == 0, done.stdout[-2000:]
-    return out
-
-
-@pytest.fixture(scope="module")
 def camera(tmp_path_factory):
     """A camera mission's first steps: rendered frames, true poses beside measured ones."""
     folder = tmp_path_factory.mktemp("camera")
     out = folder / "camera.mcap"
     done = launch(
-        str(capped(LAUNCH / "navlab-camera.toml", 6, folder)), "--record", str(out), timeout=400
+        str(capped(LAUNCH / "navlab-camera.toml", 6, folder)),
+        "--record",
+        str(out),
+        timeout=400,
     )
     assert "mission max-steps: 6 steps" in done.stdout, done.stdout[-2000:]
     return out
@@ -77,14 +72,14 @@ def decoded(path):
             yield channel, schema, message, value
 
 
-def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navlab):
+def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navlab_recording):
     counts: Counter[str] = Counter()
     schemas: dict[str, dict] = {}
     known_maps: dict[int, list[str]] = {}
     grids: list[object] = []
-    with navlab.open("rb") as f:
+    with navlab_recording.open("rb") as f:
         raw = Counter(c.topic for _, c, _ in make_reader(f).iter_messages())
-    for channel, schema, message, value in decoded(navlab):
+    for channel, schema, message, value in decoded(navlab_recording):
         counts[channel.topic] += 1
         if channel.message_encoding == "json":
             body = schemas.setdefault(schema.name, json.loads(schema.data))
@@ -118,34 +113,41 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navla
     assert len(colours) == 3, last  # unknown, free and obstacle each have their colour
 
 
-def test_every_robot_has_a_pose_a_heading_a_label_and_a_frame(navlab):
+def posed(scene) -> bool:
+    """Every entity in the floor's frame, and every shape in it placed by a pose."""
+    for entity in scene.entities:
+        assert entity.frame_id == "floor", entity.id
+        shapes = (*entity.cylinders, *entity.arrows, *entity.texts, *entity.cubes, *entity.lines)
+        assert all(shape.HasField("pose") for shape in shapes), entity.id
+    return True
+
+
+def test_every_robot_has_a_pose_a_heading_a_label_and_a_frame(navlab_recording):
     scenes, frames = [], set()
-    for channel, _, _, value in decoded(navlab):
+    for channel, _, _, value in decoded(navlab_recording):
+        if channel.topic in ("/views/robots", "/views/plan"):
+            assert posed(value)
         if channel.topic == "/views/robots":
             scenes.append(value)
         elif channel.topic == "/tf":
             frames |= {(t.parent_frame_id, t.child_frame_id) for t in value.transforms}
         elif channel.topic == "/views/plan":
             for entity in value.entities:
-                assert entity.frame_id == "floor"
                 assert all(len(line.points) > 1 for line in entity.lines)
     assert frames == {("floor", f"robot/{r}") for r in ROBOTS}
     last = {e.id: e for e in scenes[-1].entities}
     assert set(last) == {f"robot/{r}" for r in ROBOTS}
     for entity in last.values():
-        assert entity.frame_id == "floor"
-        (body,), (arrow,), (text,) = entity.cylinders, entity.arrows, entity.texts
-        for shape in (body, arrow, text):
-            assert shape.HasField("pose")
+        (_body,), (arrow,), (text,) = entity.cylinders, entity.arrows, entity.texts
         assert text.text.split()[0] == entity.id.removeprefix("robot/")
         assert abs(arrow.pose.orientation.w**2 + arrow.pose.orientation.z**2 - 1) < 1e-9
     observer, actor = last["robot/obs1"].cylinders[0].color, last["robot/actor"].cylinders[0].color
     assert (observer.b, observer.r) > (0.9, 0.1) and actor.r > 0.9 > actor.b  # blue, orange
 
 
-def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab):
+def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab_recording):
     config = load(LAUNCH / "navlab.toml")
-    with navlab.open("rb") as f:
+    with navlab_recording.open("rb") as f:
         reader = make_reader(f)
         header = reader.get_header()
         (meta,) = [m for m in reader.iter_metadata() if m.name == "seeingeye"]
@@ -164,7 +166,7 @@ def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab):
     assert parse_map(attached["navlab.txt"].decode(), "map").shape == config.truth().shape
     assert json.loads(attached["run.json"])["name"] == config.name
     assert min(late) >= 0 and max(late) < 5e9  # received after it was sent, not long after
-    shown = cli("record", "info", str(navlab))
+    shown = cli("record", "info", str(navlab_recording))
     assert shown.returncode == 0, shown.stderr
     assert re.search(r"\n  duration \d+\.\d s, from 20\d\d-\d\d-\d\dT", shown.stdout)
     assert re.search(r"\n  size [\d.]+ KiB; \d+ chunks, zstd, ", shown.stdout)
@@ -175,8 +177,12 @@ def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab):
 def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):
     counts: Counter[str] = Counter()
     truth_seen = defaultdict(int)
-    for channel, _, _, value in decoded(camera):
+    schemas: dict[str, dict] = {}
+    for channel, schema, message, value in decoded(camera):
         counts[channel.topic] += 1
+        if channel.message_encoding == "json":
+            body = schemas.setdefault(schema.name, json.loads(schema.data))
+            jsonschema.validate(json.loads(message.data), body)
         if channel.topic == "/views/camera":
             data = normalize_byte_array(value.data)
             assert data[:3] == JPEG and value.format == "jpeg"
@@ -185,19 +191,18 @@ def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):
         elif channel.topic == "/camera/frame":
             assert normalize_byte_array(value["data"])[:3] == JPEG
         elif channel.topic == "/views/robots":
+            assert posed(value)
             for entity in value.entities:
-                assert entity.frame_id == "floor"
-                for shape in (*entity.cylinders, *entity.arrows, *entity.texts):
-                    assert shape.HasField("pose")
                 if entity.id.startswith("truth/"):
                     truth_seen[entity.id] += 1
     assert counts["/views/camera"] == counts["/camera/frame"] >= 6  # one a step
     assert counts["/views/camera_marks"] == counts["/views/camera"]
     assert set(truth_seen) == {f"truth/{r}" for r in ROBOTS}
+    assert {"frame", "drive", "leds"} <= set(schemas)  # the camera mission's own kinds
 
 
 def test_every_panel_of_the_shipped_layout_names_a_topic_recorded_with_the_schema_it_reads(
-    navlab, camera
+    navlab_recording, camera
 ):
     layout = json.loads((LAUNCH / "foxglove-layout.json").read_text())
     panels: list[dict] = []
@@ -214,7 +219,7 @@ def test_every_panel_of_the_shipped_layout_names_a_topic_recorded_with_the_schem
 
     walk(layout)
     schemas: dict[str, tuple[str, bytes]] = {}
-    for path in (navlab, camera):
+    for path in (navlab_recording, camera):
         with path.open("rb") as f:
             summary = make_reader(f).get_summary()
         for channel in summary.channels.values():

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from seeingeye.commands.output import write_json
 from seeingeye.epuck import cell_at, centre
+from seeingeye.messages import Command, Drive, MessageError, Pose, decode, kind_of
 
 ROOT = Path(__file__).resolve().parents[2]
 NOISE = 0.002
@@ -65,36 +66,39 @@ def read_run(path: Path, wall_tc: float) -> Tracking:
 
     truth: dict[str, list[tuple[float, float, float, float]]] = defaultdict(list)
     camera: dict[str, list[tuple[float, float, float, float]]] = defaultdict(list)
-    drives: dict[tuple[str, int], list[dict]] = defaultdict(list)
+    drives: dict[tuple[str, int], list[Drive]] = defaultdict(list)
     goals: dict[tuple[str, int], tuple[int, int]] = {}
     out = Tracking()
-    with path.open("rb") as f:
+    with path.open("rb") as f:  # the raw copies: the messages exactly as they travelled
         for _, channel, message in make_reader(f).iter_messages():
             topic = channel.topic
-            if not topic.startswith("/robot/"):
+            if not topic.startswith("raw/robot/") or (kind := kind_of(topic[4:])) is None:
                 continue
-            body = json.loads(message.data)
-            if topic.endswith("/truth"):
-                truth[body["robot"]].append((body["stamp"], body["x"], body["y"], body["theta"]))
-            elif topic.endswith("/pose"):  # the truth itself when the camera is perfect
-                camera[body["robot"]].append((body["stamp"], body["x"], body["y"], body["theta"]))
-            elif topic.endswith("/drive"):
-                drives[body["robot"], body["step"]].append(body)
-                out.late.append(body["late"])
-            elif topic.endswith("/cmd"):
-                goals[body["robot"], body["step"]] = tuple(body["cell"])
+            try:
+                m = decode(message.data, kind)
+            except MessageError:
+                continue
+            if isinstance(m, Pose) and topic.endswith("/truth"):
+                truth[m.robot].append((m.stamp, m.x, m.y, m.theta))
+            elif isinstance(m, Pose):  # the truth itself when the camera is perfect
+                camera[m.robot].append((m.stamp, m.x, m.y, m.theta))
+            elif isinstance(m, Drive):
+                drives[m.robot, m.step].append(m)
+                out.late.append(m.late)
+            elif isinstance(m, Command):
+                goals[m.robot, m.step] = m.cell
     truth = truth or camera  # no truth channel: the world's camera had no noise
     for poses in truth.values():
         poses.sort()
     out.trajectories = dict(truth)
     for (robot, step), samples in sorted(drives.items()):
-        samples.sort(key=lambda d: d["k"])
-        if samples[0]["k"] != 0 or (robot, step) not in goals:
+        samples.sort(key=lambda d: d.k)
+        if samples[0].k != 0 or (robot, step) not in goals:
             continue  # the recorder joined late, or the command was not recorded
         goal_cell = goals[robot, step]
-        start = (samples[0]["x_ref"], samples[0]["y_ref"])
+        start = (samples[0].x_ref, samples[0].y_ref)
         goal = centre(goal_cell)
-        t0, t1 = samples[0]["stamp"], samples[-1]["stamp"] + wall_tc
+        t0, t1 = samples[0].stamp, samples[-1].stamp + wall_tc
         window = [p for p in truth[robot] if t0 <= p[0] <= t1]
         after = [p for p in truth[robot] if p[0] >= t1 + wall_tc]
         if not window or not after:
