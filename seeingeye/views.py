@@ -150,7 +150,9 @@ def _truth(pose: Pose, ns: int) -> fm.SceneEntity:
         timestamp=stamp(ns),
         frame_id=FLOOR,
         id=f"truth/{pose.robot}",
-        lines=[fm.LinePrimitive(thickness=0.004, points=ring, color=ink)],
+        lines=[
+            fm.LinePrimitive(pose=_pose(0.0, 0.0, 0.0), thickness=0.004, points=ring, color=ink)
+        ],
         arrows=[
             fm.ArrowPrimitive(
                 pose=_pose(pose.x, pose.y, 0.003, pose.theta),
