@@ -27,12 +27,12 @@ import zenoh
 
 from agents.drive import Clock, Driver
 from agents.link import EpuckLink, LinkError
-from seeingeye.bus import Bus
-from seeingeye.epuck import cell_at
-from seeingeye.grid import Cell, sv_states
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.mapfile import parse_map
-from seeingeye.messages import (
+from base.bus import Bus
+from base.epuck import cell_at
+from base.grid import Cell, sv_states
+from base.launchfile import LaunchConfig
+from base.mapfile import parse_map
+from base.messages import (
     Command,
     Drive,
     Goto,
@@ -43,7 +43,7 @@ from seeingeye.messages import (
     WorldMap,
     encode,
 )
-from seeingeye.stopping import leave_on
+from base.stopping import leave_on
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 

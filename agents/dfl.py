@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from seeingeye.epuck import MAX_WHEEL, STEP_LENGTH, V_MAX, WHEEL_BASE
+from base.epuck import MAX_WHEEL, STEP_LENGTH, V_MAX, WHEEL_BASE
 
 
 @dataclass(frozen=True)

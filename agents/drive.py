@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 from agents.dfl import Dfl, Gains, Reference, wheel_speeds
 from agents.link import EpuckLink, LinkError
-from seeingeye.epuck import cell_at, centre
-from seeingeye.grid import Cell
-from seeingeye.messages import Drive, Pose
+from base.epuck import cell_at, centre
+from base.grid import Cell
+from base.messages import Drive, Pose
 
 log = logging.getLogger("drive")
 

@@ -19,12 +19,13 @@ from collections import Counter
 
 import serial
 
-from seeingeye.epuck import MAX_WHEEL
+from base.epuck import MAX_WHEEL
 
 log = logging.getLogger("link")
 BAUD = 115200
 # what a failing port raises: pyserial's own, the OS's, and termios' (not an OSError)
 PORT_ERRORS = (serial.SerialException, OSError, termios.error)
+START_GRACE = 3.0  # seconds: how long a port may be missing at start-up before it is said
 
 
 class LinkError(Exception):
@@ -48,11 +49,16 @@ class EpuckLink:
         self._serial: serial.Serial | None = None
         self._wait = backoff[0]
         self._next_try = 0.0
+        self._quiet_until = 0.0  # at start-up the world may not have made its port yet
+        self._warned = False  # this outage was said
         self.last_error = ""
 
     # --- the port ---------------------------------------------------------------------
     def connect(self, deadline: float) -> bool:
-        """Try to open the port until `deadline` (monotonic seconds); True once open."""
+        """Try to open the port until `deadline` (monotonic seconds); True once open. A port
+        that is not there yet is said only after START_GRACE seconds (a simulated robot's
+        pseudo-terminal appears when the world has started)."""
+        self._quiet_until = time.monotonic() + START_GRACE
         while not self._open():
             if time.monotonic() + self._wait > deadline:
                 return False
@@ -74,10 +80,12 @@ class EpuckLink:
             self.last_error = str(err)
             self._next_try = now + self._wait
             self._wait = min(self._wait * 2, self.backoff[1])
-            if self.trouble["open failed"] == 1:
+            if not self._warned and now >= self._quiet_until:
+                self._warned = True
                 log.warning("cannot open %s (%s); retrying", self.port, err)
             return False
         self._wait = self.backoff[0]
+        self._warned = False
         self.trouble["opened"] += 1
         return True
 

@@ -44,6 +44,11 @@ from dataclasses import replace
 
 import numpy as np
 
+from base.bus import Bus
+from base.grid import Cell
+from base.launchfile import LaunchConfig
+from base.messages import Bids, Command, Mission, Report
+from base.policy import Policy
 from coordinator.exploration import (
     Auction,
     brute_choice,
@@ -55,11 +60,7 @@ from coordinator.exploration import (
 from coordinator.mission import Outcome, Run, run_mission
 from coordinator.planning import Path
 from coordinator.referee import Referee, Reports, first_reports
-from coordinator.step import Policy, StepPlan, Team, actor_phase, frontier_of, observer_graph
-from seeingeye.bus import Bus
-from seeingeye.grid import Cell
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.messages import Bids, Command, Mission, Report
+from coordinator.step import StepPlan, Team, actor_phase, frontier_of, observer_graph
 
 START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
@@ -244,8 +245,8 @@ class Peer:
             if members and members[0] == self.me:
                 assert self.referee is not None
                 if self.json_out:
-                    from seeingeye.commands.explore import run_json
-                    from seeingeye.commands.output import write_json
+                    from base.files import write_json
+                    from coordinator.mission import run_json
 
                     write_json(self.json_out, run_json(run, self.config.actor_robot is not None))
                 self.referee.final(run)

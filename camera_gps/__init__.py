@@ -1,1 +1,2 @@
-"""The ceiling-camera GPS process (issue 5): not built yet."""
+"""The ceiling-camera GPS: frames in (rendered, a real camera or a video file), every robot's
+pose out, found from its three front LEDs (SPEC §7)."""

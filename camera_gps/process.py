@@ -27,14 +27,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import zenoh
 
+from base.bus import Bus, watch_end
+from base.camera import LED_HEIGHT, Camera
+from base.epuck import V_MAX
+from base.launchfile import LaunchConfig
+from base.mapfile import format_map
+from base.messages import Frame, Leds, Mission, Pose, WorldMap, encode
+from base.stopping import leave_on
 from camera_gps.detect import Pose2, associate, find_leds, obstacle_grid, poses
-from seeingeye.bus import Bus, watch_end
-from seeingeye.camera import LED_HEIGHT, Camera
-from seeingeye.epuck import V_MAX
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.mapfile import format_map
-from seeingeye.messages import Frame, Leds, Mission, Pose, WorldMap, encode
-from seeingeye.stopping import leave_on
 
 log = logging.getLogger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)

@@ -1,5 +1,4 @@
-"""The coordinator: frontiers, exploration (C, NC, EB), the actor (MA, NMA), path planning.
-
-Everything here is a pure function of arrays, so the step simulator and the coordinator
-process run the very same code.
+"""The coordinator: frontiers, exploration (C, NC, EB), the actor (MA, NMA), path planning and
+the mission loop, pure functions of arrays that the step simulator and the processes share;
+and the coordinator process that runs the loop over the bus (`process.py`, `referee.py`).
 """

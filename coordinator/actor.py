@@ -8,10 +8,9 @@ from functools import lru_cache
 import numpy as np
 from scipy.ndimage import label
 
+from base.grid import ADJACENT, Cell
+from base.policy import POLICIES
 from coordinator.planning import Graph, Path, search
-from seeingeye.grid import ADJACENT, Cell
-
-POLICIES = ("MA", "NMA")
 
 _FOUR_CONNECTED = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
 

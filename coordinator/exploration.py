@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from base.grid import ADJACENT, OBSTACLE, UNKNOWN, Cell, inside
 from coordinator.planning import Graph, Path, search
-from seeingeye.grid import ADJACENT, OBSTACLE, UNKNOWN, Cell, inside
 
 #: A frontier cell has at most this many unknown cells in its SV (SPEC §4.2), so U ≤ 1.
 MAX_UNKNOWN = 5

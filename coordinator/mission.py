@@ -15,9 +15,11 @@ from typing import Protocol
 
 import numpy as np
 
+from base.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_percent
+from base.mapfile import format_map
+from base.policy import Policy
 from coordinator.planning import shortest_path
-from coordinator.step import Policy, StepPlan, Team, plan_step
-from seeingeye.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_percent
+from coordinator.step import StepPlan, Team, plan_step
 
 #: Why a mission ended.
 EXPLORED = "explored"  # no frontier left (exploration without an actor)
@@ -283,3 +285,23 @@ def run_mission(
         if new:
             p.escaping = False
     return Run(status, p.step, p.eta, p.gamma, p.positions, known, p.actor_moves, lost)
+
+
+def run_json(result: Run, with_actor: bool) -> dict[str, object]:
+    """A run as JSON: its status, N, η, γ, every robot's cell ⟨k, j⟩ at every step, the
+    known map; with an actor, NA and PA."""
+    data: dict[str, object] = {
+        "status": result.status,
+        "N": result.steps,
+        "eta": result.eta,
+        "gamma": result.gamma,
+        "steps": [
+            {"robots": {rid: [r + 1, c + 1] for rid, (r, c) in robots.items()}}
+            for robots in result.positions
+        ],
+        "known": format_map(result.known),
+    }
+    if with_actor:
+        data["NA"] = result.steps if result.status == REACHED else None
+        data["PA"] = result.actor_moves
+    return data

@@ -25,7 +25,8 @@ import numpy as np
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
-from seeingeye.grid import FREE, Cell, frontier_mask, inside
+from base.grid import FREE, Cell, frontier_mask, inside
+from base.policy import METHODS
 
 Role = Literal["observer", "actor"]
 
@@ -371,4 +372,3 @@ PLANNERS: dict[str, Planner] = {
     "astar": _astar,
     "csgraph": _csgraph,
 }
-METHODS: tuple[str, ...] = (*PLANNERS, "auto")

@@ -18,14 +18,14 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+from base.bus import Bus
+from base.grid import Cell
+from base.launchfile import LaunchConfig
+from base.messages import Command, Report
+from base.stopping import leave_on
 from coordinator.mission import SUCCESS, Outcome, Progress, Run, run_mission
 from coordinator.referee import Referee, Reports, first_reports
 from coordinator.step import StepPlan, Team
-from seeingeye.bus import Bus
-from seeingeye.grid import Cell
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.messages import Command, Report
-from seeingeye.stopping import leave_on
 
 START_TIMEOUT = 30.0
 
@@ -70,8 +70,8 @@ def main(argv: list[str] | None = None) -> int:
         ", ".join(run.lost) or "none",
     )
     if args.json:
-        from seeingeye.commands.explore import run_json
-        from seeingeye.commands.output import write_json
+        from base.files import write_json
+        from coordinator.mission import run_json
 
         data = run_json(run, config.actor_robot is not None)
         data["coordinator_latency_ms"] = latency

@@ -19,14 +19,14 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
+from base.bus import Bus
+from base.epuck import RADIUS, footprint
+from base.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
+from base.launchfile import LaunchConfig
+from base.mapfile import format_map
+from base.messages import KnownMap, Mission, Plan, Pose, Report
 from coordinator.mission import Outcome, Run
 from coordinator.step import StepPlan, Team
-from seeingeye.bus import Bus
-from seeingeye.epuck import RADIUS, footprint
-from seeingeye.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.mapfile import format_map
-from seeingeye.messages import KnownMap, Mission, Plan, Pose, Report
 
 STUCK_AFTER = 5
 MISSES_ALLOWED = 3

@@ -2,46 +2,16 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
-from coordinator.actor import POLICIES, actor_move
+from base.grid import FREE, OBSTACLE, Cell, unknown_neighbours
+from base.policy import Policy
+from coordinator.actor import actor_move
 from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
-from coordinator.planning import METHODS, Graph, Path, arc_costs, search
-from seeingeye.grid import FREE, OBSTACLE, Cell, unknown_neighbours
-
-ALGORITHMS = ("C", "NC", "EB")
-
-
-@dataclass(frozen=True)
-class Policy:
-    """How the team decides: exploration algorithm and its parameters, actor policy, planner."""
-
-    algorithm: str = "C"
-    alpha: float = 30.0
-    penalty: float = 1.0
-    actor: str = "MA"
-    method: str = "auto"
-    #: Beyond the paper: observers may plan through the actor's cell, and the actor steps off
-    #: the observers' paths while it has no route, so it never corks the way it waits on.
-    give_way: bool = True
-    #: Beyond the paper: when C's or NC's plan comes back to a state with nothing new seen (a
-    #: cycle: the plan is a function of the state), the observers move by EB's potentials
-    #: until a new cell is seen, then go back to the algorithm. Off: the run ends `stalled`.
-    escape: bool = False
-
-    def __post_init__(self) -> None:
-        if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {self.algorithm!r}")
-        if self.actor not in POLICIES:
-            raise ValueError(f"actor policy must be one of {POLICIES}, not {self.actor!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
-        if not (0 <= self.alpha < math.inf and 0 <= self.penalty < math.inf):
-            raise ValueError("alpha and penalty must be finite, non-negative numbers")
+from coordinator.planning import Graph, Path, arc_costs, search
 
 
 class Team(NamedTuple):

@@ -1,1 +1,2 @@
-"""What every seeing-eye process shares: the grid model, map files, cell labels."""
+"""The top floor: the `seeingeye` command line, the launcher, the recorder and its views, the
+live view, the router and the benchmarks. Nothing but the tests imports it."""

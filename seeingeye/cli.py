@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 MAPS = Path(__file__).resolve().parent.parent / "maps"
 DEFAULT_MAP = MAPS / "navlab.txt"
@@ -35,13 +35,27 @@ _COUNT = _number(int, 1)
 _NON_NEGATIVE = _number(float, 0)
 
 
+class _Version(argparse.Action):
+    """--version, asking git for the commit only when it is given."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        from seeingeye.provenance import git_commit, version
+
+        commit = git_commit()
+        print(f"seeingeye {version()}" + (f" (git {commit[:12]})" if commit else ""))
+        parser.exit()
+
+
 def _parser() -> argparse.ArgumentParser:
-    from coordinator.planning import METHODS
-    from coordinator.step import ALGORITHMS
+    from base.policy import ALGORITHMS, METHODS
 
     top = argparse.ArgumentParser(
         prog="seeingeye", description="Multi-robot exploration with a blind agent."
     )
+    top.add_argument("--version", action=_Version, help="the version (and git commit), then exit")
     sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     ex = sub.add_parser("explore", help="one run of the step simulator")

@@ -121,9 +121,9 @@ def json_schema(kind: type) -> Schema:
     return _shape(kind)[0]
 
 
-def as_json(message: object) -> dict[str, Any]:
+def as_json(message: Any) -> dict[str, Any]:
     """A message in its JSON Schema's shape."""
-    _, converts = _shape(type(message))
+    _, converts = _shape(typing.cast(type, type(message)))
     out: dict[str, Any] = {}
     for name, (convert, optional) in converts.items():
         value = getattr(message, name)

@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from base.epuck import CELL
+from base.grid import OBSTACLE, UNKNOWN, Cell
 from seeingeye import palette
-from seeingeye.epuck import CELL
-from seeingeye.grid import OBSTACLE, UNKNOWN, Cell
 from seeingeye.palette import Colour
 
 PX = 24  # pixels per cell side

@@ -10,7 +10,7 @@ from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
 
-from seeingeye.launchfile import LaunchConfig
+from base.launchfile import LaunchConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -32,12 +32,9 @@ from pathlib import Path
 import zenoh
 from mcap.writer import CompressionType, Writer
 
-from seeingeye import provenance, views
-from seeingeye.bus import Bus, watch_end
-from seeingeye.json_view import as_json, json_schema
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.live import Live, LiveError
-from seeingeye.messages import (
+from base.bus import Bus, watch_end
+from base.launchfile import LaunchConfig
+from base.messages import (
     Frame,
     KnownMap,
     Log,
@@ -48,6 +45,9 @@ from seeingeye.messages import (
     decode,
     kind_of,
 )
+from seeingeye import provenance, views
+from seeingeye.json_view import as_json, json_schema
+from seeingeye.live import Live, LiveError
 
 FLUSH_EVERY = 1.0
 SCENE_EVERY = 50_000_000  # ns: 20 robot scenes a second at most
@@ -147,7 +147,7 @@ class Recorder:
 
     def _views(self, relative: str, key: str, message: object, ns: int, sent: int) -> None:
         if isinstance(message, KnownMap):
-            from seeingeye.mapfile import parse_map
+            from base.mapfile import parse_map
 
             known = parse_map("\n".join(message.rows), "map")
             self._view("/views/map", views.grid(known, ns), key, ns, sent)

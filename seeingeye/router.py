@@ -18,8 +18,8 @@ import signal
 import sys
 import threading
 
-from seeingeye.errors import InputError
-from seeingeye.security import from_arg
+from base.errors import InputError
+from base.security import from_arg
 
 log = logging.getLogger("router")
 
@@ -59,7 +59,7 @@ def serve(args: argparse.Namespace) -> int:
     """Run the router (or print its zenohd config) until SIGTERM or Ctrl-C."""
     import zenoh  # here, not at the top: `seeingeye --help` builds this module's options
 
-    from seeingeye.bus import config, settings
+    from base.bus import config, settings
 
     security = from_arg(args.security, "router")
     if security is not None and not args.namespace:

@@ -23,10 +23,10 @@ import math
 import numpy as np
 from foxglove import messages as fm
 
+from base.epuck import CELL, RADIUS, centre
+from base.grid import FREE, OBSTACLE, Cell
+from base.messages import Frame, Log, Plan, Pose
 from seeingeye import palette
-from seeingeye.epuck import CELL, RADIUS, centre
-from seeingeye.grid import FREE, OBSTACLE, Cell
-from seeingeye.messages import Frame, Log, Plan, Pose
 
 FLOOR = "floor"
 ROLE_COLOUR = {role: palette.unit(c) for role, c in palette.ROLES.items()}

@@ -1,1 +1,3 @@
-"""The embedded world: for now the in-process step simulator and the paper's experiments."""
+"""The world when no lab is at hand: the step simulator and the paper's experiments, virtual
+e-pucks behind pseudo-terminals, unicycle physics, the rendered ceiling camera, the world
+process, and network-namespace hosts for the host tests."""

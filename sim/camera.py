@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from seeingeye.camera import LED_HEIGHT, LED_RING, Camera
-from seeingeye.epuck import CELL, RADIUS, front_leds
-from seeingeye.grid import FREE
+from base.camera import LED_HEIGHT, LED_RING, Camera
+from base.epuck import CELL, RADIUS, front_leds
+from base.grid import FREE
 
 FLOOR = 170.0  # grey levels
 STRIP = 25.0

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coordinator.step import Policy
-from seeingeye.grid import Cell
-from sim.scenario import Scenario
+from base.grid import Cell
+from base.policy import Policy
+from base.scenario import Scenario
 from sim.stepsim import REACHED, Run, run
 
 GOAL: Cell = (8, 14)  # ⟨9, 15⟩

@@ -20,10 +20,10 @@ import threading
 import time
 from pathlib import Path
 
-from seeingeye.bus import Bus
-from seeingeye.epuck import RADIUS, centre
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.messages import Command, Pose
+from base.bus import Bus
+from base.epuck import RADIUS, centre
+from base.launchfile import LaunchConfig
+from base.messages import Command, Pose
 from sim.physics import Body, Floor
 from sim.ptys import EpuckPort
 

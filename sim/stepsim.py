@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from base.grid import Cell
+from base.grid import sv_states as radar
+from base.policy import Policy
+from base.scenario import Scenario
 from coordinator.mission import (  # noqa: F401  (the statuses are part of this module's API)
     EXPLORED,
     MAX_STEPS,
@@ -19,10 +23,7 @@ from coordinator.mission import (  # noqa: F401  (the statuses are part of this 
     Run,
     run_mission,
 )
-from coordinator.step import Policy, StepPlan, Team
-from seeingeye.grid import Cell
-from seeingeye.grid import sv_states as radar
-from sim.scenario import Scenario
+from coordinator.step import StepPlan, Team
 
 ACTOR = "actor"
 

@@ -22,13 +22,13 @@ from pathlib import Path
 
 import zenoh
 
-from seeingeye.bus import Bus, watch_end
-from seeingeye.epuck import centre
-from seeingeye.grid import FREE, Cell, inside
-from seeingeye.launchfile import LaunchConfig
-from seeingeye.mapfile import format_map
-from seeingeye.messages import Command, Goto, Pose, WorldMap, encode
-from seeingeye.stopping import leave_on
+from base.bus import Bus, watch_end
+from base.epuck import centre
+from base.grid import FREE, Cell, inside
+from base.launchfile import LaunchConfig
+from base.mapfile import format_map
+from base.messages import Command, Goto, Pose, WorldMap, encode
+from base.stopping import leave_on
 
 log = logging.getLogger("world")
 LINGER = 1.0  # wall seconds the links stay up after the mission's end

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from seeingeye.grid import FREE, UNKNOWN
+from base.grid import FREE, UNKNOWN
 
 
 def tiled(base: np.ndarray, rows: int, cols: int) -> np.ndarray:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seeingeye.mapfile import parse_map
+from base.mapfile import parse_map
 
 ROOT = Path(__file__).resolve().parent.parent
 MAPS = ROOT / "maps"
@@ -32,7 +32,7 @@ def launch(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
 
 def shipped(name: str) -> str:
     """A shipped launch file's text, ready to be changed and written anywhere."""
-    from seeingeye.launchfile import relocated
+    from base.launchfile import relocated
 
     return relocated(ROOT / "launch" / name)
 
@@ -45,7 +45,7 @@ def grid(text: str) -> np.ndarray:
 
 @pytest.fixture
 def navlab() -> np.ndarray:
-    from seeingeye.mapfile import read_map
+    from base.mapfile import read_map
 
     return read_map(MAPS / "navlab.txt")
 

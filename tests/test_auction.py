@@ -16,7 +16,7 @@ from conftest import ROOT, launch
 from mcap.reader import make_reader
 from test_processes import FAST, LAUNCH, start
 
-from seeingeye.messages import Command, Report, decode
+from base.messages import Command, Report, decode
 
 AUCTION = LAUNCH / "navlab-auction.toml"
 

@@ -8,8 +8,8 @@ import uuid
 
 import pytest
 
-from seeingeye.bus import Bus
-from seeingeye.messages import Command, Report
+from base.bus import Bus
+from base.messages import Command, Report
 
 WAIT = 10.0  # seconds; every wait ends on an event long before this on a healthy machine
 
@@ -126,7 +126,7 @@ def test_two_namespaces_never_cross(hub, namespace):
 
 CHILD = """
 import sys, time
-from seeingeye.bus import Bus
+from base.bus import Bus
 with Bus(sys.argv[1], connect=[sys.argv[2]]) as bus:
     bus.token("obs9")
     print("ready", flush=True)

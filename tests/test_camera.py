@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
+from base.camera import LED_HEIGHT, Camera, calibrated, led_spacing
+from base.epuck import CELL, centre, front_leds
+from base.errors import InputError
+from base.mapfile import read_map
 from camera_gps.detect import associate, find_leds, obstacle_grid, pose_of, poses, triplets
-from seeingeye.camera import LED_HEIGHT, Camera, calibrated, led_spacing
-from seeingeye.epuck import CELL, centre, front_leds
-from seeingeye.errors import InputError
-from seeingeye.mapfile import read_map
 from sim.camera import Renderer, Seen
 
 NAVLAB = read_map(ROOT / "maps" / "navlab.txt")
@@ -297,9 +297,9 @@ def test_a_bad_calibration_is_one_clear_error(points, says):
 def test_recorded_frames_carry_their_detections_as_foxglove_image_annotations(navlab):
     from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 
+    from base.messages import Frame, decode, encode
     from camera_gps.process import Tracker, snapshot
     from seeingeye import views
-    from seeingeye.messages import Frame, decode, encode
 
     cam, renderer, empty = navlab
     a, b = Seen(*centre((5, 5)), 0.3), Seen(*centre((12, 20)), -1.0)
@@ -359,8 +359,8 @@ def test_record_frame_draws_a_recorded_frame_and_its_detections(navlab, tmp_path
     import cv2
     from mcap.writer import Writer
 
+    from base.messages import encode
     from camera_gps.process import Tracker, snapshot
-    from seeingeye.messages import encode
 
     cam, renderer, empty = navlab
     a = Seen(*centre((5, 5)), 0.3)

@@ -254,3 +254,12 @@ def test_a_real_process_prints_no_traceback_for_a_missing_map(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip().endswith("cannot read: No such file or directory")
     assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1
+
+
+def test_version_names_the_package_version():
+    from importlib.metadata import version
+
+    done = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "--version"], capture_output=True, text=True, cwd=ROOT
+    )
+    assert done.returncode == 0 and done.stdout.startswith(f"seeingeye {version('seeingeye')}")

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 from conftest import grid
 
+from base.grid import frontier_mask, unknown_neighbours
 from coordinator.exploration import (
     brute_moves,
     frontier_targets,
@@ -9,7 +10,6 @@ from coordinator.exploration import (
     observer_moves,
 )
 from coordinator.planning import Graph, arc_costs
-from seeingeye.grid import frontier_mask, unknown_neighbours
 
 
 def literal_c(frontier, counts, observers, shape, alpha, collaborative):

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from conftest import grid
 
-from seeingeye.errors import InputError
-from seeingeye.grid import (
+from base.errors import InputError
+from base.grid import (
     FREE,
     UNKNOWN,
     cell_label,

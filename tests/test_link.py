@@ -200,7 +200,7 @@ def _driver(server, latest, **kw):
 
 
 def test_a_stale_pose_holds_the_robot_and_the_step_still_ends(server):
-    from seeingeye.messages import Pose
+    from base.messages import Pose
 
     pose = Pose("r", 0.15, 0.15, 0.0, 0.0)
     calls = []
@@ -221,7 +221,7 @@ def test_a_stale_pose_holds_the_robot_and_the_step_still_ends(server):
 
 
 def test_a_link_lost_mid_step_never_escapes_the_driver(tmp_path):
-    from seeingeye.messages import Pose
+    from base.messages import Pose
 
     path = tmp_path / "r.tty"
     s = Server(path)

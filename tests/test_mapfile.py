@@ -3,9 +3,9 @@ import pytest
 from conftest import MAPS
 from scipy.ndimage import label
 
-from seeingeye.errors import MapError
-from seeingeye.grid import FREE, OBSTACLE, UNKNOWN
-from seeingeye.mapfile import format_map, parse_map, read_map
+from base.errors import MapError
+from base.grid import FREE, OBSTACLE, UNKNOWN
+from base.mapfile import format_map, parse_map, read_map
 
 
 def test_round_trip_of_every_character():

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from seeingeye.messages import (
+from base.messages import (
     VERSION,
     Command,
     MessageError,
@@ -100,7 +100,7 @@ def test_only_bus_messages_encode():
 def test_no_message_has_a_field_named_like_the_envelope():
     import dataclasses
 
-    from seeingeye.messages import MESSAGES
+    from base.messages import MESSAGES
 
     for kind in MESSAGES.values():  # `kind` and `v` on the wire are the kind and the version
         assert not {f.name for f in dataclasses.fields(kind)} & {"kind", "v"}, kind

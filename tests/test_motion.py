@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.dfl import Dfl, Gains, Reference, wheel_speeds
-from seeingeye.epuck import CELL, MAX_WHEEL, RADIUS, STEP_LENGTH, centre, footprint
+from base.epuck import CELL, MAX_WHEEL, RADIUS, STEP_LENGTH, centre, footprint
 from sim.firmware import VirtualEpuck
 from sim.physics import Body, Floor, arc
 
@@ -217,8 +217,8 @@ def test_a_long_move_cannot_tunnel_through_a_wall_beyond_the_search_radius():
 def test_a_still_wreck_under_a_noisy_camera_touches_only_its_own_cell():
     import random
 
+    from base.messages import Pose
     from coordinator.referee import Wrecks
-    from seeingeye.messages import Pose
 
     wrecks = Wrecks(None, (10, 10), noise=0.02)  # the launch file's largest pose noise
     rnd = random.Random(1)
@@ -229,8 +229,8 @@ def test_a_still_wreck_under_a_noisy_camera_touches_only_its_own_cell():
 
 
 def test_a_lost_robot_that_comes_back_frees_the_cells_only_it_touched():
+    from base.messages import Pose
     from coordinator.referee import Wrecks
-    from seeingeye.messages import Pose
 
     wrecks = Wrecks(None, (10, 10))
     wrecks.on_pose("k", Pose("obs2", 0.45, 0.45, 0.0, 0.0))  # cell (4, 4)

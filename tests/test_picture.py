@@ -12,12 +12,12 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 from test_processes import LAUNCH
 
+from base.epuck import cell_at, centre
+from base.grid import FREE, OBSTACLE, UNKNOWN
+from base.launchfile import load
+from base.mapfile import parse_map
+from base.messages import KnownMap, Mission, Plan, Pose, Report, decode, encode, kind_of
 from seeingeye import picture
-from seeingeye.epuck import cell_at, centre
-from seeingeye.grid import FREE, OBSTACLE, UNKNOWN
-from seeingeye.launchfile import load
-from seeingeye.mapfile import parse_map
-from seeingeye.messages import KnownMap, Mission, Plan, Pose, Report, decode, encode, kind_of
 from seeingeye.picture import Robot, Scene
 
 

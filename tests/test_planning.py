@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from conftest import grid
 
+from base.grid import FREE
 from coordinator.planning import (
     FRONTIER_ARC,
     INTERIOR_ARC,
@@ -13,7 +14,6 @@ from coordinator.planning import (
     search,
     shortest_path,
 )
-from seeingeye.grid import FREE
 
 
 def oracle(known: np.ndarray, role: str) -> nx.DiGraph:
@@ -169,3 +169,10 @@ def test_auto_prefers_search_for_near_goals_and_scipy_for_far_ones_on_big_maps()
     assert choose_method(1_000_000, (0, 0), (30, 30)) == "bidir-heap"
     assert choose_method(1_000_000, (0, 0), (999, 999)) == "csgraph"
     assert choose_method(10_000, (0, 0), (99, 99)) == "csgraph"
+
+
+def test_the_policy_names_every_planner_and_auto():
+    from base.policy import METHODS
+    from coordinator.planning import PLANNERS
+
+    assert (*PLANNERS, "auto") == METHODS

@@ -14,11 +14,11 @@ from pathlib import Path
 import pytest
 from conftest import FAST, LAUNCH, ROOT, grid, launch, shipped
 
-from seeingeye.bus import Bus
-from seeingeye.commands.explore import run_json
-from seeingeye.launchfile import load
-from seeingeye.messages import Report
-from sim.scenario import Scenario
+from base.bus import Bus
+from base.launchfile import load
+from base.messages import Report
+from base.scenario import Scenario
+from coordinator.mission import run_json
 from sim.stepsim import run
 
 # real motion with headroom: at the demo's speed 30, a recorder and a busy CI machine can
@@ -314,7 +314,7 @@ def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
     import jsonschema
     from mcap.reader import make_reader
 
-    from seeingeye.messages import kind_of
+    from base.messages import kind_of
 
     out = tmp_path / "run.mcap"
     done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))

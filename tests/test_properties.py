@@ -4,10 +4,11 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from base.grid import FREE
+from base.policy import Policy
+from base.scenario import Scenario
 from coordinator.planning import shortest_path
-from coordinator.step import Policy, StepPlan, Team
-from seeingeye.grid import FREE
-from sim.scenario import Scenario
+from coordinator.step import StepPlan, Team
 from sim.stepsim import EXPLORED, MAX_STEPS, REACHED, STALLED, UNREACHABLE, run
 
 

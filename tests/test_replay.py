@@ -10,7 +10,7 @@ import pytest
 from conftest import ROOT
 from test_processes import cli
 
-from seeingeye.bus import Bus
+from base.bus import Bus
 from seeingeye.commands.launch import free_port
 
 
@@ -124,10 +124,10 @@ def test_record_play_joins_a_tls_team_that_hears_it_and_refuses_a_team_without_c
 ):
     from conftest import shipped
 
-    from seeingeye.bus import tls_endpoints
-    from seeingeye.launchfile import load
-    from seeingeye.messages import Mission
-    from seeingeye.security import Security, team_names
+    from base.bus import tls_endpoints
+    from base.launchfile import load
+    from base.messages import Mission
+    from base.security import Security, team_names
 
     certs = tmp_path / "certs"
     fresh = tmp_path / "fresh.toml"

@@ -45,7 +45,7 @@ def test_processes_meet_at_a_router_that_was_already_running(tmp_path):
 
 
 def test_the_router_prints_a_zenohd_config_with_the_runs_rules(tmp_path):
-    from seeingeye.security import Security, make_certs
+    from base.security import Security, make_certs
 
     make_certs(tmp_path, ["router", "obs1"], days=1)
     Security(tmp_path, "launcher", ["router", "obs1"]).to_json(tmp_path / "security.json")

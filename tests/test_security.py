@@ -16,13 +16,13 @@ from conftest import ROOT, launch, shipped
 from cryptography import x509
 from cryptography.x509.oid import NameOID
 
-from seeingeye.bus import Bus
-from seeingeye.commands.explore import run_json
-from seeingeye.errors import InputError
-from seeingeye.launchfile import load
-from seeingeye.messages import Command, Report
-from seeingeye.security import Security, access_rules, make_certs, missing_certs
-from sim.scenario import Scenario
+from base.bus import Bus
+from base.errors import InputError
+from base.launchfile import load
+from base.messages import Command, Report
+from base.scenario import Scenario
+from base.security import Security, access_rules, make_certs, missing_certs
+from coordinator.mission import run_json
 from sim.stepsim import run
 
 TEAM = ["coordinator", "world", "launcher", "obs1", "obs2"]

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from conftest import MAPS, ROOT, grid
 
-from coordinator.step import Policy
-from seeingeye.errors import ScenarioError
-from seeingeye.mapfile import read_map
-from sim.scenario import Scenario
+from base.errors import ScenarioError
+from base.mapfile import read_map
+from base.policy import Policy
+from base.scenario import Scenario
 from sim.stepsim import EXPLORED, MAX_STEPS, REACHED, STALLED, UNREACHABLE, run
 
 
@@ -123,8 +123,8 @@ def test_runs_are_deterministic(navlab):
 def test_a_failed_move_is_not_taken_for_a_cycle_of_the_plan():
     """With real motion a move can fail (a late pose, a bump); the state comes back with
     nothing new seen, and the mission must go on, not end as stalled."""
+    from base.grid import sv_states
     from coordinator.mission import Outcome, run_mission
-    from seeingeye.grid import sv_states
 
     truth = grid("......")
 
@@ -146,9 +146,9 @@ def test_a_mission_stopped_at_any_step_goes_on_from_its_checkpoint_to_the_same_e
     read back into a new loop, and the run ends exactly as it would have."""
     import json
 
+    from base.grid import sv_states
+    from base.mapfile import read_map
     from coordinator.mission import Outcome, Progress, run_mission
-    from seeingeye.grid import sv_states
-    from seeingeye.mapfile import read_map
 
     truth = read_map(ROOT / "maps" / "navlab.txt")
     starts = {"obs1": (3, 2), "obs2": (5, 2), "obs3": (7, 2), "actor": (1, 1)}
@@ -226,8 +226,8 @@ def test_a_mission_with_the_actor_or_every_observer_cut_off_waits_for_them_uncou
 ):
     """A cut link takes the actor (or the whole team) at step 6: the loop asks for them back
     before it ends, commands nobody meanwhile, and goes on where they are when they return."""
+    from base.grid import sv_states
     from coordinator.mission import Outcome, run_mission
-    from seeingeye.grid import sv_states
 
     truth = read_map(ROOT / "maps" / "navlab.txt")
     starts = {"obs1": (3, 2), "obs2": (5, 2), "obs3": (7, 2), "actor": (1, 1)}

@@ -11,7 +11,7 @@ import time
 
 from conftest import ROOT
 
-from seeingeye.stopping import landing
+from base.stopping import landing
 
 
 def test_in_the_projects_own_code_a_stop_lands_at_once():
@@ -50,7 +50,7 @@ def test_inside_a_log_handler_it_lands_where_the_log_call_was_made():
 
 CHILD = """
 import sys, threading, time
-from seeingeye.stopping import leave_on
+from base.stopping import leave_on
 got = threading.Event()
 def setter():
     while True:

@@ -22,8 +22,8 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 from test_processes import LAUNCH, capped, cli
 
-from seeingeye.launchfile import load
-from seeingeye.mapfile import parse_map
+from base.launchfile import load
+from base.mapfile import parse_map
 
 ROBOTS = ("obs1", "obs2", "obs3", "actor")
 JPEG = b"\xff\xd8\xff"

@@ -19,12 +19,13 @@ from rich.table import Table
 from scipy.sparse import coo_array
 from scipy.sparse.csgraph import dijkstra
 
-from coordinator.planning import METHODS, TENTHS, arc_costs, choose_method, shortest_path
-from coordinator.step import Policy, Team, plan_step
-from seeingeye.commands.output import write_json
-from seeingeye.grid import Cell
-from seeingeye.mapfile import read_map
-from sim.scenario import Scenario
+from base.files import write_json
+from base.grid import Cell
+from base.mapfile import read_map
+from base.policy import METHODS, Policy
+from base.scenario import Scenario
+from coordinator.planning import TENTHS, arc_costs, choose_method, shortest_path
+from coordinator.step import Team, plan_step
 from sim.stepsim import run
 from sim.worlds import free_corner, tiled, with_unknown_patches
 

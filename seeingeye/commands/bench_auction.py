@@ -24,7 +24,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from seeingeye.commands.output import write_json
+from base.files import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 TEAMS = {1: "navlab-1.toml", 3: "navlab.toml", 6: "navlab-6.toml"}
@@ -134,10 +134,10 @@ def _exploration_file(folder: Path, starts: tuple[tuple[int, int], ...], trial: 
 
 
 def bench_auction(args: argparse.Namespace) -> int:
-    from coordinator.step import Policy
-    from seeingeye.mapfile import read_map
+    from base.mapfile import read_map
+    from base.policy import Policy
+    from base.scenario import Scenario
     from sim.experiments import exploration_starts
-    from sim.scenario import Scenario
     from sim.stepsim import run
 
     teams = [1, 3] if args.quick else list(TEAMS)

@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from base.camera import Camera
+from base.epuck import CELL, centre
+from base.files import write_json
+from base.mapfile import read_map
 from camera_gps.detect import find_leds, pose_of, to_floor, triplets
-from seeingeye.camera import Camera
-from seeingeye.commands.output import write_json
-from seeingeye.epuck import CELL, centre
-from seeingeye.mapfile import read_map
 from sim.camera import Renderer, Seen
 
 MAPS = Path(__file__).resolve().parents[2] / "maps"

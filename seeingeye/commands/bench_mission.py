@@ -20,14 +20,14 @@ import time
 import uuid
 from pathlib import Path
 
-from seeingeye.bus import Bus
-from seeingeye.commands.output import write_json
-from seeingeye.messages import Pose
+from base.bus import Bus
+from base.files import write_json
+from base.messages import Pose
 
 ROOT = Path(__file__).resolve().parents[2]
 CHILD = """
 import sys, time
-from seeingeye.bus import Bus
+from base.bus import Bus
 with Bus(sys.argv[1], connect=[sys.argv[2]]) as bus:
     bus.token("victim")
     print("ready", flush=True)

@@ -24,9 +24,9 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from seeingeye.commands.output import write_json
-from seeingeye.epuck import cell_at, centre
-from seeingeye.messages import Command, Drive, MessageError, Pose, decode, kind_of
+from base.epuck import cell_at, centre
+from base.files import write_json
+from base.messages import Command, Drive, MessageError, Pose, decode, kind_of
 
 ROOT = Path(__file__).resolve().parents[2]
 NOISE = 0.002

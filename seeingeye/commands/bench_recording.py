@@ -24,8 +24,8 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from seeingeye.commands.output import write_json
-from seeingeye.errors import InputError
+from base.errors import InputError
+from base.files import write_json
 
 ROOT = Path(__file__).resolve().parents[2]
 TICK = os.sysconf("SC_CLK_TCK")

@@ -23,12 +23,12 @@ import time
 import uuid
 from pathlib import Path
 
-from seeingeye.bus import Bus
+from base.bus import Bus
+from base.files import write_json
+from base.launchfile import relocated
+from base.messages import Command, Report
+from base.security import Security, make_certs
 from seeingeye.commands.bench_auction import _percentile
-from seeingeye.commands.output import write_json
-from seeingeye.launchfile import relocated
-from seeingeye.messages import Command, Report
-from seeingeye.security import Security, make_certs
 
 ROOT = Path(__file__).resolve().parents[2]
 TEAM = ["coordinator", "obs1"]

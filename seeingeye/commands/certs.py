@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seeingeye.errors import InputError
-from seeingeye.launchfile import _ID, load
-from seeingeye.security import make_certs, team_names
+from base.errors import InputError
+from base.launchfile import _ID, load
+from base.security import make_certs, team_names
 
 
 def certs(args: argparse.Namespace) -> int:

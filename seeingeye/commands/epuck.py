@@ -17,7 +17,7 @@ import signal
 import time
 
 from agents.link import EpuckLink, LinkError
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 _STATE = {"off": 0, "on": 1, "toggle": 2}
 

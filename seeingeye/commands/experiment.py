@@ -10,9 +10,10 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 from rich.table import Table
 
-from seeingeye.commands.output import write_json
-from seeingeye.errors import InputError
-from seeingeye.mapfile import read_map
+from base.errors import InputError
+from base.files import write_json
+from base.mapfile import read_map
+from base.scenario import Scenario
 from sim.experiments import (
     Row,
     Trial,
@@ -22,7 +23,6 @@ from sim.experiments import (
     summarise_actor,
     summarise_exploration,
 )
-from sim.scenario import Scenario
 
 
 def _work(job: tuple[int, Scenario, object, int]) -> tuple[int, Trial]:

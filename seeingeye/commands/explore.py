@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from coordinator.step import Policy
-from seeingeye.commands.output import draw, write_json
-from seeingeye.errors import InputError
-from seeingeye.grid import cell_label, parse_cell, parse_cells
-from seeingeye.mapfile import format_map, read_map
-from sim.scenario import Scenario
-from sim.stepsim import REACHED, Run, run
+from base.errors import InputError
+from base.files import write_json
+from base.grid import cell_label, parse_cell, parse_cells
+from base.mapfile import read_map
+from base.policy import Policy
+from base.scenario import Scenario
+from coordinator.mission import run_json
+from seeingeye.commands.output import draw
+from sim.stepsim import REACHED, run
 
 
 def scenario_from(args: argparse.Namespace) -> Scenario:
@@ -32,24 +34,6 @@ def scenario_from(args: argparse.Namespace) -> Scenario:
     elif args.goal or args.actor_start:
         raise InputError("--goal and --actor-start need --actor MA|NMA")
     return Scenario(truth, observers, actor, goal, name=args.map).check()
-
-
-def run_json(result: Run, with_actor: bool) -> dict[str, object]:
-    data: dict[str, object] = {
-        "status": result.status,
-        "N": result.steps,
-        "eta": result.eta,
-        "gamma": result.gamma,
-        "steps": [
-            {"robots": {rid: [r + 1, c + 1] for rid, (r, c) in robots.items()}}
-            for robots in result.positions
-        ],
-        "known": format_map(result.known),
-    }
-    if with_actor:
-        data["NA"] = result.steps if result.status == REACHED else None
-        data["PA"] = result.actor_moves
-    return data
 
 
 def explore(args: argparse.Namespace) -> int:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 from sim.experiments import Row, Trial
 
 FIGURE_ROWS = {(3, "C", 30.0): "C (α = 30)", (3, "NC", None): "NC", (3, "EB", None): "EB"}

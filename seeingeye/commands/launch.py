@@ -22,13 +22,13 @@ import uuid
 from dataclasses import replace
 from pathlib import Path
 
+from base.bus import NAMESPACE, Bus, tls_endpoints
+from base.errors import InputError
+from base.launchfile import LaunchConfig, check_clock, describe, load
+from base.messages import Mission
+from base.security import Security, make_certs, missing_certs, team_names
+from base.stopping import leave_on
 from coordinator.mission import SUCCESS
-from seeingeye.bus import NAMESPACE, Bus, tls_endpoints
-from seeingeye.errors import InputError
-from seeingeye.launchfile import LaunchConfig, check_clock, describe, load
-from seeingeye.messages import Mission
-from seeingeye.security import Security, make_certs, missing_certs, team_names
-from seeingeye.stopping import leave_on
 
 STOP_GRACE = 5.0
 MAX_RESTARTS = 10  # a coordinator that keeps dying is a bug, not bad luck

@@ -1,25 +1,11 @@
-"""Writing what commands produce: JSON files and maps drawn in the terminal."""
+"""Maps drawn in the terminal, with marks over them."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 
-from seeingeye.errors import InputError
-from seeingeye.grid import Cell
-from seeingeye.mapfile import format_map
-
-
-def write_json(path: str, data: object) -> None:
-    """Write JSON, creating the folder; an unwritable path is a user error."""
-    target = Path(path)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
-    except OSError as err:
-        raise InputError(f"{path}: cannot write: {err.strerror or err}") from err
+from base.grid import Cell
+from base.mapfile import format_map
 
 
 def draw(grid: np.ndarray, marks: dict[Cell, str]) -> str:

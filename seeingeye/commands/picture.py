@@ -24,11 +24,11 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
-from seeingeye.epuck import cell_at
-from seeingeye.errors import InputError, MapError
-from seeingeye.grid import Cell
-from seeingeye.mapfile import parse_map
-from seeingeye.messages import (
+from base.epuck import cell_at
+from base.errors import InputError, MapError
+from base.grid import Cell
+from base.mapfile import parse_map
+from base.messages import (
     KnownMap,
     MessageError,
     Mission,

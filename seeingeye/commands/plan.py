@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
+from base.errors import InputError
+from base.grid import FREE, cell_label, inside, parse_cell
+from base.mapfile import read_map
 from coordinator.planning import shortest_path
 from seeingeye.commands.output import draw
-from seeingeye.errors import InputError
-from seeingeye.grid import FREE, cell_label, inside, parse_cell
-from seeingeye.mapfile import read_map
 
 
 def plan(args: argparse.Namespace) -> int:

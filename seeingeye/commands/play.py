@@ -23,7 +23,7 @@ from pathlib import Path
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 
 def _messages(paths: list[Path]):
@@ -50,8 +50,8 @@ def _security(launch_file: str | None, tls: bool):
         if tls:
             raise InputError("--tls: name the team's launch file with --launch")
         return None
-    from seeingeye.launchfile import load
-    from seeingeye.security import Security, missing_certs, team_names
+    from base.launchfile import load
+    from base.security import Security, missing_certs, team_names
 
     config = load(launch_file)
     if not (config.tls or tls):
@@ -71,7 +71,7 @@ def _security(launch_file: str | None, tls: bool):
 
 
 def play(args: argparse.Namespace) -> int:
-    from seeingeye.bus import NAMESPACE, Bus
+    from base.bus import NAMESPACE, Bus
     from seeingeye.commands.record import recording_parts
 
     path = Path(args.file)

@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 
 def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Counter[int], bool]:
@@ -256,7 +256,7 @@ def frame(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
-    from seeingeye.messages import Frame, MessageError, decode
+    from base.messages import Frame, MessageError, decode
     from seeingeye.views import LED_COLOUR, SEEN_COLOUR, STALE_COLOUR
 
     path = Path(args.file)

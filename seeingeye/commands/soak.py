@@ -31,7 +31,7 @@ from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from seeingeye.commands.output import write_json
+from base.files import write_json
 from sim.netns import Lab, available
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -92,7 +92,7 @@ def _faults(
 
 
 def _garbage(namespace: str, endpoint: str, stop: threading.Event) -> None:
-    from seeingeye.bus import Bus
+    from base.bus import Bus
 
     keys = ["mission", "map", "robot/obs1/report", "robot/obs2/cmd", "robot/obs1/bids"]
     with Bus(namespace, connect=[endpoint]) as bus:
@@ -190,7 +190,7 @@ def run_one(
 
 
 def soak(args: argparse.Namespace) -> int:
-    from seeingeye.launchfile import load, relocated
+    from base.launchfile import load, relocated
 
     rnd = random.Random(args.seed)
     results: list[Result] = []

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seeingeye.errors import ScenarioError
-from seeingeye.grid import FREE, UNKNOWN, Cell, cell_label, inside
+from base.errors import ScenarioError
+from base.grid import FREE, UNKNOWN, Cell, cell_label, inside
 
 
 @dataclass(frozen=True)

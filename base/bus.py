@@ -21,8 +21,8 @@ from typing import TypeVar
 
 import zenoh
 
-from seeingeye.messages import Log, MessageError, WrongKind, decode, encode
-from seeingeye.security import Security, access_rules, from_arg
+from base.messages import Log, MessageError, WrongKind, decode, encode
+from base.security import Security, access_rules, from_arg
 
 log = logging.getLogger(__name__)
 
@@ -287,7 +287,7 @@ def watch_end(bus: Bus, ended: threading.Event, grace: float = 20.0) -> None:
     """Set `ended` when the mission's final state is published, or when the coordinator, once
     seen alive, has been gone for `grace` seconds (the launcher restarts a dead one, which
     carries on): processes that serve the mission (world, recorder) stop on it."""
-    from seeingeye.messages import Mission
+    from base.messages import Mission
 
     seen: set[str] = set()
     timers: list[threading.Timer] = []

@@ -28,7 +28,7 @@
     [security]                        # who may say what on the bus (leave out: plain TCP)
     tls = true                        # Zenoh over TLS only, every process with its certificate
     certs = "../certs"                # made by `seeingeye certs`; default: fresh ones per run
-    acl = true                        # the access rules of seeingeye/security.py (the default)
+    acl = true                        # the access rules of base/security.py (the default)
     [router]                          # meet through a Zenoh router, not the world's listener
     endpoint = "tcp/10.0.0.1:7447"    # one already running (zenohd); leave out to have the
                                       # launcher start `seeingeye router` on the world's host
@@ -61,14 +61,13 @@ from pathlib import Path
 
 import numpy as np
 
-from coordinator.actor import POLICIES
-from coordinator.step import ALGORITHMS, Policy
-from seeingeye.camera import HEIGHT, WIDTH, Camera, calibrated
-from seeingeye.epuck import CELL
-from seeingeye.errors import InputError
-from seeingeye.grid import FREE, Cell, cell_label, inside
-from seeingeye.mapfile import read_map
-from sim.scenario import Scenario
+from base.camera import HEIGHT, WIDTH, Camera, calibrated
+from base.epuck import CELL
+from base.errors import InputError
+from base.grid import FREE, Cell, cell_label, inside
+from base.mapfile import read_map
+from base.policy import ALGORITHMS, POLICIES, Policy
+from base.scenario import Scenario
 
 ROLES = ("observer", "actor")
 RESERVED = ("world", "camera", "coordinator", "recorder", "launcher")

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from seeingeye.errors import MapError
-from seeingeye.grid import FREE, OBSTACLE, UNKNOWN
+from base.errors import MapError
+from base.grid import FREE, OBSTACLE, UNKNOWN
 
 _STATE_OF = {"#": OBSTACLE, ".": FREE, "?": UNKNOWN}
 _CHAR_OF = {state: char for char, state in _STATE_OF.items()}

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from seeingeye.grid import Cell
+from base.grid import Cell
 
 CELL = 0.10  # metres per cell side
 WHEEL_DIAMETER = 0.041

@@ -19,7 +19,7 @@ from typing import Any, ClassVar, TypeVar
 
 import msgpack
 
-from seeingeye.grid import Cell
+from base.grid import Cell
 
 VERSION = 1
 
@@ -273,11 +273,18 @@ def kind_of(key: str) -> type | None:
 M = TypeVar("M")
 
 
+def _kind(message_type: type) -> str:
+    """A message type's KIND ("" for any other type)."""
+    kind = getattr(message_type, "KIND", "")
+    return kind if isinstance(kind, str) else ""
+
+
 def encode(message: object) -> bytes:
     """A message as msgpack bytes, with its kind and schema version."""
-    if not dataclasses.is_dataclass(message) or type(message).KIND not in MESSAGES:
+    name = _kind(type(message))
+    if not dataclasses.is_dataclass(message) or name not in MESSAGES:
         raise TypeError(f"not a bus message: {message!r}")
-    body = {"kind": type(message).KIND, "v": VERSION}
+    body = {"kind": name, "v": VERSION}
     # fields are plain values, lists and tuples: no need for asdict's deep copy (0.2 ms a Plan)
     body.update((f.name, getattr(message, f.name)) for f in dataclasses.fields(message))
     return msgpack.packb(body, use_bin_type=True)
@@ -291,26 +298,27 @@ def decode(payload: bytes, kind: type[M]) -> M:
         raise MessageError(f"not msgpack: {err}") from err
     if not isinstance(body, dict):
         raise MessageError(f"expected a map, got {type(body).__name__}")
-    if body.get("kind") != kind.KIND:  # type: ignore[attr-defined]
+    name = _kind(kind)
+    if body.get("kind") != name:
         raise (WrongKind if isinstance(body.get("kind"), str) else MessageError)(
-            f"expected kind {kind.KIND!r}, got {body.get('kind')!r}"
-        )  # type: ignore[attr-defined]
+            f"expected kind {name!r}, got {body.get('kind')!r}"
+        )
     if body.get("v") != VERSION:
         raise MessageError(f"schema version {body.get('v')!r}, this build reads {VERSION}")
-    fields = _fields(kind)
+    fields = _fields(typing.cast(type, kind))
     extra = body.keys() - fields.keys() - {"kind", "v"}
     if extra:
-        raise MessageError(f"{kind.KIND}: unknown fields {sorted(extra)}")  # type: ignore[attr-defined]
+        raise MessageError(f"{name}: unknown fields {sorted(extra)}")
     values = {}
-    for name, (check, required) in fields.items():
-        if name not in body:
+    for field, (check, required) in fields.items():
+        if field not in body:
             if required:
-                raise MessageError(f"{kind.KIND}: missing field {name!r}")  # type: ignore[attr-defined]
+                raise MessageError(f"{name}: missing field {field!r}")
             continue
         try:
-            values[name] = check(body[name])
+            values[field] = check(body[field])
         except MessageError as err:
-            raise MessageError(f"{kind.KIND}.{name}: {err}") from None  # type: ignore[attr-defined]
+            raise MessageError(f"{name}.{field}: {err}") from None
     return kind(**values)
 
 

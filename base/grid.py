@@ -10,7 +10,7 @@ import re
 
 import numpy as np
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 UNKNOWN = -1
 FREE = 0

@@ -19,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 WIDTH, HEIGHT = 1280, 960  # pixels, the AVT Marlin F-131B's frame
 CAMERA_HEIGHT = 2.5  # metres above the floor

@@ -32,7 +32,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from seeingeye.errors import InputError
+from base.errors import InputError
 
 #: The role of every fixed process name; any other name in a team is a robot (role "agent").
 SERVICES = {

@@ -1,0 +1,42 @@
+"""The choices a mission is run with: the exploration algorithm and its parameters, the actor's
+policy and the planner — names every layer agrees on, checked where they are made."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: C (cost–utility with the utility discount), NC (without it), EB (potentials)
+ALGORITHMS = ("C", "NC", "EB")
+#: the actor's policies: MA (heads for the explored cell nearest the goal), NMA (waits)
+POLICIES = ("MA", "NMA")
+#: the planners of coordinator/planning.py, and "auto" (a cost model picks one)
+METHODS = ("scan", "heap", "bidir-scan", "bidir-heap", "astar", "csgraph", "auto")
+
+
+@dataclass(frozen=True)
+class Policy:
+    """How the team decides: exploration algorithm and its parameters, actor policy, planner."""
+
+    algorithm: str = "C"
+    alpha: float = 30.0
+    penalty: float = 1.0
+    actor: str = "MA"
+    method: str = "auto"
+    #: Beyond the paper: observers may plan through the actor's cell, and the actor steps off
+    #: the observers' paths while it has no route, so it never corks the way it waits on.
+    give_way: bool = True
+    #: Beyond the paper: when C's or NC's plan comes back to a state with nothing new seen (a
+    #: cycle: the plan is a function of the state), the observers move by EB's potentials
+    #: until a new cell is seen, then go back to the algorithm. Off: the run ends `stalled`.
+    escape: bool = False
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {self.algorithm!r}")
+        if self.actor not in POLICIES:
+            raise ValueError(f"actor policy must be one of {POLICIES}, not {self.actor!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        if not (0 <= self.alpha < math.inf and 0 <= self.penalty < math.inf):
+            raise ValueError("alpha and penalty must be finite, non-negative numbers")
