@@ -241,32 +241,46 @@ MESSAGES: dict[str, type] = {
     )
 }
 
-#: Which message type travels on which key (under the run's namespace), for receivers that
-#: take everything, such as the recorder.
-TOPICS: list[tuple[str, type]] = [
-    ("robot/*/pose", Pose),
-    ("robot/*/truth", Pose),  # the simulated world's true pose, beside the camera's
-    ("robot/*/drive", Drive),
-    ("robot/*/leds", Leds),
-    ("camera/frame", Frame),
-    ("robot/*/cmd", Command),
-    ("robot/*/report", Report),
-    ("robot/*/bids", Bids),
-    ("robot/*/goto", Goto),
-    ("map", KnownMap),
-    ("plan", Plan),
-    ("log/*", Log),
-    ("mission", Mission),
+
+@dataclass(frozen=True)
+class Topic:
+    """A key under the run's namespace (`*`: any one robot's id), the message type it carries,
+    and the role that may say it: "coordinator", "world" (the world and the camera), or
+    "agent" (a robot's own agent, for its own `robot/<id>/...` keys); `auction`: in auction
+    mode the agents say it instead of the coordinator (each for its own robot)."""
+
+    key: str
+    kind: type
+    says: str
+    auction: bool = False
+
+
+#: The one table of what travels where and who says it: receivers that take everything (the
+#: recorder) find a key's type here, and the access rules (`base.security`) who may put it.
+TOPICS: list[Topic] = [
+    Topic("robot/*/pose", Pose, "world"),
+    Topic("robot/*/truth", Pose, "world"),  # the simulated world's true pose, beside the camera's
+    Topic("robot/*/drive", Drive, "agent"),
+    Topic("robot/*/leds", Leds, "world"),  # the camera asks an agent to light its LEDs
+    Topic("camera/frame", Frame, "world"),
+    Topic("robot/*/cmd", Command, "coordinator", auction=True),
+    Topic("robot/*/report", Report, "agent"),
+    Topic("robot/*/bids", Bids, "agent"),
+    Topic("robot/*/goto", Goto, "agent"),
+    Topic("map", KnownMap, "coordinator", auction=True),
+    Topic("plan", Plan, "coordinator", auction=True),
+    Topic("log/*", Log, "everyone"),  # each process its own, log/<name>
+    Topic("mission", Mission, "coordinator", auction=True),
 ]
 
 
 def kind_of(key: str) -> type | None:
     """The message type of a key relative to the namespace, or None for an unknown key."""
     parts = key.split("/")
-    for pattern, kind in TOPICS:
-        want = pattern.split("/")
+    for topic in TOPICS:
+        want = topic.key.split("/")
         if len(want) == len(parts) and all(w in ("*", p) for w, p in zip(want, parts, strict=True)):
-            return kind
+            return topic.kind
     return None
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from base.errors import InputError
+from base.messages import TOPICS
 
 #: The role of every fixed process name; any other name in a team is a robot (role "agent").
 SERVICES = {
@@ -43,16 +44,22 @@ SERVICES = {
     "launcher": "launcher",
     "router": "router",
 }
-#: What each role may put, as key suffixes under the namespace ("{me}" is the sender's name).
-SAYS = {
-    "coordinator": ["robot/*/cmd", "map", "plan", "mission"],
-    "agent": ["robot/{me}/report", "robot/{me}/goto", "robot/{me}/drive", "robot/{me}/bids"],
-    "world": ["robot/*/pose", "robot/*/truth", "robot/*/leds", "camera/frame"],
-    "recorder": [],
-    "launcher": [],
-    "router": ["**"],
-}
-AUCTION_AGENT = ["robot/{me}/cmd", "map", "plan", "mission"]
+
+
+def says(role: str, coordination: str = "coordinator") -> list[str]:
+    """What a role may put, as key suffixes under the namespace (`{me}` the sender's name),
+    from the topic table (`base.messages.TOPICS`); its own log line is everyone's."""
+    if role == "router":
+        return ["**"]  # it forwards what every other role says
+    auction = coordination == "auction"
+    keys = []
+    for topic in TOPICS:
+        if topic.says == role or (role == "agent" and auction and topic.auction):
+            own = role == "agent"  # an agent says only its own robot's keys
+            keys.append(topic.key.replace("robot/*/", "robot/{me}/") if own else topic.key)
+    return keys
+
+
 #: Zenoh's message kinds other than data and liveliness tokens: open to the whole team.
 OPEN = [
     "declare_subscriber",
@@ -100,8 +107,7 @@ def access_rules(namespace: str, team: list[str], coordination: str = "coordinat
     policies: list[dict] = [{"rules": ["hear", "open"], "subjects": list(team)}]
     for name in team:
         role = role_of(name)
-        says = SAYS[role] + (AUCTION_AGENT if role == "agent" and coordination == "auction" else [])
-        keys = [f"{ns}/{s.format(me=name)}" for s in [*says, f"log/{name}"]]
+        keys = [f"{ns}/{k.format(me=name)}" for k in [*says(role, coordination), f"log/{name}"]]
         tokens = [f"{ns}/**"] if role == "router" else [f"{ns}/alive/{name}"]
         rules.append(
             {

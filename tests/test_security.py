@@ -263,3 +263,20 @@ def test_a_bad_security_or_router_table_is_refused(tmp_path, table, message):
     mission.write_text(text + "\n" + table)
     with pytest.raises(InputError, match=message.replace("[", r"\[").replace(".", r"\.")):
         load(mission)
+
+
+def test_every_topic_has_an_owner_and_the_rules_let_only_that_owner_put_it():
+    from base.messages import TOPICS
+    from base.security import SERVICES, says
+
+    roles = {*SERVICES.values(), "agent"}
+    for topic in TOPICS:
+        assert topic.says in roles | {"everyone"}, topic
+        if topic.says == "everyone":
+            continue
+        owners = [
+            r
+            for r in roles - {"router"}
+            if any(k in (topic.key, topic.key.replace("robot/*/", "robot/{me}/")) for k in says(r))
+        ]
+        assert owners == [topic.says], (topic.key, owners)
