@@ -27,10 +27,12 @@ import zenoh
 
 from agents.drive import Clock, Driver
 from agents.link import EpuckLink, LinkError
+from base import logs
 from base.bus import Bus
 from base.epuck import cell_at
 from base.grid import Cell, sv_states
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.mapfile import parse_map
 from base.messages import (
     Command,
@@ -47,7 +49,7 @@ from base.stopping import leave_on
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
 
-log = logging.getLogger("agent")
+log = logger("agent")
 
 
 def cell_of(pose: Pose) -> Cell:
@@ -128,8 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
+    logs.add_argument(parser)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format=f"{args.id}: %(message)s")
+    logs.setup(args.id, args.log_level)
     leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
     if config.coordination == "auction":

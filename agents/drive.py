@@ -10,7 +10,6 @@ reported. Link failures never escape: the sample is lost, counted and the loop g
 
 from __future__ import annotations
 
-import logging
 import math
 import time
 from collections import Counter
@@ -21,9 +20,10 @@ from agents.dfl import Dfl, Gains, Reference, wheel_speeds
 from agents.link import EpuckLink, LinkError
 from base.epuck import cell_at, centre
 from base.grid import Cell
+from base.logs import logger
 from base.messages import Drive, Pose
 
-log = logging.getLogger("drive")
+log = logger("drive")
 
 
 @dataclass

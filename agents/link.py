@@ -12,7 +12,6 @@ blocking the control loop. Counters of every kind of trouble are kept for the fi
 from __future__ import annotations
 
 import contextlib
-import logging
 import termios
 import time
 from collections import Counter
@@ -20,8 +19,9 @@ from collections import Counter
 import serial
 
 from base.epuck import MAX_WHEEL
+from base.logs import logger
 
-log = logging.getLogger("link")
+log = logger("link")
 BAUD = 115200
 # what a failing port raises: pyserial's own, the OS's, and termios' (not an OSError)
 PORT_ERRORS = (serial.SerialException, OSError, termios.error)

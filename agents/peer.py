@@ -34,7 +34,6 @@ them), and the final state.
 
 from __future__ import annotations
 
-import logging
 import queue
 import random
 import threading
@@ -47,6 +46,7 @@ import numpy as np
 from base.bus import Bus
 from base.grid import Cell
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.messages import Bids, Command, Mission, Report
 from base.policy import Policy
 from coordinator.exploration import (
@@ -66,7 +66,7 @@ START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
 ASK_AFTER = 0.1  # wall seconds a report may be late, past its step, before it is asked for
 
-log = logging.getLogger("peer")
+log = logger("peer")
 
 
 class Ledger:

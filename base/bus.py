@@ -21,10 +21,11 @@ from typing import TypeVar
 
 import zenoh
 
+from base.logs import logger
 from base.messages import Log, MessageError, WrongKind, decode, encode
 from base.security import Security, access_rules, from_arg
 
-log = logging.getLogger(__name__)
+log = logger("bus")
 
 #: A run's key prefix: plain key-expression chunks, no wildcards or special characters.
 NAMESPACE = re.compile(r"[A-Za-z0-9_-]+(/[A-Za-z0-9_-]+)*")

@@ -27,16 +27,18 @@ from dataclasses import dataclass, field
 import numpy as np
 import zenoh
 
+from base import logs
 from base.bus import Bus, watch_end
 from base.camera import LED_HEIGHT, Camera
 from base.epuck import V_MAX
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.mapfile import format_map
 from base.messages import Frame, Leds, Mission, Pose, WorldMap, encode
 from base.stopping import leave_on
 from camera_gps.detect import Pose2, associate, find_leds, obstacle_grid, poses
 
-log = logging.getLogger("camera")
+log = logger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
 FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
 
@@ -220,8 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--device", type=int, help="a camera's index (OpenCV VideoCapture)")
     parser.add_argument("--video", help="a video file instead of a camera")
+    logs.add_argument(parser)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="camera: %(message)s")
+    logs.setup("camera", args.log_level)
     leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
     truth = config.truth()

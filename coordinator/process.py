@@ -18,9 +18,11 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
+from base import logs
 from base.bus import Bus
 from base.grid import Cell
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.messages import Command, Report
 from base.stopping import leave_on
 from coordinator.mission import SUCCESS, Outcome, Progress, Run, run_mission
@@ -29,7 +31,7 @@ from coordinator.step import StepPlan, Team
 
 START_TIMEOUT = 30.0
 
-log = logging.getLogger("coordinator")
+log = logger("coordinator")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,8 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--checkpoint", help="the loop's state, written before every step; resumed from if there"
     )
+    logs.add_argument(parser)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="coordinator: %(message)s")
+    logs.setup("coordinator", args.log_level)
     leave_on(lambda: SystemExit(143))
     # Zenoh delivers on its own threads; a 0.5 ms GIL switch interval (not 5 ms) lets the step
     # loop wake as soon as the last report is in (shared/notes/zenoh.md measured the same)

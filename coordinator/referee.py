@@ -12,7 +12,6 @@ last wheel speeds and drives on until it hits something.
 
 from __future__ import annotations
 
-import logging
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -23,6 +22,7 @@ from base.bus import Bus
 from base.epuck import RADIUS, footprint
 from base.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.mapfile import format_map
 from base.messages import KnownMap, Mission, Plan, Pose, Report
 from coordinator.mission import Outcome, Run
@@ -33,7 +33,7 @@ MISSES_ALLOWED = 3
 REJOIN_AFTER = 0.2  # seconds: a report must come this long after a robot was lost, to rejoin
 REJOIN_WINDOW = 10.0  # seconds after a loss in which the mission does not call itself stalled
 
-log = logging.getLogger("coordinator")
+log = logger("coordinator")
 
 
 class Reports:

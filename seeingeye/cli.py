@@ -50,6 +50,7 @@ class _Version(argparse.Action):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from base import logs
     from base.policy import ALGORITHMS, METHODS
 
     top = argparse.ArgumentParser(
@@ -114,6 +115,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     la.add_argument("--namespace", help="the run's key prefix (default: a fresh one)")
     la.add_argument("--json", metavar="OUT", help="write the run as `explore --json` does")
+    logs.add_argument(la)  # every process it starts logs at this level
     la.add_argument("--record", metavar="FILE", help="record all traffic to MCAP (Foxglove)")
     la.add_argument(
         "--live",
@@ -139,7 +141,9 @@ def _parser() -> argparse.ArgumentParser:
 
     from seeingeye.router import add_arguments
 
-    add_arguments(sub.add_parser("router", help="a Zenoh router for the processes to meet at"))
+    ro = sub.add_parser("router", help="a Zenoh router for the processes to meet at")
+    add_arguments(ro)
+    logs.add_argument(ro)
 
     rec = sub.add_parser(
         "record",
@@ -285,8 +289,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             return certs(args)
         if args.command == "router":
+            from base import logs
             from seeingeye.router import serve
 
+            logs.setup("router", args.log_level)
             return serve(args)
         if args.command == "soak":
             from seeingeye.commands.soak import soak

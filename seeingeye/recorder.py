@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import signal
 import sys
 import threading
@@ -32,8 +31,10 @@ from pathlib import Path
 import zenoh
 from mcap.writer import CompressionType, Writer
 
+from base import logs
 from base.bus import Bus, watch_end
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.messages import (
     Frame,
     KnownMap,
@@ -52,7 +53,7 @@ from seeingeye.live import Live, LiveError
 FLUSH_EVERY = 1.0
 SCENE_EVERY = 50_000_000  # ns: 20 robot scenes a second at most
 PROFILE = "seeingeye"
-log = logging.getLogger("recorder")
+log = logger("recorder")
 Described = tuple[str, str, bytes]  # a schema: name, encoding, text
 
 
@@ -197,8 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", help="the run's checked launch config (run.json)")
     parser.add_argument("--launch-file", default="", help="the launch file, attached")
     parser.add_argument("--live", type=int, help="also serve Foxglove live on this port")
+    logs.add_argument(parser)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="recorder: %(message)s")
+    logs.setup("recorder", args.log_level)
     config = LaunchConfig.read_json(args.config) if args.config else None
     roles = {r.id: r.role for r in config.robots} if config is not None else {}
     live = None

@@ -13,15 +13,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import signal
 import sys
 import threading
 
+from base import logs
 from base.errors import InputError
+from base.logs import logger
 from base.security import from_arg
 
-log = logging.getLogger("router")
+log = logger("router")
 
 
 def nested(flat: dict[str, object]) -> dict:
@@ -47,9 +48,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m seeingeye.router")
     add_arguments(parser)
-    logging.basicConfig(level=logging.INFO, format="router: %(message)s")
+    logs.add_argument(parser)
     try:
-        return serve(parser.parse_args(argv))
+        args = parser.parse_args(argv)
+        logs.setup("router", args.log_level)
+        return serve(args)
     except InputError as err:
         print(f"router: {err}", file=sys.stderr)
         return 2

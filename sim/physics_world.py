@@ -12,7 +12,6 @@ speeds and drives on until it touches something, as a real e-puck would.
 
 from __future__ import annotations
 
-import logging
 import math
 import random
 import select
@@ -23,11 +22,12 @@ from pathlib import Path
 from base.bus import Bus
 from base.epuck import RADIUS, centre
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.messages import Command, Pose
 from sim.physics import Body, Floor
 from sim.ptys import EpuckPort
 
-log = logging.getLogger("world")
+log = logger("world")
 MAX_ROLL = 0.05  # world seconds: a longer gap between ticks is rolled in pieces
 TICK = 0.002  # wall seconds between ticks when no link has anything to say
 TOUCH_QUIET = 5.0  # wall seconds after a logged contact in which further ones are not logged

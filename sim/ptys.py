@@ -11,14 +11,14 @@ the world: an answer nobody reads is dropped and counted.
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
 import tty
 from pathlib import Path
 
+from base.logs import logger
 from sim.firmware import VirtualEpuck
 
-log = logging.getLogger("world")
+log = logger("world")
 
 
 class EpuckPort:

@@ -22,15 +22,17 @@ from pathlib import Path
 
 import zenoh
 
+from base import logs
 from base.bus import Bus, watch_end
 from base.epuck import centre
 from base.grid import FREE, Cell, inside
 from base.launchfile import LaunchConfig
+from base.logs import logger
 from base.mapfile import format_map
 from base.messages import Command, Goto, Pose, WorldMap, encode
 from base.stopping import leave_on
 
-log = logging.getLogger("world")
+log = logger("world")
 LINGER = 1.0  # wall seconds the links stay up after the mission's end
 
 
@@ -90,8 +92,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--links", type=Path, help="folder for the virtual e-pucks' ports")
+    logs.add_argument(parser)
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    logs.setup("world", args.log_level)
     leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
     truth = config.truth()

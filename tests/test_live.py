@@ -59,7 +59,9 @@ def test_a_mission_launched_live_is_on_the_foxglove_websocket_while_it_runs():
     if ensure_client() is None:
         pytest.skip(unavailable_reason)
     port = free_port()
-    proc = start(str(LAUNCH / "navlab-1.toml"), *FAST, "--live", "--live-port", str(port))
+    # 0.1 s a step: the mission outlasts the client's start and subscription, even on a busy machine
+    paced = ("--world", "grid", "--speed", "60")
+    proc = start(str(LAUNCH / "navlab-1.toml"), *paced, "--live", "--live-port", str(port))
     lines: list[str] = []
     serving = threading.Event()
 

@@ -86,7 +86,8 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
     assert processes["NA"] == alone["NA"] and processes["PA"] == alone["PA"]
     assert processes["known"] == alone["known"]
     if world == "physics":
-        assert "[world] world: physics on 20 × 27 cells" in done.stdout
+        logged = r"\[world\] \d\d:\d\d:\d\d\.\d{3} INFO world: physics on 20 × 27 cells"
+        assert re.search(logged, done.stdout)  # time, level, process: every log line's shape
         assert "at the end, every robot stopped" in done.stdout
 
 

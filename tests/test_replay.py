@@ -89,8 +89,9 @@ def test_record_play_live_serves_the_foxglove_websocket(recording):
     if ensure_client() is None:
         pytest.skip(unavailable_reason)
     port = free_port()
+    # at the recorded pace, after 2 s: the client starts and subscribes before the replay ends
     player = play(
-        str(recording), "--speed", "4", "--live", "--live-port", str(port), "--delay", "1"
+        str(recording), "--speed", "1", "--live", "--live-port", str(port), "--delay", "2"
     )
     try:
         assert f"live: Foxglove WebSocket on ws://127.0.0.1:{port}" in player.stdout.readline()

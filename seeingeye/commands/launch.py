@@ -143,7 +143,8 @@ def launch(args: argparse.Namespace) -> int:
             sec = ["--security", str(Path(folder) / "security.json")] if security else []
             # with a router, every process is its client: all traffic goes through it
             client = ["--client"] if config.router else []
-            common = ["--config", str(run_file), "--namespace", namespace, *sec, *client]
+            level = ["--log-level", args.log_level]
+            common = ["--config", str(run_file), "--namespace", namespace, *sec, *client, *level]
 
             def py(process: str) -> list[str]:
                 """How to start `process` on its host, and where it listens there."""
@@ -163,7 +164,14 @@ def launch(args: argparse.Namespace) -> int:
             else:
                 world += ["--listen", endpoint]
             if config.router == "start":
-                router = ["seeingeye.router", "--listen", endpoint, "--namespace", namespace]
+                router = [
+                    "seeingeye.router",
+                    "--listen",
+                    endpoint,
+                    "--namespace",
+                    namespace,
+                    *level,
+                ]
                 procs.append(Process("router", [*py("world"), *router, *sec]))
             procs.append(Process("world", world))
             if config.camera != "perfect":
@@ -203,6 +211,7 @@ def launch(args: argparse.Namespace) -> int:
                             *live,
                             *sec,
                             *client,
+                            *level,
                         ],
                     )
                 )
