@@ -6,11 +6,10 @@ import argparse
 import math
 import sys
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 from base.errors import InputError
+from seeingeye.paths import MAPS
 
-MAPS = Path(__file__).resolve().parent.parent / "maps"
 DEFAULT_MAP = MAPS / "navlab.txt"
 _NO_GIVE_WAY = "the paper's rules only: the actor never steps aside, nor observers for it"
 

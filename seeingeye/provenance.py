@@ -11,8 +11,7 @@ from importlib import metadata
 from pathlib import Path
 
 from base.launchfile import LaunchConfig
-
-ROOT = Path(__file__).resolve().parent.parent
+from seeingeye.paths import ROOT
 
 
 def version() -> str:

@@ -120,7 +120,7 @@ def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_
 
     checkpoint = tmp_path / "coordinator.checkpoint.json"
     coordinator = SimpleNamespace(
-        argv=["python", "-m", "coordinator", "--checkpoint", str(checkpoint)]
+        argv=["python", "-m", "coordinator", "--checkpoint", str(checkpoint)], output=checkpoint
     )
     assert ended(coordinator) is None  # died mid-mission: restart it
     checkpoint.with_name(checkpoint.name + ".final").write_text(

@@ -11,7 +11,6 @@ import os
 import statistics
 import time
 from collections.abc import Callable
-from pathlib import Path as FilePath
 
 import numpy as np
 from rich.console import Console
@@ -26,10 +25,10 @@ from base.policy import METHODS, Policy
 from base.scenario import Scenario
 from coordinator.planning import TENTHS, arc_costs, choose_method, shortest_path
 from coordinator.step import Team, plan_step
+from seeingeye.paths import MAPS
 from sim.stepsim import run
 from sim.worlds import free_corner, tiled, with_unknown_patches
 
-MAPS = FilePath(__file__).resolve().parents[2] / "maps"
 PAPER_TABLE2 = {  # SPEC §4.5: ms per program cycle, Matlab on a 2 GHz Core 2 Duo
     "scan": (7.5, 17.3, 50.2),
     "heap": (8.5, 20.4, 47.7),

@@ -25,8 +25,8 @@ from pathlib import Path
 from mcap.reader import make_reader
 
 from base.files import write_json
+from seeingeye.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 TEAMS = {1: "navlab-1.toml", 3: "navlab.toml", 6: "navlab-6.toml"}
 PROTOCOL = ("robot/*/cmd", "robot/*/report", "robot/*/bids")
 ANNOUNCEMENTS = ("map", "plan", "mission")

@@ -12,7 +12,6 @@ import argparse
 import math
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -21,9 +20,8 @@ from base.epuck import CELL, centre
 from base.files import write_json
 from base.mapfile import read_map
 from camera_gps.detect import find_leds, pose_of, to_floor, triplets
+from seeingeye.paths import MAPS
 from sim.camera import Renderer, Seen
-
-MAPS = Path(__file__).resolve().parents[2] / "maps"
 
 
 def _paper_centre(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[float, float]:

@@ -23,8 +23,8 @@ from pathlib import Path
 from base.bus import Bus
 from base.files import write_json
 from base.messages import Pose
+from seeingeye.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 CHILD = """
 import sys, time
 from base.bus import Bus

@@ -27,8 +27,8 @@ from pathlib import Path
 from base.epuck import cell_at, centre
 from base.files import write_json
 from base.messages import Command, Drive, MessageError, Pose, decode, kind_of
+from seeingeye.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 NOISE = 0.002
 
 

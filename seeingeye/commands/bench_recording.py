@@ -26,8 +26,8 @@ from mcap.reader import make_reader
 
 from base.errors import InputError
 from base.files import write_json
+from seeingeye.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 TICK = os.sysconf("SC_CLK_TCK")
 
 

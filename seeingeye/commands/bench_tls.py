@@ -29,8 +29,8 @@ from base.launchfile import relocated
 from base.messages import Command, Report
 from base.security import Security, make_certs
 from seeingeye.commands.bench_auction import _percentile
+from seeingeye.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 TEAM = ["coordinator", "obs1"]
 TRANSPORTS = ("tcp", "tls", "tls+acl")
 

@@ -50,11 +50,14 @@ def port_is_free(port: int) -> bool:
 
 
 class Process:
-    """A child process whose output lines are printed with its name in front."""
+    """A child process whose output lines are printed with its name in front; `output`, the
+    file it writes that the launcher reads or moves on (the recorder's MCAP file, the
+    coordinator's checkpoint), named in its argv after `--out` or `--checkpoint`."""
 
-    def __init__(self, name: str, argv: list[str]) -> None:
+    def __init__(self, name: str, argv: list[str], output: Path | None = None) -> None:
         self.name = name
         self.argv = argv
+        self.output = output
         self.popen = subprocess.Popen(
             argv,
             stdout=subprocess.PIPE,
@@ -213,6 +216,7 @@ def launch(args: argparse.Namespace) -> int:
                             *client,
                             *level,
                         ],
+                        Path(out),
                     )
                 )
             for robot in config.robots:
@@ -242,7 +246,8 @@ def launch(args: argparse.Namespace) -> int:
             coordinator = None
             if config.coordination == "coordinator":
                 extra = ["--json", args.json] if args.json else []
-                extra += ["--checkpoint", str(Path(folder) / "coordinator.checkpoint.json")]
+                checkpoint = Path(folder) / "coordinator.checkpoint.json"
+                extra += ["--checkpoint", str(checkpoint)]
                 coordinator = Process(
                     "coordinator",
                     [
@@ -254,6 +259,7 @@ def launch(args: argparse.Namespace) -> int:
                         *extra,
                         *listen("coordinator"),
                     ],
+                    checkpoint,
                 )
                 procs.append(coordinator)
             for p in procs:
@@ -312,11 +318,15 @@ def supervise(
         def over() -> bool:
             return bool(last) and last[0].status != "running"
 
-        def revive(dead: Process, argv: list[str], what: str) -> Process:
+        def revive(dead: Process, what: str, output: Path | None = None) -> Process:
+            """`dead` started again; writing `output` instead of its own, when given."""
             nonlocal restarts
             restarts += 1
             dead.pump.join(timeout=1.0)
-            again = Process(dead.name, argv)
+            argv = dead.argv
+            if output is not None:
+                argv = [str(output) if a == str(dead.output) else a for a in argv]
+            again = Process(dead.name, argv, output or dead.output)
             procs[procs.index(dead)] = again
             print(
                 f"restart: the {dead.name} exited with status {dead.popen.returncode}; started "
@@ -335,10 +345,9 @@ def supervise(
                 and config.restart_recorder
                 and restarts < MAX_RESTARTS
             ):  # a new part, beside the cut one: nothing already written is touched
-                argv = list(recorder.argv)
-                part = next_part(Path(argv[argv.index("--out") + 1]))
-                argv[argv.index("--out") + 1] = str(part)
-                revive(recorder, argv, f", recording into {part}")
+                assert recorder.output is not None
+                part = next_part(recorder.output)
+                revive(recorder, f", recording into {part}", part)
             if coordinator is None:
                 return not over() and any(a.popen.poll() is None for a in agents)
             if coordinator.popen.poll() is None:
@@ -348,7 +357,7 @@ def supervise(
             if over() or not config.restart_coordinator or restarts >= MAX_RESTARTS:
                 return False
             # it died mid-mission: a new one carries on from its checkpoint
-            coordinator = revive(coordinator, coordinator.argv, "")
+            coordinator = revive(coordinator, "")
             return True
 
         while running():
@@ -419,8 +428,8 @@ def secure(config: LaunchConfig, names: list[str], folder: Path) -> Security | N
 
 def ended(coordinator: Process) -> Mission | None:
     """The final state a coordinator wrote beside its checkpoint when the mission ended."""
-    argv = coordinator.argv
-    final = Path(argv[argv.index("--checkpoint") + 1] + ".final")
+    assert coordinator.output is not None
+    final = Path(f"{coordinator.output}.final")
     try:
         return Mission(**json.loads(final.read_text(encoding="utf-8")))
     except (OSError, ValueError, TypeError):

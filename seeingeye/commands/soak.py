@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from base.files import write_json
+from seeingeye.paths import ROOT
 from sim.netns import Lab, available
 
-ROOT = Path(__file__).resolve().parents[2]
 MISSIONS = ("navlab.toml", "navlab-1.toml", "navlab-6.toml", "navlab-auction.toml")
 FAULTS = ("kill observer", "trap observer", "kill coordinator", "kill recorder", "garbage")
 CUT = "cut link"
