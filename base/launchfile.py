@@ -56,7 +56,7 @@ from __future__ import annotations
 import json
 import re
 import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -66,7 +66,7 @@ from base.epuck import CELL
 from base.errors import InputError
 from base.grid import FREE, Cell, cell_label, inside
 from base.mapfile import read_map
-from base.policy import ALGORITHMS, POLICIES, Policy
+from base.policy import ALGORITHMS, LAUNCHED, POLICIES, Policy
 from base.scenario import Scenario
 
 ROLES = ("observer", "actor")
@@ -226,39 +226,30 @@ class LaunchConfig:
 
 
 _POLICY_KEYS = {f.name for f in fields(Policy)}
-_TOP = {
-    "map",
-    "goal",
-    "algorithm",
-    "alpha",
-    "penalty",
-    "actor",
-    "method",
-    "give_way",
-    "escape",
-    "step_time",
-    "speed",
-    "max_steps",
-    "report_timeout",
-    "control_period",
-    "world",
-    "camera",
-    "pose_noise",
-    "slip",
-    "speed_noise",
-    "port",
-    "robot",
-    "fault",
-    "name",
+#: LaunchConfig's fields that the loader fills from tables, or the launcher sets: no keys
+_FILLED = {
+    "robots",
+    "policy",
+    "recorded",
+    "restart_coordinator",
+    "restart_recorder",
+    "hosts",
+    "placed",
+    "faults",
     "camera_gps",
-    "coordination",
-    "auction_faults",
-    "coordinator",
-    "recorder",
-    "host",
-    "security",
+    "tls",
+    "certs",
+    "acl",
     "router",
 }
+_TABLES = {"robot", "fault", "host", "camera_gps", "coordinator", "recorder", "security", "router"}
+_DEFAULTS = {f.name: f.default for f in fields(LaunchConfig)}
+#: the plain values a launch file may set, each checked by `_typed`: LaunchConfig's own
+#: fields and the policy's, so a field added to either is a key at once
+_SETTINGS = ({f.name for f in fields(LaunchConfig)} - _FILLED - {"name", "map", "goal"}) | (
+    _POLICY_KEYS
+)
+_TOP = _SETTINGS | {"name", "map", "goal"} | _TABLES
 
 
 def load(path: str | Path) -> LaunchConfig:
@@ -344,19 +335,10 @@ def load(path: str | Path) -> LaunchConfig:
             raise InputError(f"{where}: [{name}] restart must be true or false")
     tls, certs, acl = _security(where, path.parent, data.get("security"))
     router = _router(where, data.get("router"))
-    settings = _typed(
-        where,
-        {
-            k: data[k]
-            for k in _TOP
-            - {"map", "goal", "robot", "fault", "name", "camera_gps"}
-            - {"coordinator", "recorder", "host", "security", "router"}
-            if k in data
-        },
-    )
-    settings.setdefault("escape", True)  # a mission does not give up on a cycle (Policy)
+    settings = _typed(where, {k: data[k] for k in _SETTINGS if k in data})
     try:  # the policy's own checks; its fields are the launch file's keys
-        policy = Policy(**{k: settings.pop(k) for k in _POLICY_KEYS if k in settings})
+        chosen = {k: settings.pop(k) for k in _POLICY_KEYS if k in settings}
+        policy = replace(LAUNCHED, **chosen)
     except ValueError as err:
         raise InputError(f"{where}: {err}") from err
     config = LaunchConfig(
@@ -642,7 +624,8 @@ def _typed(where: str, settings: dict) -> dict:
             if not number or not (0 < value <= high or (zero_ok and value == 0)):
                 raise InputError(f"{where}: {key} must be a number in (0, {high:g}], got {value!r}")
             out[key] = float(value)
-    if out.get("control_period", 0.2) > out.get("step_time", 6.0):
+    tc, t = (out.get(k, _DEFAULTS[k]) for k in ("control_period", "step_time"))
+    if tc > t:  # type: ignore[operator]
         raise InputError(f"{where}: control_period (Tc) must not exceed step_time (T)")
     return out
 

@@ -40,3 +40,8 @@ class Policy:
             raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
         if not (0 <= self.alpha < math.inf and 0 <= self.penalty < math.inf):
             raise ValueError("alpha and penalty must be finite, non-negative numbers")
+
+
+#: A mission launched from a file: as `Policy()`, but it does not give up on a cycle of the
+#: plan (escape); the paper's experiments and `seeingeye explore` keep the paper's rule.
+LAUNCHED = Policy(escape=True)

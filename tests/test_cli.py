@@ -263,3 +263,21 @@ def test_version_names_the_package_version():
         [sys.executable, "-m", "seeingeye", "--version"], capture_output=True, text=True, cwd=ROOT
     )
     assert done.returncode == 0 and done.stdout.startswith(f"seeingeye {version('seeingeye')}")
+
+
+def test_every_launch_file_setting_is_checked_and_its_default_is_the_configs(tmp_path):
+    """A new LaunchConfig or Policy field is a launch-file key at once: it must get a check
+    (a wrong type is one clear line) and its default comes from the dataclass."""
+    from base.errors import InputError
+    from base.launchfile import _SETTINGS, LaunchConfig, _typed, load
+    from base.policy import LAUNCHED
+
+    for key in sorted(_SETTINGS):
+        with pytest.raises(InputError, match=key):
+            _typed("f.toml", {key: {"not": "a value"}})
+    plain = tmp_path / "plain.toml"
+    robot = '[[robot]]\nid = "obs1"\nrole = "observer"\nstart = [4, 3]\n'
+    plain.write_text(f'map = "{MAPS / "navlab.txt"}"\n{robot}')
+    config = load(plain)
+    assert config.policy == LAUNCHED and config.policy.escape  # launched missions escape cycles
+    assert config.step_time == LaunchConfig.__dataclass_fields__["step_time"].default
