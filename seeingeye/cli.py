@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 from collections.abc import Callable, Sequence
@@ -48,15 +49,8 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def _parser() -> argparse.ArgumentParser:
-    from base import logs
+def _explore_parser(sub: argparse._SubParsersAction) -> None:
     from base.policy import ALGORITHMS, METHODS
-
-    top = argparse.ArgumentParser(
-        prog="seeingeye", description="Multi-robot exploration with a blind agent."
-    )
-    top.add_argument("--version", action=_Version, help="the version (and git commit), then exit")
-    sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     ex = sub.add_parser("explore", help="one run of the step simulator")
     ex.add_argument("--map", required=True, help="map file (# obstacle, . free)")
@@ -80,6 +74,10 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--max-steps", type=_COUNT, default=5000, help="stop after this many steps")
     ex.add_argument("--json", metavar="OUT", help="write the run as JSON")
 
+
+def _plan_parser(sub: argparse._SubParsersAction) -> None:
+    from base.policy import METHODS
+
     pl = sub.add_parser("plan", help="one shortest path, drawn on the map")
     pl.add_argument("--map", required=True, help="map file (# . and ? for unknown)")
     pl.add_argument("--from", dest="start", required=True, help="start K,J")
@@ -88,6 +86,8 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--method", choices=METHODS, default="auto")
     pl.add_argument("--json", action="store_true", help="print the result as JSON")
 
+
+def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     xp = sub.add_parser("experiment", help="the paper's experiments, beside its tables")
     xp.add_argument("which", choices=("exploration", "actor"))
     xp.add_argument("--map", default=str(DEFAULT_MAP), help="map file (maps/navlab.txt)")
@@ -102,6 +102,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     xp.add_argument("--json", metavar="OUT", help="write the rows as JSON")
     xp.add_argument("--plot", metavar="DIR", help="write η(n) and γ(n) PNGs (exploration)")
+
+
+def _launch_parser(sub: argparse._SubParsersAction) -> None:
+    from base import logs
 
     la = sub.add_parser("launch", help="run a mission as processes over Zenoh")
     la.add_argument("file", help="launch file (TOML), e.g. launch/navlab.toml")
@@ -130,6 +134,8 @@ def _parser() -> argparse.ArgumentParser:
         help="Zenoh over TLS, with access rules (certs: [security] certs, or fresh ones)",
     )
 
+
+def _certs_parser(sub: argparse._SubParsersAction) -> None:
     ce = sub.add_parser("certs", help="a team's CA and certificates, for TLS on the bus")
     ce.add_argument("out", help="the folder to write (a CA already there is kept)")
     who = ce.add_mutually_exclusive_group(required=True)
@@ -138,12 +144,17 @@ def _parser() -> argparse.ArgumentParser:
     ce.add_argument("--days", type=_number(int, 1, 36500), default=365, help="validity (365)")
     ce.add_argument("--address", action="append", default=[], help="a host the certificates name")
 
+
+def _router_parser(sub: argparse._SubParsersAction) -> None:
+    from base import logs
     from seeingeye.router import add_arguments
 
     ro = sub.add_parser("router", help="a Zenoh router for the processes to meet at")
     add_arguments(ro)
     logs.add_argument(ro)
 
+
+def _record_parser(sub: argparse._SubParsersAction) -> None:
     rec = sub.add_parser(
         "record",
         help="recordings: info, recover a cut file, Foxglove layout, a camera frame, replay, "
@@ -184,6 +195,8 @@ def _parser() -> argparse.ArgumentParser:
         "--live-port", type=_number(int, 0, 65535), default=8765, help="play: --live's port"
     )
 
+
+def _epuck_parser(sub: argparse._SubParsersAction) -> None:
     ep = sub.add_parser("epuck", help="talk to one e-puck over its serial port (a diagnostic)")
     ep.add_argument("--port", required=True, help="/dev/rfcomm0, or a virtual one's device")
     ep.add_argument("--timeout", type=_number(float, 0.01, 60), default=0.5, help="seconds (0.5)")
@@ -198,14 +211,20 @@ def _parser() -> argparse.ArgumentParser:
     for name in ("ring", "body", "front"):
         le.add_argument(f"--{name}", choices=("on", "off", "toggle"))
 
+
+def _sim_parser(sub: argparse._SubParsersAction) -> None:
     si = sub.add_parser("sim", help="simulated parts on their own")
     si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
 
+
+def _soak_parser(sub: argparse._SubParsersAction) -> None:
     so = sub.add_parser("soak", help="many missions with random faults, and a table")
     so.add_argument("--missions", type=_COUNT, default=50, help="how many (50)")
     so.add_argument("--seed", type=_number(int, 0), default=0, help="draws the faults (0)")
     so.add_argument("--json", metavar="OUT", help="write every mission's row as JSON")
 
+
+def _bench_parser(sub: argparse._SubParsersAction) -> None:
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument(
         "which",
@@ -227,107 +246,70 @@ def _parser() -> argparse.ArgumentParser:
     be.add_argument(
         "--trials", type=_COUNT, default=4, help="auction: exploration trials per team (4)"
     )
+
+
+def _parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(
+        prog="seeingeye", description="Multi-robot exploration with a blind agent."
+    )
+    top.add_argument("--version", action=_Version, help="the version (and git commit), then exit")
+    sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in (
+        _explore_parser,
+        _plan_parser,
+        _experiment_parser,
+        _launch_parser,
+        _certs_parser,
+        _router_parser,
+        _record_parser,
+        _epuck_parser,
+        _sim_parser,
+        _soak_parser,
+        _bench_parser,
+    ):
+        add(sub)
     return top
 
 
-def _play(args: argparse.Namespace) -> int:
-    from seeingeye.commands.play import play
+#: What runs each command (with `which`, each record and bench verb): "module:function",
+#: imported only when it is chosen, so the command line starts fast.
+_RUNS = {
+    "explore": "seeingeye.commands.explore:explore",
+    "plan": "seeingeye.commands.plan:plan",
+    "experiment": "seeingeye.commands.experiment:experiment",
+    "launch": "seeingeye.commands.launch:launch",
+    "epuck": "seeingeye.commands.epuck:epuck",
+    "certs": "seeingeye.commands.certs:certs",
+    "router": "seeingeye.router:command",
+    "soak": "seeingeye.commands.soak:soak",
+    "sim": "seeingeye.commands.epuck:sim_epuck",
+    ("record", "info"): "seeingeye.commands.record:info",
+    ("record", "recover"): "seeingeye.commands.record:recover",
+    ("record", "layout"): "seeingeye.commands.record:layout",
+    ("record", "frame"): "seeingeye.commands.record:frame",
+    ("record", "play"): "seeingeye.commands.play:play",
+    ("record", "plot"): "seeingeye.commands.picture:plot",
+    ("record", "video"): "seeingeye.commands.picture:video",
+    ("bench", "planning"): "seeingeye.commands.bench:bench",
+    ("bench", "mission"): "seeingeye.commands.bench_mission:bench_mission",
+    ("bench", "motion"): "seeingeye.commands.bench_motion:bench_motion",
+    ("bench", "camera"): "seeingeye.commands.bench_camera:bench_camera",
+    ("bench", "auction"): "seeingeye.commands.bench_auction:bench_auction",
+    ("bench", "tls"): "seeingeye.commands.bench_tls:bench_tls",
+    ("bench", "recording"): "seeingeye.commands.bench_recording:bench_recording",
+}
 
-    return play(args)
 
-
-def _plot(args: argparse.Namespace) -> int:
-    from seeingeye.commands.picture import plot
-
-    return plot(args)
-
-
-def _video(args: argparse.Namespace) -> int:
-    from seeingeye.commands.picture import video
-
-    return video(args)
+def _runner(args: argparse.Namespace) -> Callable[[argparse.Namespace], int]:
+    key = (args.command, args.which) if args.command in ("record", "bench") else args.command
+    module, name = _RUNS[key].split(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        if args.command == "explore":
-            from seeingeye.commands.explore import explore
-
-            return explore(args)
-        if args.command == "plan":
-            from seeingeye.commands.plan import plan
-
-            return plan(args)
-        if args.command == "experiment":
-            from seeingeye.commands.experiment import experiment
-
-            return experiment(args)
-        if args.command == "record":
-            from seeingeye.commands import record
-
-            return {
-                "info": record.info,
-                "recover": record.recover,
-                "layout": record.layout,
-                "frame": record.frame,
-                "play": _play,
-                "plot": _plot,
-                "video": _video,
-            }[args.which](args)
-        if args.command == "launch":
-            from seeingeye.commands.launch import launch
-
-            return launch(args)
-        if args.command == "epuck":
-            from seeingeye.commands.epuck import epuck
-
-            return epuck(args)
-        if args.command == "certs":
-            from seeingeye.commands.certs import certs
-
-            return certs(args)
-        if args.command == "router":
-            from base import logs
-            from seeingeye.router import serve
-
-            logs.setup("router", args.log_level)
-            return serve(args)
-        if args.command == "soak":
-            from seeingeye.commands.soak import soak
-
-            return soak(args)
-        if args.command == "sim":
-            from seeingeye.commands.epuck import sim_epuck
-
-            return sim_epuck(args)
-        if args.which == "camera":
-            from seeingeye.commands.bench_camera import bench_camera
-
-            return bench_camera(args)
-        if args.which == "motion":
-            from seeingeye.commands.bench_motion import bench_motion
-
-            return bench_motion(args)
-        if args.which == "auction":
-            from seeingeye.commands.bench_auction import bench_auction
-
-            return bench_auction(args)
-        if args.which == "tls":
-            from seeingeye.commands.bench_tls import bench_tls
-
-            return bench_tls(args)
-        if args.which == "mission":
-            from seeingeye.commands.bench_mission import bench_mission
-
-            return bench_mission(args)
-        if args.which == "recording":
-            from seeingeye.commands.bench_recording import bench_recording
-
-            return bench_recording(args)
-        from seeingeye.commands.bench import bench
-
-        return bench(args)
+        return _runner(args)(args)
     except InputError as err:
         print(f"seeingeye: error: {err}", file=sys.stderr)
         return 2

@@ -45,14 +45,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--print-config", action="store_true", help="print it as a zenohd config")
 
 
+def command(args: argparse.Namespace) -> int:
+    """`seeingeye router`: its log lines in the processes' shape, then serve."""
+    logs.setup("router", args.log_level)
+    return serve(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m seeingeye.router")
     add_arguments(parser)
     logs.add_argument(parser)
     try:
-        args = parser.parse_args(argv)
-        logs.setup("router", args.log_level)
-        return serve(args)
+        return command(parser.parse_args(argv))
     except InputError as err:
         print(f"router: {err}", file=sys.stderr)
         return 2

@@ -281,3 +281,24 @@ def test_every_launch_file_setting_is_checked_and_its_default_is_the_configs(tmp
     config = load(plain)
     assert config.policy == LAUNCHED and config.policy.escape  # launched missions escape cycles
     assert config.step_time == LaunchConfig.__dataclass_fields__["step_time"].default
+
+
+def test_every_command_and_verb_the_parser_takes_has_something_that_runs_it():
+    import argparse
+    import importlib
+
+    from seeingeye.cli import _RUNS, _parser
+
+    (sub,) = [a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    by_verb = {key[0] for key in _RUNS if isinstance(key, tuple)}  # record, bench
+    wanted = set()
+    for name, parser in sub.choices.items():
+        (which,) = [a for a in parser._actions if a.dest == "which"] or [None]
+        if which is None or name not in by_verb:
+            wanted.add(name)
+        else:
+            wanted |= {(name, verb) for verb in which.choices}
+    assert wanted == set(_RUNS)
+    for target in _RUNS.values():
+        module, function = target.split(":")
+        assert callable(getattr(importlib.import_module(module), function)), target
