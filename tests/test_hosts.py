@@ -104,7 +104,14 @@ def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_retu
     gone = [t for t, line in timed if re.search(rf"({here}) (is gone|missed)", line)]
     back = [t for t, line in timed if re.search(rf"({here}) is back", line)]
     assert gone and back, out[-3000:]
-    assert not re.search(rf"({there}) (is gone|missed)", out)  # the other host never noticed
+    # the other host never noticed the cut (a robot whose lease lapsed on a busy machine, at
+    # another moment, is lost and rejoins like any other: that is not the cut)
+    noticed = [
+        line
+        for t, line in timed
+        if down <= t <= up + 3.0 and re.search(rf"({there}) (is gone|missed)", line)
+    ]
+    assert not noticed, noticed
     assert min(gone) > down and max(back) > up
     if host == 3:
         assert re.search(r"waiting for .*actor.* to come back", out), out[-3000:]

@@ -19,12 +19,12 @@ import tempfile
 import threading
 import time
 import uuid
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from base.bus import NAMESPACE, Bus, tls_endpoints
 from base.errors import InputError
-from base.launchfile import LaunchConfig, check_clock, describe, load
+from base.launchfile import LaunchConfig, Robot, check_clock, describe, load
 from base.messages import Mission
 from base.security import Security, make_certs, missing_certs, team_names
 from base.stopping import leave_on
@@ -92,7 +92,8 @@ def _writable(path: str, what: str) -> None:
         raise InputError(f"{path}: cannot write the {what}: {err.strerror or err}") from err
 
 
-def launch(args: argparse.Namespace) -> int:
+def configured(args: argparse.Namespace) -> LaunchConfig:
+    """The launch file with the command line's overrides, checked."""
     config = load(args.file)
     if args.speed is not None:
         config = replace(config, speed=args.speed)
@@ -105,6 +106,12 @@ def launch(args: argparse.Namespace) -> int:
         config = replace(config, recorded=True)
     if args.tls:
         config = replace(config, tls=True)
+    return config
+
+
+def preflight(args: argparse.Namespace, config: LaunchConfig) -> tuple[str, str, list[str]]:
+    """Everything that could fail before a process starts, refused in one line: the run's
+    namespace, where its processes meet, and the team's names."""
     namespace = args.namespace or f"seeingeye-{uuid.uuid4().hex[:8]}"
     if not NAMESPACE.fullmatch(namespace):
         raise InputError(
@@ -131,6 +138,103 @@ def launch(args: argparse.Namespace) -> int:
             f"{args.file}: [security] certs {config.certs} has no key pair for "
             f"{', '.join(missing)} (make them: seeingeye certs {config.certs} --launch {args.file})"
         )
+    return namespace, endpoint, names
+
+
+@dataclass
+class Commands:
+    """The command line of each process of a run: how it is started on its host, the
+    options every process shares, and its own."""
+
+    config: LaunchConfig
+    args: argparse.Namespace
+    folder: Path
+    namespace: str
+    endpoint: str
+    secured: bool
+
+    @property
+    def security(self) -> list[str]:
+        return ["--security", str(self.folder / "security.json")] if self.secured else []
+
+    @property
+    def shared(self) -> list[str]:
+        """The bus options of every process: the run, its security, the router's clients."""
+        client = ["--client"] if self.config.router else []  # all traffic through the router
+        level = ["--log-level", self.args.log_level]
+        run = ["--config", str(self.folder / "run.json"), "--namespace", self.namespace]
+        return [*run, *self.security, *client, *level]
+
+    def start(self, process: str, module: str) -> list[str]:
+        """How to start `module` for `process` on its host."""
+        host = self.config.host_of(process)
+        return [*(host.run if host is not None else []), sys.executable, "-m", module]
+
+    def listen(self, process: str) -> list[str]:
+        host = self.config.host_of(process)
+        return ["--listen", f"tcp/{host.address}:0"] if host is not None else []
+
+    def router(self) -> list[str]:
+        level = ["--log-level", self.args.log_level]
+        meet = ["--listen", self.endpoint, "--namespace", self.namespace]
+        return [*self.start("world", "seeingeye.router"), *meet, *level, *self.security]
+
+    def world(self) -> list[str]:
+        argv = [*self.start("world", "sim.world"), *self.shared, "--links", str(self.folder)]
+        if self.config.router:  # the world is one peer among others
+            return [
+                *argv,
+                *(self.listen("world") or ["--listen", "tcp/127.0.0.1:0"]),
+                "--connect",
+                self.endpoint,
+            ]
+        return [*argv, "--listen", self.endpoint]
+
+    def camera(self) -> list[str]:
+        argv = [*self.start("world", "camera_gps"), *self.shared, "--connect", self.endpoint]
+        return [*argv, *self.listen("world")]
+
+    def recorder(self, out: Path) -> list[str]:
+        live = ["--live", str(self.args.live_port)] if self.args.live else []
+        return [
+            *self.start("recorder", "seeingeye.recorder"),
+            *self.listen("recorder"),
+            *self.shared,
+            *("--connect", self.endpoint, "--out", str(out)),
+            *("--launch-file", str(Path(self.args.file).resolve())),
+            *live,
+        ]
+
+    def agent(self, robot: Robot) -> list[str]:
+        # a real e-puck's port, or the world's pseudo-terminal for a simulated one
+        port = robot.port or str(self.folder / f"{robot.id}.tty")
+        serial = ["--port", port] if self.config.world == "physics" else []
+        if self.config.coordination == "auction" and self.args.json:
+            serial += ["--json", self.args.json]  # whichever peer speaks last writes it
+        return [
+            *self.start(robot.id, "agents"),
+            *self.listen(robot.id),
+            *("--id", robot.id, "--role", robot.role),
+            *self.shared,
+            *("--connect", self.endpoint),
+            *serial,
+        ]
+
+    def coordinator(self, checkpoint: Path) -> list[str]:
+        extra = ["--json", self.args.json] if self.args.json else []
+        return [
+            *self.start("coordinator", "coordinator"),
+            *self.shared,
+            *("--connect", self.endpoint),
+            *extra,
+            *("--checkpoint", str(checkpoint)),
+            *self.listen("coordinator"),
+        ]
+
+
+def launch(args: argparse.Namespace) -> int:
+    config = configured(args)
+    namespace, endpoint, names = preflight(args, config)
     print(f"launch {describe(config)}", flush=True)
     shown = tls_endpoints([endpoint])[0] if config.tls else endpoint
     print(f"namespace {namespace} endpoint {shown}", flush=True)
@@ -138,129 +242,25 @@ def launch(args: argparse.Namespace) -> int:
     # before the first child, so none is left behind; raised only where no lock is cut short
     leave_on(KeyboardInterrupt, (signal.SIGTERM, signal.SIGINT))
     procs: list[Process] = []
-    with tempfile.TemporaryDirectory(prefix="seeingeye-") as folder:
+    with tempfile.TemporaryDirectory(prefix="seeingeye-") as tmp:
+        folder = Path(tmp)
         try:
-            run_file = Path(folder) / "run.json"
-            config.write_json(run_file)
-            security = secure(config, names, Path(folder))
-            sec = ["--security", str(Path(folder) / "security.json")] if security else []
-            # with a router, every process is its client: all traffic goes through it
-            client = ["--client"] if config.router else []
-            level = ["--log-level", args.log_level]
-            common = ["--config", str(run_file), "--namespace", namespace, *sec, *client, *level]
-
-            def py(process: str) -> list[str]:
-                """How to start `process` on its host, and where it listens there."""
-                host = config.host_of(process)
-                if host is None:
-                    return [sys.executable, "-m"]
-                return [*host.run, sys.executable, "-m"]
-
-            def listen(process: str) -> list[str]:
-                host = config.host_of(process)
-                return ["--listen", f"tcp/{host.address}:0"] if host is not None else []
-
-            world = [*py("world"), "sim.world", *common, "--links", folder]
-            if config.router:  # the world is one peer among others
-                world += [*(listen("world") or ["--listen", "tcp/127.0.0.1:0"])]
-                world += ["--connect", endpoint]
-            else:
-                world += ["--listen", endpoint]
+            config.write_json(folder / "run.json")
+            security = secure(config, names, folder)
+            argv = Commands(config, args, folder, namespace, endpoint, security is not None)
             if config.router == "start":
-                router = [
-                    "seeingeye.router",
-                    "--listen",
-                    endpoint,
-                    "--namespace",
-                    namespace,
-                    *level,
-                ]
-                procs.append(Process("router", [*py("world"), *router, *sec]))
-            procs.append(Process("world", world))
+                procs.append(Process("router", argv.router()))
+            procs.append(Process("world", argv.world()))
             if config.camera != "perfect":
-                procs.append(
-                    Process(
-                        "camera",
-                        [
-                            *py("world"),
-                            "camera_gps",
-                            *common,
-                            "--connect",
-                            endpoint,
-                            *listen("world"),
-                        ],
-                    )
-                )
+                procs.append(Process("camera", argv.camera()))
             if args.record or args.live:  # the live view is the recorder's, file or not
-                out = args.record or str(Path(folder) / "live.mcap")
-                live = ["--live", str(args.live_port)] if args.live else []
-                procs.append(
-                    Process(
-                        "recorder",
-                        [
-                            *py("recorder"),
-                            "seeingeye.recorder",
-                            *listen("recorder"),
-                            "--namespace",
-                            namespace,
-                            "--connect",
-                            endpoint,
-                            "--out",
-                            out,
-                            "--config",
-                            str(run_file),
-                            "--launch-file",
-                            str(Path(args.file).resolve()),
-                            *live,
-                            *sec,
-                            *client,
-                            *level,
-                        ],
-                        Path(out),
-                    )
-                )
-            for robot in config.robots:
-                # a real e-puck's port, or the world's pseudo-terminal for a simulated one
-                port = robot.port or str(Path(folder) / f"{robot.id}.tty")
-                serial = ["--port", port] if config.world == "physics" else []
-                if config.coordination == "auction" and args.json:
-                    serial += ["--json", args.json]  # whichever peer speaks last writes it
-                procs.append(
-                    Process(
-                        robot.id,
-                        [
-                            *py(robot.id),
-                            "agents",
-                            *listen(robot.id),
-                            "--id",
-                            robot.id,
-                            "--role",
-                            robot.role,
-                            *common,
-                            "--connect",
-                            endpoint,
-                            *serial,
-                        ],
-                    )
-                )
+                out = Path(args.record or folder / "live.mcap")
+                procs.append(Process("recorder", argv.recorder(out), out))
+            procs += [Process(robot.id, argv.agent(robot)) for robot in config.robots]
             coordinator = None
             if config.coordination == "coordinator":
-                extra = ["--json", args.json] if args.json else []
-                checkpoint = Path(folder) / "coordinator.checkpoint.json"
-                extra += ["--checkpoint", str(checkpoint)]
-                coordinator = Process(
-                    "coordinator",
-                    [
-                        *py("coordinator"),
-                        "coordinator",
-                        *common,
-                        "--connect",
-                        endpoint,
-                        *extra,
-                        *listen("coordinator"),
-                    ],
-                    checkpoint,
-                )
+                checkpoint = folder / "coordinator.checkpoint.json"
+                coordinator = Process("coordinator", argv.coordinator(checkpoint), checkpoint)
                 procs.append(coordinator)
             for p in procs:
                 host = config.host_of("world" if p.name in ("camera", "router") else p.name)
