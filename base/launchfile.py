@@ -256,83 +256,22 @@ def load(path: str | Path) -> LaunchConfig:
     """Read and check a launch file; every mistake is one InputError naming the file."""
     path = Path(path)
     where = str(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise InputError(f"{where}: cannot read: {err.strerror or err}") from err
-    except UnicodeDecodeError as err:
-        raise InputError(f"{where}: not UTF-8 text ({err.reason} at byte {err.start})") from err
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{where}: not TOML: {err}") from err
+    data = _read(where, path)
     unknown = sorted(set(data) - _TOP)
     if unknown:
         raise InputError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(sorted(_TOP))})")
     if "map" not in data:
         raise InputError(f"{where}: no 'map'")
     map_path = (path.parent / str(data["map"])).resolve()
-    robots = [_robot(where, i, r) for i, r in enumerate(_tables(where, data, "robot"), 1)]
-    ids = [r.id for r in robots]
-    for rid in ids:
-        if ids.count(rid) > 1:
-            raise InputError(f"{where}: robot id {rid!r} is used twice")
+    robots = _robots(where, data)
     actors = [r for r in robots if r.role == "actor"]
-    if len(actors) > 1:
-        raise InputError(f"{where}: {len(actors)} actors; a mission has at most one")
     goal = _cell(where, "goal", data["goal"]) if "goal" in data else None
     if (goal is None) != (not actors):
         raise InputError(f"{where}: an actor needs a goal, and a goal needs an actor")
-    faults = []
-    for f in _tables(where, data, "fault"):
-        if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}, {"at_step", "blind"}):
-            raise InputError(
-                f"{where}: a [[fault]] has at_step and kill, trap or blind, got {sorted(f)}"
-            )
-        if "blind" in f:
-            faults.append(
-                Fault(
-                    _int(where, "at_step", f["at_step"], 0),
-                    blind=_int(where, "blind", f["blind"], 1),
-                )
-            )
-            continue
-        what = "kill" if "kill" in f else "trap"
-        processes = ("coordinator", "recorder") if what == "kill" else ()
-        if f[what] not in ids and f[what] not in processes:
-            raise InputError(
-                f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot"
-                + (" nor the coordinator or the recorder" if processes else "")
-            )
-        faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
+    faults = _faults(where, data, [r.id for r in robots])
     setup = _camera_setup(where, path.parent, data.get("camera_gps", {}))
-    hosts, placed = [], {}
-    for i, table in enumerate(_tables(where, data, "host"), 1):
-        host, runs = _host(where, i, table)
-        hosts.append(host)
-        for process in runs:
-            if process in placed:
-                raise InputError(f"{where}: two [[host]]s run the {process}")
-            placed[process] = host.name
-    if len({h.name for h in hosts}) < len(hosts):
-        raise InputError(f"{where}: two [[host]]s have one name")
-    for robot in robots:
-        if robot.host and robot.host not in {h.name for h in hosts}:
-            raise InputError(f"{where}: robot {robot.id}'s host {robot.host!r} is no [[host]]")
-    if hosts:  # every process on some host: one left on loopback could be reached by none
-        if "world" not in placed:
-            raise InputError(f'{where}: with [[host]]s, one of them must have runs = ["world"]')
-        for process in ("coordinator", "recorder"):
-            placed.setdefault(process, placed["world"])
-        for robot in robots:
-            if not robot.host:
-                raise InputError(f"{where}: robot {robot.id} has no host (there are [[host]]s)")
-    restart = {}
-    for name in ("coordinator", "recorder"):
-        entry = data.get(name, {})
-        if not isinstance(entry, dict) or not set(entry) <= {"restart"}:
-            raise InputError(f"{where}: [{name}] may hold restart = true or false")
-        restart[name] = entry.get("restart", True)
-        if not isinstance(restart[name], bool):
-            raise InputError(f"{where}: [{name}] restart must be true or false")
+    hosts, placed = _hosts(where, data, robots)
+    restart = _restarts(where, data)
     tls, certs, acl = _security(where, path.parent, data.get("security"))
     router = _router(where, data.get("router"))
     settings = _typed(where, {k: data[k] for k in _SETTINGS if k in data})
@@ -359,7 +298,108 @@ def load(path: str | Path) -> LaunchConfig:
         router=router,
         **settings,
     )
-    truth = read_map(map_path)  # a MapError names the map file
+    _check_floor(where, config)
+    check_clock(config, where)
+    return config
+
+
+def _read(where: str, path: Path) -> dict:
+    """The file as TOML, or one line saying why it is not."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise InputError(f"{where}: cannot read: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise InputError(f"{where}: not UTF-8 text ({err.reason} at byte {err.start})") from err
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{where}: not TOML: {err}") from err
+
+
+def _robots(where: str, data: dict) -> list[Robot]:
+    """The [[robot]] tables: distinct ids, one actor at most."""
+    robots = [_robot(where, i, r) for i, r in enumerate(_tables(where, data, "robot"), 1)]
+    ids = [r.id for r in robots]
+    for rid in ids:
+        if ids.count(rid) > 1:
+            raise InputError(f"{where}: robot id {rid!r} is used twice")
+    actors = [r for r in robots if r.role == "actor"]
+    if len(actors) > 1:
+        raise InputError(f"{where}: {len(actors)} actors; a mission has at most one")
+    return robots
+
+
+def _faults(where: str, data: dict, ids: list[str]) -> list[Fault]:
+    """The [[fault]] tables: each kills or traps a robot (or kills the coordinator or the
+    recorder), or blinds the camera, at a step."""
+    faults = []
+    for f in _tables(where, data, "fault"):
+        if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}, {"at_step", "blind"}):
+            raise InputError(
+                f"{where}: a [[fault]] has at_step and kill, trap or blind, got {sorted(f)}"
+            )
+        if "blind" in f:
+            faults.append(
+                Fault(
+                    _int(where, "at_step", f["at_step"], 0),
+                    blind=_int(where, "blind", f["blind"], 1),
+                )
+            )
+            continue
+        what = "kill" if "kill" in f else "trap"
+        processes = ("coordinator", "recorder") if what == "kill" else ()
+        if f[what] not in ids and f[what] not in processes:
+            raise InputError(
+                f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot"
+                + (" nor the coordinator or the recorder" if processes else "")
+            )
+        faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
+    return faults
+
+
+def _hosts(where: str, data: dict, robots: list[Robot]) -> tuple[list[Host], dict[str, str]]:
+    """The [[host]] tables, and which host runs the world, the coordinator and the recorder:
+    with hosts, every process is on one of them."""
+    hosts, placed = [], {}
+    for i, table in enumerate(_tables(where, data, "host"), 1):
+        host, runs = _host(where, i, table)
+        hosts.append(host)
+        for process in runs:
+            if process in placed:
+                raise InputError(f"{where}: two [[host]]s run the {process}")
+            placed[process] = host.name
+    if len({h.name for h in hosts}) < len(hosts):
+        raise InputError(f"{where}: two [[host]]s have one name")
+    for robot in robots:
+        if robot.host and robot.host not in {h.name for h in hosts}:
+            raise InputError(f"{where}: robot {robot.id}'s host {robot.host!r} is no [[host]]")
+    if hosts:  # every process on some host: one left on loopback could be reached by none
+        if "world" not in placed:
+            raise InputError(f'{where}: with [[host]]s, one of them must have runs = ["world"]')
+        for process in ("coordinator", "recorder"):
+            placed.setdefault(process, placed["world"])
+        for robot in robots:
+            if not robot.host:
+                raise InputError(f"{where}: robot {robot.id} has no host (there are [[host]]s)")
+    return hosts, placed
+
+
+def _restarts(where: str, data: dict) -> dict[str, bool]:
+    """[coordinator] and [recorder] restart: whether a dead one is started again."""
+    restart = {}
+    for name in ("coordinator", "recorder"):
+        entry = data.get(name, {})
+        if not isinstance(entry, dict) or not set(entry) <= {"restart"}:
+            raise InputError(f"{where}: [{name}] may hold restart = true or false")
+        restart[name] = entry.get("restart", True)
+        if not isinstance(restart[name], bool):
+            raise InputError(f"{where}: [{name}] restart must be true or false")
+    return restart
+
+
+def _check_floor(where: str, config: LaunchConfig) -> None:
+    """The map, its calibration and the robots' starts, checked against each other."""
+    truth = read_map(config.map)  # a MapError names the map file
+    setup, robots = config.camera_gps, config.robots
     if setup.points:  # a bad calibration is refused now, not when the camera starts
         try:
             setup.camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
@@ -376,10 +416,8 @@ def load(path: str | Path) -> LaunchConfig:
                 f"{where}: robot {robot.id}'s start {cell_label(robot.start)} is an obstacle"
             )
     observers = tuple(r.start for r in robots if r.role == "observer")
-    actor = actors[0].start if actors else None
-    Scenario(truth, observers, actor, goal, name=where).check()
-    check_clock(config, where)
-    return config
+    actor = config.actor_robot.start if config.actor_robot is not None else None
+    Scenario(truth, observers, actor, config.goal, name=where).check()
 
 
 #: The shortest wall-clock Tc the DFL loop is run at: below it, a pose's ~1–2 ms trip over
