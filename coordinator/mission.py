@@ -121,6 +121,54 @@ class Progress:
             [dict(cells)],
         )
 
+    def stalled(
+        self,
+        state: tuple[tuple[Cell, ...], Cell | None],
+        policy: Policy,
+        may_return: Callable[[], bool] | None,
+    ) -> bool:
+        """Whether the robots' cells come back with nothing revealed in between (C, NC, MA and
+        NMA are functions of the known map and those cells: the run would cycle for ever).
+        Not while a lost robot may return; with `policy.escape`, EB's potentials take the
+        observers out of the cycle instead."""
+        if policy.algorithm != "EB" and not self.escaping and state in self.recent:
+            if may_return is not None and may_return():
+                self.recent.clear()
+            elif policy.escape:
+                self.escaping = True
+            else:
+                return True
+        self.recent.add(state)
+        return False
+
+    def carried_out(
+        self, outcome: Outcome, commands: dict[str, Cell], observers: list[str], actor: str | None
+    ) -> None:
+        """A step's outcome into the state: what was sensed, who moved, who was lost or came
+        back, the cells now held as obstacles, and the metrics."""
+        cells, lost, wrecks = self.cells, self.lost, self.wrecks
+        actor_cell = cells.get(actor) if actor is not None else None
+        self.step += 1
+        new = fuse(self.known, outcome.sensed)
+        if actor is not None and outcome.cells.get(actor, actor_cell) != actor_cell:
+            self.actor_moves += 1
+        take_back(outcome, lost, cells, wrecks)
+        for robot in outcome.lost:
+            if robot not in lost:
+                lost.append(robot)
+                wrecks.append(cells[robot])
+        wrecks.extend(c for c in outcome.blocked if c not in wrecks)
+        self.team_ids = [o for o in observers if o not in lost]
+        self.eta.append(explored_percent(self.known))
+        self.gamma.append(redundancy_percent(self.step, new, len(self.team_ids)))
+        self.positions.append({r: c for r, c in cells.items() if r not in lost})
+        failed = any(outcome.cells.get(r, cells[r]) != c for r, c in commands.items())
+        if new or outcome.lost or outcome.blocked or outcome.rejoined or failed:
+            # the map changed (a wreck drove on), or a move failed: not a cycle of the plan
+            self.recent.clear()
+        if new:
+            self.escaping = False
+
     def to_json(self) -> dict:
         return {
             "known": self.known.tolist(),
@@ -231,16 +279,9 @@ def run_mission(
             for cell in wrecks:
                 seen[cell] = OBSTACLE
         here = [cells[o] for o in p.team_ids]
-        state = (tuple(here), actor_cell)
-        if policy.algorithm != "EB" and not p.escaping and state in recent:
-            if may_return is not None and may_return():
-                recent.clear()
-            elif policy.escape:  # a cycle: EB's potentials take the observers out of it
-                p.escaping = True
-            else:
-                status = STALLED
-                break
-        recent.add(state)
+        if p.stalled((tuple(here), actor_cell), policy, may_return):
+            status = STALLED
+            break
         team = Team(seen, here, actor_cell, goal, p.potential)
         active = replace(policy, algorithm="EB") if p.escaping else policy
         if planner is None:
@@ -263,27 +304,7 @@ def run_mission(
         commands = dict(zip(p.team_ids, plan.observers_next, strict=True))
         if actor is not None and plan.actor_next is not None:
             commands[actor] = plan.actor_next
-        outcome = execute(p.step + 1, commands, plan)
-        p.step += 1
-        new = fuse(known, outcome.sensed)
-        if actor is not None and outcome.cells.get(actor, actor_cell) != actor_cell:
-            p.actor_moves += 1
-        take_back(outcome, lost, cells, wrecks)
-        for robot in outcome.lost:
-            if robot not in lost:
-                lost.append(robot)
-                wrecks.append(cells[robot])
-        wrecks.extend(c for c in outcome.blocked if c not in wrecks)
-        p.team_ids = [o for o in observers if o not in lost]
-        p.eta.append(explored_percent(known))
-        p.gamma.append(redundancy_percent(p.step, new, len(p.team_ids)))
-        p.positions.append({r: c for r, c in cells.items() if r not in lost})
-        failed = any(outcome.cells.get(r, cells[r]) != c for r, c in commands.items())
-        if new or outcome.lost or outcome.blocked or outcome.rejoined or failed:
-            # the map changed (a wreck drove on), or a move failed: not a cycle of the plan
-            recent.clear()
-        if new:
-            p.escaping = False
+        p.carried_out(execute(p.step + 1, commands, plan), commands, observers, actor)
     return Run(status, p.step, p.eta, p.gamma, p.positions, known, p.actor_moves, lost)
 
 
