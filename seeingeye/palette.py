@@ -24,6 +24,11 @@ ROLES: dict[str, Colour] = {"observer": OBSERVER, "actor": ACTOR}
 STATES: dict[str, Colour] = {"stuck": STUCK, "lost": LOST}
 
 
+def robot(role: str, state: str = "") -> Colour:
+    """A robot's fill: purple once stuck, red once lost, else its role's (grey if unknown)."""
+    return STATES.get(state) or ROLES.get(role, OTHER)
+
+
 def unit(colour: Colour) -> tuple[float, float, float]:
     """0–1 floats, as Foxglove's colours are."""
     return colour[0] / 255, colour[1] / 255, colour[2] / 255

@@ -36,7 +36,7 @@ OBSERVER_COLOUR, ACTOR_COLOUR = palette.OBSERVER, palette.ACTOR
 STUCK_COLOUR, LOST_COLOUR = palette.STUCK, palette.LOST
 INK = palette.INK
 PAPER: Colour = (250, 250, 250)
-ROLE_COLOURS, STATE_COLOURS = palette.ROLES, palette.STATES
+STATE_COLOURS = palette.STATES
 
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 _LEFT = 30  # room for the row numbers
@@ -180,8 +180,7 @@ def _blend(colour: Colour, other: Colour, amount: float) -> Colour:
 
 
 def robot_colour(robot: Robot) -> Colour:
-    """A robot's fill: purple once stuck, red once lost, else its role's (grey if unknown)."""
-    return STATE_COLOURS.get(robot.state) or ROLE_COLOURS.get(robot.role, palette.OTHER)
+    return palette.robot(robot.role, robot.state)
 
 
 def _map(image: np.ndarray, where: Layout, known: np.ndarray, frontier: list[Cell]) -> None:

@@ -29,8 +29,6 @@ from base.messages import Frame, Log, Plan, Pose
 from seeingeye import palette
 
 FLOOR = "floor"
-ROLE_COLOUR = {role: palette.unit(c) for role, c in palette.ROLES.items()}
-OTHER_COLOUR = palette.unit(palette.OTHER)
 STUCK_COLOUR = palette.unit(palette.STUCK)
 LOST_COLOUR = palette.unit(palette.LOST)
 PATH_COLOUR = palette.unit(palette.PATH)
@@ -54,11 +52,8 @@ def colour(rgb: tuple[float, float, float], a: float = 1.0) -> fm.Color:
 
 
 def robot_colour(robot: str, role: str, lost: set[str], stuck: set[str]) -> tuple[float, ...]:
-    if robot in stuck:
-        return STUCK_COLOUR
-    if robot in lost:
-        return LOST_COLOUR
-    return ROLE_COLOUR.get(role, OTHER_COLOUR)
+    state = "stuck" if robot in stuck else "lost" if robot in lost else ""
+    return palette.unit(palette.robot(role, state))
 
 
 def _turn(theta: float) -> fm.Quaternion:
