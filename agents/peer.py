@@ -4,22 +4,8 @@ Each agent runs `coordinator.mission.run_mission`, the coordinator's own loop, o
 known map, built from every robot's reports (repeated until the next step, so a lost one is a
 delay). The rules that turn reports into a step's outcome are the coordinator's
 (`coordinator.referee`); only the planning is spread over the robots, each deciding for itself
-with the same pure functions `plan_step` composes:
-
-1. C / NC: rounds of bids (`coordinator.exploration.Auction`). In each round every observer
-   without a target publishes its best U − αV; once it holds every live bidder's bid of the
-   round, each peer applies the same rule (`winner`: the best value, ties to the observer
-   first in the team's order) and the same utility discount. An observer stops bidding once it
-   has won. EB needs no auction.
-2. Reservations, in the team's order: an observer waits for every earlier observer's
-   reservation (its next cell), plans its own move around them (`observer_move`, or EB's
-   `brute_move`) and publishes it. A robot that lacks an earlier reservation stays: it cannot
-   know which cell is taken, and staying never collides, since every robot's current cell is
-   closed to the others. A reservation claiming a round another earlier one already won (two
-   peers that saw different bids) loses its target: no round is won twice.
-3. Once every reservation is in, each peer runs `actor_phase` (give-way, the actor last); each
-   robot carries out its own part. A peer missing a reservation neither gives way nor, as the
-   actor, moves.
+in `coordinator.peer_step` (bids, reservations in the team's order, the actor last).
+This module is the talk: each robot's `Bids` state on `robot/<id>/bids`.
 
 A report that has not come a little after its step is asked for from its robot's agent
 (`robot/<id>/history/<step>`), so a peer that subscribed after a robot's last repeat of it,
@@ -41,26 +27,16 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
-import numpy as np
-
 from base.bus import Bus
 from base.grid import Cell
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.messages import Bids, Command, Mission, Report
 from base.policy import Policy
-from coordinator.exploration import (
-    Auction,
-    brute_choice,
-    brute_move,
-    observer_move,
-    reserve,
-    winner,
-)
 from coordinator.mission import Outcome, Run, run_mission
-from coordinator.planning import Path
+from coordinator.peer_step import Claim, peer_plan_step
 from coordinator.referee import Referee, Reports, first_reports
-from coordinator.step import StepPlan, Team, actor_phase, frontier_of, observer_graph
+from coordinator.step import StepPlan, Team
 
 START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
@@ -326,169 +302,88 @@ class Peer:
 
     def plan(self, step: int, team: Team, ids: list[str], policy: Policy) -> StepPlan:
         """Step `step`'s plan as this robot learns and makes its part of it."""
-        known, observers, actor, _goal, potential = team
-        frontier = frontier_of(team, policy)
-        n = len(ids)
-        me = ids.index(self.me) if self.me in ids else None
         with self.lock:
             self.mine = Bids(self.me, step, [], [], [])  # sent with our first bid or claim
-        targets: list[Cell | None] = [None] * n
-        won = [-1] * n
-        paths: list[Path | None] = [None] * n
-        moves = list(observers)
-        planning = frontier.count > 0
-        if policy.algorithm == "EB" and potential is None:
-            potential = np.zeros(known.shape)
-        choice = graph = None
-        lasting = potential  # EB's potential after the step; the others keep theirs
-        if planning and policy.algorithm == "EB":
-            choice, lasting = brute_choice(
-                potential, known, observers, frontier.forbidden, penalty=policy.penalty
-            )
-        elif planning:
-            graph = observer_graph(team, frontier)
-            if me is not None:
-                targets[me], won[me] = self._auction(step, team, ids, frontier, policy, me)
-        occupied = {*observers, *([actor] if actor is not None else [])}
-        complete = True  # every reservation so far is in
-        for j, robot in enumerate(ids if planning else []):
-            if j == me:
-                if not complete:
-                    targets[j], won[j] = None, -1  # an earlier robot's move is unknown: stay
-                elif any(won[k] == won[j] >= 0 for k in range(j)):
-                    self.conflicts += 1
-                    log.warning("step %d: round %d was won before us: no target", step, won[j])
-                    targets[j], won[j] = None, -1
-                if choice is not None:
-                    moves[j] = brute_move(choice, observers[j]) if complete else observers[j]
-                elif targets[j] is not None:
-                    moves[j], paths[j] = observer_move(
-                        graph, observers[j], targets[j], occupied, method=policy.method
-                    )
-            else:
-                claim = self._reservation(robot, step, observers[j], known.shape)
-                if claim is None:
-                    complete = False
-                    continue
-                moves[j], targets[j], won[j] = claim.move or observers[j], claim.target, claim.won
-                if claim.path:
-                    paths[j] = Path(list(claim.path), float(len(claim.path) - 1))
-                if graph is not None and moves[j] != observers[j] and moves[j] not in occupied:
-                    reserve(graph, occupied, moves[j])
-            if choice is not None:
-                choice[moves[j]] = np.inf
-            if j == me:
-                self._reserve(targets[j], won[j], moves[j], paths[j])
-        final = list(moves)
-        actor_next = destination = actor_path = None
-        if complete:
-            final, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths)
-        elif actor is not None:
-            actor_next = actor  # a reservation is missing: the actor waits, nobody gives way
-        if me is not None and not complete:
-            final[me] = moves[me]  # nor do we give way, not knowing where the others go
-        if not self.mine.reserved:  # the actor, and everyone when there was nothing to plan
-            mine = actor_next if me is None else final[me]
-            self._reserve(None, -1, mine, actor_path if me is None else None)
+        me = ids.index(self.me) if self.me in ids else None
+        plan, targets = peer_plan_step(Talk(self, step, ids, team), team, policy, me)
         self.targets = dict(zip(ids, targets, strict=True))
-        return StepPlan(
-            final,
-            targets,
-            paths,
-            actor_next,
-            destination,
-            actor_path,
-            frontier.count,
-            lasting,
-        )
+        return plan
 
-    def _auction(
-        self, step: int, team: Team, ids: list[str], frontier, policy: Policy, me: int
-    ) -> tuple[Cell | None, int]:
-        """The rounds of C / NC until we win one: our target and the round."""
-        auction = Auction(
-            frontier.cells,
-            frontier.counts,
-            team.observers,
-            team.known.shape,
-            alpha=policy.alpha,
-            collaborative=policy.algorithm == "C",
-        )
-        index = {(int(r), int(c)): f for f, (r, c) in enumerate(frontier.cells)}
-        waiting = list(range(len(ids)))
-        for round_ in range(len(ids)):
-            value, f = auction.bid(me)
-            cell = (int(frontier.cells[f, 0]), int(frontier.cells[f, 1]))
-            with self.lock:
-                state = self.mine
-                self.mine = replace(
-                    state,
-                    rounds=[*state.rounds, round_],
-                    cells=[*state.cells, cell],
-                    values=[*state.values, value],
-                )
-            self._publish()
-            bids = {me: (value, f)}
-            others = [o for o in waiting if o != me]
 
-            def bid_of(o: int, round_: int = round_) -> tuple[float, int] | None:
-                state = self.ledger.state(ids[o], step)
-                if state is None or round_ not in state.rounds:
-                    return None
-                k = state.rounds.index(round_)
-                f = index.get(tuple(state.cells[k]))
-                return None if f is None else (state.values[k], f)
+class Talk:
+    """A peer's `Exchange` of one step, over the bus: our `Bids` state grows with each bid and
+    the reservation; the others' are read from the ledger, waiting at most the peer's bound."""
 
-            self.ledger.wait(
-                lambda others=others: all(
-                    bid_of(o) is not None or self.gone(ids[o]) for o in others
-                ),
-                self.wait_bound,
+    def __init__(self, peer: Peer, step: int, ids: list[str], team: Team) -> None:
+        self.peer = peer
+        self.step = step
+        self.ids = ids
+        self.team = team
+
+    def bid(self, round_: int, cell: Cell, value: float) -> None:
+        peer = self.peer
+        with peer.lock:
+            state = peer.mine
+            peer.mine = replace(
+                state,
+                rounds=[*state.rounds, round_],
+                cells=[*state.cells, cell],
+                values=[*state.values, value],
             )
-            for o in others:
-                got = bid_of(o)
-                if got is None:  # gone, or silent past the bound: out of this step's auction
-                    waiting.remove(o)
-                    if not self.gone(ids[o]):
-                        log.warning("step %d: no bid from %s in round %d", step, ids[o], round_)
-                else:
-                    bids[o] = got
-            w = winner(bids)
-            awarded = auction.award(bids[w][1])
-            if w == me:
-                return awarded, round_
-            waiting.remove(w)
-        return None, -1
+        peer._publish()
 
-    def _reservation(
-        self, robot: str, step: int, cell: Cell, shape: tuple[int, int]
-    ) -> Bids | None:
-        """`robot`'s reservation of `step`, once it is in (None: gone, or silent past the
-        bound, or a move that is no move: not its cell nor one beside it)."""
+    def _bid_of(self, robot: str, round_: int) -> tuple[float, Cell] | None:
+        state = self.peer.ledger.state(robot, self.step)
+        if state is None or round_ not in state.rounds:
+            return None
+        k = state.rounds.index(round_)
+        cell = state.cells[k]
+        return state.values[k], (int(cell[0]), int(cell[1]))
 
-        def claim() -> Bids | None:
-            state = self.ledger.state(robot, step)
+    def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
+        peer, robots = self.peer, [self.ids[o] for o in others]
+        peer.ledger.wait(
+            lambda: all(self._bid_of(r, round_) is not None or peer.gone(r) for r in robots),
+            peer.wait_bound,
+        )
+        heard = {}
+        for o, robot in zip(others, robots, strict=True):
+            got = self._bid_of(robot, round_)
+            if got is not None:
+                heard[o] = got
+            elif not peer.gone(robot):
+                log.warning("step %d: no bid from %s in round %d", self.step, robot, round_)
+        return heard
+
+    def claim(self, robot: int) -> Claim | None:
+        """The robot's reservation (None: gone, or silent past the bound, or a move that is no
+        move: not its cell nor one beside it)."""
+        peer, name, cell = self.peer, self.ids[robot], self.team.observers[robot]
+        shape = self.team.known.shape
+
+        def reserved() -> Bids | None:
+            state = peer.ledger.state(name, self.step)
             return state if state is not None and state.reserved else None
 
-        self.ledger.wait(lambda: claim() is not None or self.gone(robot), self.wait_bound)
-        got = claim()
+        peer.ledger.wait(lambda: reserved() is not None or peer.gone(name), peer.wait_bound)
+        got = reserved()
         if got is None:
-            if not self.gone(robot):
-                log.warning("step %d: no reservation from %s", step, robot)
+            if not peer.gone(name):
+                log.warning("step %d: no reservation from %s", self.step, name)
             return None
         move = got.move or cell
         if abs(move[0] - cell[0]) + abs(move[1] - cell[1]) > 1 or not (
             0 <= move[0] < shape[0] and 0 <= move[1] < shape[1]
         ):
-            log.warning("step %d: %s reserved %s from %s: refused", step, robot, move, cell)
+            log.warning("step %d: %s reserved %s from %s: refused", self.step, name, move, cell)
             return None
-        return got
+        return Claim(move, got.target, got.won, list(got.path))
 
-    def _reserve(self, target: Cell | None, won: int, move: Cell | None, path: Path | None) -> None:
-        self._set(
-            reserved=True,
-            target=target,
-            won=won,
-            move=move,
-            path=list(path.cells) if path is not None else [],
+    def reserve(self, claim: Claim) -> None:
+        self.peer._set(
+            reserved=True, target=claim.target, won=claim.won, move=claim.move, path=claim.path
         )
+
+    def conflict(self, round_: int) -> None:
+        self.peer.conflicts += 1
+        log.warning("step %d: round %d was won before us: no target", self.step, round_)

@@ -1,12 +1,11 @@
 """The camera GPS process: frames in, every robot's pose out on `robot/<id>/pose` (SPEC §7).
 
-    python -m camera_gps --config run.json --namespace NS --connect EP [--device N | --video F]
+    python -m camera_gps --config run.json --namespace NS --connect EP [--frames NAME]
 
-Frames come from a real camera or video (`--device`, `--video`: OpenCV's VideoCapture) or,
-by default, are rendered (`sim.camera`) from the simulated world's true poses and LED states
-(`robot/<id>/truth`). At start-up it takes the empty-floor frame (every LED dark), derives
-the obstacle grid from it, says how it compares with the map file and serves it as the map
-(`world/map`: the agents' simulated radar reads it); then it binds each
+Frames come from a frame source (`camera_gps.frames`: a camera, a video, or the simulation's
+rendered camera, which the launcher names). At start-up it takes the empty-floor frame (every
+LED dark), derives the obstacle grid from it, says how it compares with the map file and
+serves it as the map (`world/map`: the agents' simulated radar reads it); then it binds each
 robot to a track by asking that robot's agent to light its front LEDs (`robot/<id>/leds`),
 one robot at a time, and taking the triplet that appears. Every Tc it finds the triplets,
 associates them with the tracks optimally, and publishes each robot's pose, marked stale
@@ -25,7 +24,6 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-import zenoh
 
 from base import logs
 from base.bus import Bus, watch_end
@@ -34,9 +32,10 @@ from base.epuck import V_MAX
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapfile import format_map
-from base.messages import Frame, Leds, Mission, Pose, WorldMap, encode
+from base.messages import Frame, Leds, Pose, WorldMap, encode
 from base.stopping import leave_on
 from camera_gps.detect import Pose2, associate, find_leds, obstacle_grid, poses
+from camera_gps.frames import FrameSource, Truthful, configured, open_source
 
 log = logger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
@@ -75,81 +74,6 @@ def snapshot(
         centres,
         [seen.get(r, False) for r in robots],
     )
-
-
-class Rendered:
-    """Frames rendered from the world's true poses: the simulation's camera. A `blind` fault
-    makes it deliver nothing for a few steps, as an unplugged camera would."""
-
-    def __init__(self, camera: Camera, truth: np.ndarray, seed: int = 0) -> None:
-        from sim.camera import Renderer
-
-        self.renderer = Renderer(camera, truth, seed=seed)
-        self.truths: dict[str, Pose] = {}
-        self.lock = threading.Lock()
-        self.blind: list[tuple[int, int]] = []  # (from step, to step) without frames
-        self.step = 0
-
-    def on_mission(self, _key: str, mission: Mission) -> None:
-        self.step = mission.step + 1  # the step being carried out
-
-    def on_truth(self, _key: str, pose: Pose) -> None:
-        with self.lock:
-            self.truths[pose.robot] = pose
-
-    def empty(self) -> np.ndarray:
-        return self.renderer.empty()
-
-    def nearest(self, x: float, y: float) -> str | None:
-        """The robot truly nearest (x, y): the simulation checks every pose's identity."""
-        with self.lock:
-            if not self.truths:
-                return None
-            return min(self.truths.values(), key=lambda p: math.dist((p.x, p.y), (x, y))).robot
-
-    def frame(self) -> np.ndarray | None:
-        from sim.camera import Seen
-
-        if any(start <= self.step < end for start, end in self.blind):
-            return None
-
-        with self.lock:
-            seen = [
-                Seen(p.x, p.y, p.theta, (bool(p.leds & 1), bool(p.leds & 2), bool(p.leds & 128)))
-                for p in self.truths.values()
-            ]
-        return self.renderer.frame(seen)
-
-
-class Captured:
-    """Frames from a real camera or a video file, in grayscale."""
-
-    def __init__(self, source: int | str) -> None:
-        import cv2
-
-        self.capture = cv2.VideoCapture(source)
-        if not self.capture.isOpened():
-            raise SystemExit(f"camera: cannot open {source!r}")
-
-    def frame(self) -> np.ndarray | None:
-        import cv2
-
-        ok, image = self.capture.read()
-        if not ok or image is None:
-            return None
-        if image.ndim == 3 and image.shape[2] == 1:
-            image = image[:, :, 0]
-        elif image.ndim == 3:
-            image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-        if image.dtype != np.uint8:  # 16-bit sensors: to 8 bits, as the pipeline expects
-            image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
-        return image
-
-    def empty(self) -> np.ndarray:
-        image = self.frame()
-        if image is None:
-            raise SystemExit("camera: no first frame for the empty floor")
-        return image
 
 
 class Tracker:
@@ -208,7 +132,7 @@ class Tracker:
         return seen
 
 
-def main(argv: list[str] | None = None) -> int:
+def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m camera_gps")
     parser.add_argument("--config", required=True)
     parser.add_argument("--namespace", required=True)
@@ -220,105 +144,145 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
-    parser.add_argument("--device", type=int, help="a camera's index (OpenCV VideoCapture)")
-    parser.add_argument("--video", help="a video file instead of a camera")
+    parser.add_argument(
+        "--frames",
+        help="device:N, video:PATH or MODULE:FACTORY (default: the launch file's real camera)",
+    )
     logs.add_argument(parser)
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def floor_map(empty: np.ndarray, camera: Camera, truth: np.ndarray) -> list[str]:
+    """The map as the empty-floor frame shows it, said against the map file."""
+    grid = obstacle_grid(empty, camera, truth.shape)
+    wrong = int(np.count_nonzero(grid != (truth != 0)))
+    log.info(
+        "empty floor: %d obstacle cells found, %d differ from the map file", int(grid.sum()), wrong
+    )
+    return format_map(grid)
+
+
+def bind(
+    bus: Bus,
+    source: FrameSource,
+    tracker: Tracker,
+    robots: list[str],
+    seeing: Seeing,
+    ended: threading.Event,
+) -> None:
+    """Each robot's identity: it lights up, alone, and the triplet that appears is its track."""
+    for robot in robots:
+        deadline = time.monotonic() + BIND_TIMEOUT
+        frame = source.frame()
+        tracker.start_binding(seeing.poses(frame))
+        while not ended.is_set() and time.monotonic() < deadline:
+            bus.publish(f"robot/{robot}/leds", Leds(robot, True))
+            time.sleep(tracker.period)
+            if tracker.bind(robot, seeing.poses(source.frame())):
+                log.info("%s is the robot at (%.3f, %.3f) m", robot, *tracker.tracks[robot][:2])
+                break
+        else:
+            log.error("%s never lit up: it gets no pose", robot)
+
+
+@dataclass
+class Seeing:
+    """The camera's model and its empty floor: frames to poses, and bad frames counted."""
+
+    camera: Camera
+    empty: np.ndarray
+    lost: int = 0  # frames missed in a row
+    bad: int = 0  # frames of the wrong size
+
+    def checked(self, frame: np.ndarray | None) -> np.ndarray | None:
+        """The frame, or None (said once) when it is missing or not the empty floor's size."""
+        if frame is not None and frame.shape != self.empty.shape:
+            self.bad += 1
+            if self.bad == 1:
+                log.warning(
+                    "a %s frame, not %s like the empty floor: skipped",
+                    frame.shape,
+                    self.empty.shape,
+                )
+            frame = None
+        if frame is None:
+            self.lost += 1
+            if self.lost == 1:
+                log.warning("the camera delivers no frames: every pose is stale")
+        elif self.lost:
+            log.info("frames again after %d missed", self.lost)
+            self.lost = 0
+        return frame
+
+    def poses(self, frame: np.ndarray | None) -> list[Pose2]:
+        if frame is None or frame.shape != self.empty.shape:
+            return []
+        return poses(frame, self.empty, self.camera)
+
+
+def track(
+    bus: Bus,
+    source: FrameSource,
+    tracker: Tracker,
+    seeing: Seeing,
+    speed: float,
+    ended: threading.Event,
+) -> Figures:
+    """Every Tc until the mission ends: a frame, its triplets, the tracks moved, the poses out."""
+    figures = Figures()
+    next_frame = 0.0
+    last = time.monotonic()
+    while not ended.is_set():
+        started = time.monotonic()
+        stamp = time.time()  # the grab's time: the agents carry poses forward from it
+        frame = seeing.checked(source.frame())
+        seen = tracker.update(seeing.poses(frame), speed, started - last)
+        last = started
+        if frame is not None and started >= next_frame:  # for the record, once a second
+            next_frame = started + FRAME_EVERY
+            record = snapshot(frame, seeing.empty, seeing.camera, tracker, seen, stamp)
+            bus.publish("camera/frame", record)
+        for robot, (x, y, theta) in tracker.tracks.items():
+            pose = Pose(robot, x, y, theta, stamp, stale=not seen[robot])
+            bus.publish(f"robot/{robot}/pose", pose, block=False)
+            if seen[robot] and isinstance(source, Truthful):
+                figures.identity(robot, source.nearest(x, y))
+        figures.add(time.monotonic() - started, tracker.period, frame is not None, seen)
+        time.sleep(max(0.0, tracker.period - (time.monotonic() - started)))
+    return figures
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _arguments(argv)
     logs.setup("camera", args.log_level)
     leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
-    truth = config.truth()
-    setup = config.camera_gps
-    camera = setup.camera(config.floor)
-    if setup.points:
-        log.info("pixels to floor: a homography fitted to %d marked points", len(setup.points))
-    period = config.wall_period
+    camera = config.camera_gps.camera(config.floor)
+    if config.camera_gps.points:
+        log.info(
+            "pixels to floor: a homography fitted to %d marked points",
+            len(config.camera_gps.points),
+        )
+    if args.frames is None and config.camera != "real":
+        raise SystemExit(
+            f"camera: the launch file's camera is {config.camera!r}: name the frames with --frames"
+        )
     with Bus.of_process(args, "camera") as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
-        if args.device is not None or args.video:
-            source: Rendered | Captured = Captured(
-                args.device if args.video is None else args.video
-            )
-        elif config.camera == "real":
-            source = Captured(setup.source)
-        else:
-            source = Rendered(camera, truth)
-            bus.subscribe("robot/*/truth", Pose, source.on_truth)
-            bus.subscribe("mission", Mission, source.on_mission)
-            source.blind = [(f.at_step, f.at_step + f.blind) for f in config.faults if f.blind]
+        source = open_source(args.frames or configured(config), config, camera, bus)
         empty = source.empty()
         if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
             camera = camera.sized(empty.shape[1], empty.shape[0])  # a homography is kept
-        grid = obstacle_grid(empty, camera, truth.shape)
-        wrong = int(np.count_nonzero(grid != (truth != 0)))
-        log.info(
-            "empty floor: %d obstacle cells found, %d differ from the map file",
-            int(grid.sum()),
-            wrong,
-        )
-        rows = format_map(grid)
-
-        def serve(query: zenoh.Query) -> None:  # the radar's and the world's map: what we saw
-            query.reply(bus.key("world/map"), encode(WorldMap(rows)))
-
-        bus.serve("world/map", serve)
-        tracker = Tracker(period)
+        reply = encode(WorldMap(floor_map(empty, camera, config.truth())))
+        # the radar's and the world's map: what the camera saw
+        bus.serve("world/map", lambda query: query.reply(bus.key("world/map"), reply))
+        tracker = Tracker(config.wall_period)
+        seeing = Seeing(camera, empty)
         ended = threading.Event()
         watch_end(bus, ended)
-        for robot in config.robots:  # identity: one robot lights up at a time
-            deadline = time.monotonic() + BIND_TIMEOUT
-            frame = source.frame()
-            tracker.start_binding(poses(frame, empty, camera) if frame is not None else [])
-            while not ended.is_set() and time.monotonic() < deadline:
-                bus.publish(f"robot/{robot.id}/leds", Leds(robot.id, True))
-                time.sleep(period)
-                frame = source.frame()
-                if frame is not None and tracker.bind(robot.id, poses(frame, empty, camera)):
-                    log.info(
-                        "%s is the robot at (%.3f, %.3f) m", robot.id, *tracker.tracks[robot.id][:2]
-                    )
-                    break
-            else:
-                log.error("%s never lit up: it gets no pose", robot.id)
+        bind(bus, source, tracker, [r.id for r in config.robots], seeing, ended)
         bus.token("camera")
-        lost_frames = bad = 0
-        figures = Figures()
-        next_frame = 0.0
-        last = time.monotonic()
-        while not ended.is_set():
-            started = time.monotonic()
-            stamp = time.time()  # the grab's time: the agents carry poses forward from it
-            frame = source.frame()
-            if frame is not None and frame.shape != empty.shape:
-                bad += 1
-                if bad == 1:
-                    log.warning(
-                        "a %s frame, not %s like the empty floor: skipped", frame.shape, empty.shape
-                    )
-                frame = None
-            if frame is None:
-                lost_frames += 1
-                if lost_frames == 1:
-                    log.warning("the camera delivers no frames: every pose is stale")
-                found: list[Pose2] = []
-            else:
-                if lost_frames:
-                    log.info("frames again after %d missed", lost_frames)
-                lost_frames = 0
-                found = poses(frame, empty, camera)
-            seen = tracker.update(found, config.speed, started - last)
-            last = started
-            if frame is not None and started >= next_frame:  # for the record, once a second
-                next_frame = started + FRAME_EVERY
-                bus.publish("camera/frame", snapshot(frame, empty, camera, tracker, seen, stamp))
-            for robot, (x, y, theta) in tracker.tracks.items():
-                pose = Pose(robot, x, y, theta, stamp, stale=not seen[robot])
-                bus.publish(f"robot/{robot}/pose", pose, block=False)
-                if seen[robot] and isinstance(source, Rendered):
-                    figures.identity(robot, source.nearest(x, y))
-            figures.add(time.monotonic() - started, period, frame is not None, seen)
-            time.sleep(max(0.0, period - (time.monotonic() - started)))
-        log.info("%s", figures)
+        log.info("%s", track(bus, source, tracker, seeing, config.speed, ended))
     return 0
 
 

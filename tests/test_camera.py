@@ -11,6 +11,7 @@ from base.camera import LED_HEIGHT, Camera, calibrated, led_spacing
 from base.epuck import CELL, centre, front_leds
 from base.errors import InputError
 from base.mapfile import read_map
+from base.messages import Pose
 from camera_gps.detect import associate, find_leds, obstacle_grid, pose_of, poses, triplets
 from sim.camera import Renderer, Seen
 
@@ -140,7 +141,7 @@ def test_a_video_file_is_a_camera_too_and_its_end_is_no_frame(navlab, tmp_path):
     """The real-camera path (OpenCV VideoCapture), fed a video of rendered frames."""
     import cv2
 
-    from camera_gps.process import Captured
+    from camera_gps.frames import open_source
 
     cam, renderer, empty = navlab
     path = tmp_path / "floor.avi"
@@ -150,13 +151,43 @@ def test_a_video_file_is_a_camera_too_and_its_end_is_no_frame(navlab, tmp_path):
     for _ in range(3):
         writer.write(renderer.frame([robot]))
     writer.release()
-    video = Captured(str(path))
+    video = open_source(f"video:{path}", None, cam, None)  # type: ignore[arg-type]
     floor = video.empty()
     assert floor.shape == (960, 1280)
     for _ in range(3):
         found = poses(video.frame(), floor, cam)
         assert len(found) == 1 and math.dist(found[0][:2], (robot.x, robot.y)) < 0.004
     assert video.frame() is None  # the end: the process reports it and marks poses stale
+
+
+@pytest.mark.parametrize(
+    ("spec", "said"),
+    [
+        ("webcam", "expected device:N, video:PATH or MODULE:FACTORY"),
+        ("device:front", "a device is a VideoCapture index"),
+        ("video:/nowhere/floor.avi", "cannot open '/nowhere/floor.avi'"),
+        ("sim.nothing:rendered", "No module named 'sim.nothing'"),
+        ("sim.frames:painted", "has no attribute 'painted'"),
+    ],
+)
+def test_a_frame_source_misnamed_is_one_line(spec, said):
+    from camera_gps.frames import open_source
+
+    with pytest.raises(SystemExit) as refused:
+        open_source(spec, None, None, None)  # type: ignore[arg-type]
+    assert said in str(refused.value) and "\n" not in str(refused.value)
+
+
+def test_the_rendered_camera_is_a_frame_source_that_knows_the_truth(navlab):
+    from camera_gps.frames import FrameSource, Truthful
+    from sim.frames import Rendered
+
+    cam, _renderer, _empty = navlab
+    source: FrameSource = Rendered(cam, NAVLAB)
+    assert isinstance(source, Truthful) and source.nearest(0.5, 0.5) is None
+    source.on_truth("robot/obs1/truth", Pose("obs1", *centre((6, 9)), 0.0, 0.0, leds=1 | 2 | 128))
+    assert source.nearest(0.0, 0.0) == "obs1"
+    assert len(poses(source.frame(), source.empty(), cam)) == 1
 
 
 def test_one_lost_track_does_not_let_another_steal_its_robot():

@@ -192,6 +192,8 @@ class Commands:
 
     def camera(self) -> list[str]:
         argv = [*self.start("world", "camera_gps"), *self.shared, "--connect", self.endpoint]
+        if self.config.camera == "rendered":  # the simulation's camera, plugged in by name
+            argv += ["--frames", "sim.frames:rendered"]
         return [*argv, *self.listen("world")]
 
     def recorder(self, out: Path) -> list[str]:

@@ -1,0 +1,99 @@
+"""Where the camera process's frames come from: a frame source, and how one is named.
+
+A source gives the empty-floor frame once (`empty`) and then a grayscale frame per Tc
+(`frame`, None when there is none). `--frames` names it:
+
+    device:N            a camera, OpenCV's VideoCapture index N
+    video:PATH          a video file
+    MODULE:FACTORY      `FACTORY(config, camera, bus)` from an importable module: how the
+                        simulation's rendered camera (`sim.frames:rendered`) is plugged in
+
+The process knows sources only by this protocol; a source that also knows where each robot
+truly is (`Truthful`: a simulation) lets the process check every pose's identity.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from base.bus import Bus
+    from base.camera import Camera
+    from base.launchfile import LaunchConfig
+
+
+class FrameSource(Protocol):
+    def empty(self) -> np.ndarray: ...
+
+    def frame(self) -> np.ndarray | None: ...
+
+
+@runtime_checkable
+class Truthful(Protocol):
+    def nearest(self, x: float, y: float) -> str | None:
+        """The robot truly nearest the floor point (x, y), or None before any is known."""
+        ...
+
+
+class Captured:
+    """Frames from a real camera or a video file, in grayscale."""
+
+    def __init__(self, source: int | str) -> None:
+        import cv2
+
+        self.capture = cv2.VideoCapture(source)
+        if not self.capture.isOpened():
+            raise SystemExit(f"camera: cannot open {source!r}")
+
+    def frame(self) -> np.ndarray | None:
+        import cv2
+
+        ok, image = self.capture.read()
+        if not ok or image is None:
+            return None
+        if image.ndim == 3 and image.shape[2] == 1:
+            image = image[:, :, 0]
+        elif image.ndim == 3:
+            image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        if image.dtype != np.uint8:  # 16-bit sensors: to 8 bits, as the pipeline expects
+            image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
+        return image
+
+    def empty(self) -> np.ndarray:
+        image = self.frame()
+        if image is None:
+            raise SystemExit("camera: no first frame for the empty floor")
+        return image
+
+
+Factory = Callable[["LaunchConfig", "Camera", "Bus"], FrameSource]
+
+
+def open_source(spec: str, config: LaunchConfig, camera: Camera, bus: Bus) -> FrameSource:
+    """The source `spec` names (see the module's text); a bad name is a one-line exit."""
+    kind, sep, rest = spec.partition(":")
+    if not sep or not rest:
+        raise SystemExit(
+            f"camera: --frames {spec!r}: expected device:N, video:PATH or MODULE:FACTORY"
+        )
+    if kind == "device":
+        if not rest.isdigit():
+            raise SystemExit(f"camera: --frames {spec!r}: a device is a VideoCapture index")
+        return Captured(int(rest))
+    if kind == "video":
+        return Captured(rest)
+    try:
+        factory: Factory = getattr(importlib.import_module(kind), rest)
+    except (ImportError, AttributeError) as error:
+        raise SystemExit(f"camera: --frames {spec!r}: {error}") from None
+    return factory(config, camera, bus)
+
+
+def configured(config: LaunchConfig) -> str:
+    """The launch file's real camera as a `--frames` name (`[camera_gps] source`)."""
+    source = config.camera_gps.source
+    return f"device:{source}" if isinstance(source, int) else f"video:{source}"
