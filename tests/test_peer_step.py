@@ -1,0 +1,136 @@
+"""The auction's planning, spread over peers that talk only through their `Exchange`, makes
+the coordinator's plan: every robot's next cell as `plan_step` gives it, on random maps."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from base.grid import UNKNOWN, Cell
+from base.policy import Policy
+from coordinator.peer_step import Claim, peer_plan_step
+from coordinator.step import StepPlan, Team, plan_step
+
+WAIT = 30.0  # seconds a peer waits for another: only a deadlock would reach it
+
+
+class Table:
+    """What the peers have said, shared among them: bids by (robot, round), claims by robot."""
+
+    def __init__(self) -> None:
+        self.changed = threading.Condition()
+        self.bids: dict[tuple[int, int], tuple[float, Cell]] = {}
+        self.claims: dict[int, Claim] = {}
+
+
+class Said:
+    """One peer's Exchange over the shared table."""
+
+    def __init__(self, table: Table, me: int) -> None:
+        self.table, self.me = table, me
+        self.conflicts = 0
+
+    def bid(self, round_: int, cell: Cell, value: float) -> None:
+        with self.table.changed:
+            self.table.bids[(self.me, round_)] = (value, cell)
+            self.table.changed.notify_all()
+
+    def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
+        with self.table.changed:
+            assert self.table.changed.wait_for(
+                lambda: all((o, round_) in self.table.bids for o in others), WAIT
+            )
+            return {o: self.table.bids[(o, round_)] for o in others}
+
+    def claim(self, robot: int) -> Claim | None:
+        with self.table.changed:
+            assert self.table.changed.wait_for(lambda: robot in self.table.claims, WAIT)
+            return self.table.claims[robot]
+
+    def reserve(self, claim: Claim) -> None:
+        with self.table.changed:
+            self.table.claims[self.me] = claim
+            self.table.changed.notify_all()
+
+    def conflict(self, round_: int) -> None:
+        self.conflicts += 1
+
+
+def spread(team: Team, policy: Policy) -> tuple[list[Cell], Cell | None, list[StepPlan]]:
+    """Every observer and the actor plan in their own thread; their own next cells."""
+    table = Table()
+    n = len(team.observers)
+    plans: dict[int | None, StepPlan] = {}
+    peers: list[int | None] = [*range(n), *([None] if team.actor is not None else [])]
+
+    def one(me: int | None) -> None:
+        plans[me] = peer_plan_step(Said(table, -1 if me is None else me), team, policy, me)[0]
+
+    threads = [threading.Thread(target=one, args=(me,), daemon=True) for me in peers]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(2 * WAIT)
+    assert len(plans) == len(peers), "a peer never finished its plan"
+    moves = [plans[j].observers_next[j] for j in range(n)]
+    actor_next = plans[None].actor_next if team.actor is not None else None
+    return moves, actor_next, list(plans.values())
+
+
+@st.composite
+def teams(draw):
+    rows, cols = draw(st.integers(3, 10)), draw(st.integers(3, 10))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    known = (rng.random((rows, cols)) < draw(st.sampled_from([0.0, 0.2, 0.35]))).astype(np.int8)
+    known[rng.random((rows, cols)) < draw(st.sampled_from([0.3, 0.6]))] = UNKNOWN
+    free = [(int(r), int(c)) for r, c in np.argwhere(known == 0)]
+    count = min(draw(st.integers(1, 5)), len(free) - 2)
+    if count < 1:
+        known[:, :] = 0
+        free = [(r, c) for r in range(rows) for c in range(cols)]
+        count = 1
+    picks = rng.permutation(len(free))
+    observers = [free[i] for i in picks[:count]]
+    actor, goal = (
+        (free[picks[count]], free[picks[count + 1]]) if draw(st.booleans()) else (None, None)
+    )
+    policy = Policy(
+        algorithm=draw(st.sampled_from(["C", "NC", "EB"])),
+        alpha=draw(st.sampled_from([1.0, 30.0])),
+        actor=draw(st.sampled_from(["MA", "NMA"])),
+        give_way=draw(st.booleans()),
+    )
+    return Team(known, observers, actor, goal), policy
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(teams())
+def test_peers_that_only_talk_make_the_coordinators_plan(case):
+    team, policy = case
+    whole = plan_step(team, policy)
+    moves, actor_next, _plans = spread(team, policy)
+    assert moves == list(whole.observers_next)
+    assert actor_next == whole.actor_next
+
+
+def test_a_peer_missing_an_earlier_reservation_stays_and_the_actor_waits():
+    known = np.zeros((5, 5), dtype=np.int8)
+    known[:, 3:] = UNKNOWN
+    team = Team(known, [(0, 0), (4, 0)], (2, 0), (2, 2))
+    table = Table()
+    table.claims[0] = None  # type: ignore[assignment]  # observer 0 is silent: no claim comes
+
+    class Silent(Said):
+        def bids(self, round_, others):
+            return {}  # nobody else bids: observer 1 wins the first round alone
+
+        def claim(self, robot):
+            return None
+
+    plan, targets = peer_plan_step(Silent(table, 1), team, Policy(algorithm="C"), 1)
+    assert plan.observers_next[1] == (4, 0) and targets[1] is None  # stays, and gives up its target
+    actor_plan, _ = peer_plan_step(Silent(table, -1), team, Policy(algorithm="C"), None)
+    assert actor_plan.actor_next == (2, 0)  # the actor waits
