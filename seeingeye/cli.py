@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from base.errors import InputError
-from seeingeye.paths import MAPS
+from seeingeye.paths import MAPS, launch_file, map_file
 
 DEFAULT_MAP = MAPS / "navlab.txt"
 _NO_GIVE_WAY = "the paper's rules only: the actor never steps aside, nor observers for it"
@@ -53,7 +53,7 @@ def _explore_parser(sub: argparse._SubParsersAction) -> None:
     from base.policy import ALGORITHMS, METHODS
 
     ex = sub.add_parser("explore", help="one run of the step simulator")
-    ex.add_argument("--map", required=True, help="map file (# obstacle, . free)")
+    ex.add_argument("--map", required=True, type=map_file, help="map file (# obstacle, . free)")
     ex.add_argument("--observers", type=_COUNT, help="number of observers (3, or --starts')")
     ex.add_argument("--algorithm", choices=ALGORITHMS, default="C")
     ex.add_argument("--alpha", type=_NON_NEGATIVE, default=30.0, help="C's distance weight (30)")
@@ -79,7 +79,7 @@ def _plan_parser(sub: argparse._SubParsersAction) -> None:
     from base.policy import METHODS
 
     pl = sub.add_parser("plan", help="one shortest path, drawn on the map")
-    pl.add_argument("--map", required=True, help="map file (# . and ? for unknown)")
+    pl.add_argument("--map", required=True, type=map_file, help="map file (# . and ? for unknown)")
     pl.add_argument("--from", dest="start", required=True, help="start K,J")
     pl.add_argument("--to", dest="goal", required=True, help="goal K,J")
     pl.add_argument("--role", choices=("observer", "actor"), default="observer")
@@ -90,7 +90,9 @@ def _plan_parser(sub: argparse._SubParsersAction) -> None:
 def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     xp = sub.add_parser("experiment", help="the paper's experiments, beside its tables")
     xp.add_argument("which", choices=("exploration", "actor"))
-    xp.add_argument("--map", default=str(DEFAULT_MAP), help="map file (maps/navlab.txt)")
+    xp.add_argument(
+        "--map", default=str(DEFAULT_MAP), type=map_file, help="map file (maps/navlab.txt)"
+    )
     xp.add_argument("--trials", type=_number(int, 1, 20), default=20, help="per row, 1–20 (20)")
     xp.add_argument(
         "--max-observers", type=_number(int, 1, 7), default=4, help="rows for 1..N observers (4)"
@@ -108,7 +110,7 @@ def _launch_parser(sub: argparse._SubParsersAction) -> None:
     from base import logs
 
     la = sub.add_parser("launch", help="run a mission as processes over Zenoh")
-    la.add_argument("file", help="launch file (TOML), e.g. launch/navlab.toml")
+    la.add_argument("file", type=launch_file, help="launch file (TOML), e.g. launch/navlab.toml")
     la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
     la.add_argument("--world", choices=("physics", "grid"), help="override the launch file's world")
     la.add_argument(

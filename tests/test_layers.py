@@ -34,9 +34,7 @@ def upward(package: str, source: str) -> set[str]:
     """Our packages that a module of `package` imports although they are not below it."""
     floor = FLOORS[package]
     return {
-        top
-        for top in imported(source) & FLOORS.keys()
-        if top != package and FLOORS[top] >= floor
+        top for top in imported(source) & FLOORS.keys() if top != package and FLOORS[top] >= floor
     }
 
 

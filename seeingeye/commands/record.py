@@ -284,6 +284,7 @@ def frame(args: argparse.Namespace) -> int:
     image = cv2.imdecode(np.frombuffer(shot.data, np.uint8), cv2.IMREAD_COLOR)
     if image is None:
         raise InputError(f"{path}: the frame at {(ns - first) / 1e9:.1f} s is not a JPEG")
+
     # drawn as the app draws /views/camera_marks (seeingeye.views.marks) over the frame
     def bgr(rgb: tuple[float, float, float]) -> tuple[int, int, int]:
         return int(255 * rgb[2]), int(255 * rgb[1]), int(255 * rgb[0])
