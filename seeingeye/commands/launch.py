@@ -283,24 +283,11 @@ def supervise(
 ) -> int:
     """Watch the mission to its end: the coordinator's exit, or in auction mode (no
     coordinator) the final mission state or the last agent's exit."""
-    pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
-    last: list[Mission] = []
-    got = threading.Event()
-    armed: list[tuple[float, int, Process]] = []  # (when, step, victim) of kills under way
+    import zenoh
 
-    def on_mission(_key: str, mission: Mission) -> None:
-        last[:] = [mission]
-        got.set()
-
-    deadline = (
-        time.monotonic() + 60 + config.max_steps * (4 * config.wall_step + config.report_timeout)
-    )
-    shown = -1
     # the launcher runs on the world's host: it listens there, so every peer can reach it
     here = config.host_of("world")
     listen = f"tcp/{here.address}:0" if here is not None else "tcp/127.0.0.1:0"
-    import zenoh
-
     try:
         bus = Bus(
             namespace,
@@ -312,107 +299,147 @@ def supervise(
     except zenoh.ZError as err:  # a router that is not there
         print(f"launch: cannot join the bus at {endpoint}: {err}", flush=True)
         return 1
+    watch = Supervisor(config, procs, coordinator)
     with bus:
-        bus.subscribe("mission", Mission, on_mission)
-        agents = [p for p in procs if p.name in {r.id for r in config.robots}]
-        restarts = 0
+        bus.subscribe("mission", Mission, watch.on_mission)
+        if not watch.watch():
+            return 1
+    return watch.finish()
 
-        def over() -> bool:
-            return bool(last) and last[0].status != "running"
 
-        def revive(dead: Process, what: str, output: Path | None = None) -> Process:
-            """`dead` started again; writing `output` instead of its own, when given."""
-            nonlocal restarts
-            restarts += 1
-            dead.pump.join(timeout=1.0)
-            argv = dead.argv
-            if output is not None:
-                argv = [str(output) if a == str(dead.output) else a for a in argv]
-            again = Process(dead.name, argv, output or dead.output)
-            procs[procs.index(dead)] = again
-            print(
-                f"restart: the {dead.name} exited with status {dead.popen.returncode}; started "
-                f"it again, pid {again.popen.pid}{what} ({restarts} of at most {MAX_RESTARTS})",
-                flush=True,
-            )
-            return again
+class Supervisor:
+    """The launcher's watch over a running mission: its progress, the scripted kills, the
+    restarts (the recorder into a new part, the coordinator from its checkpoint), its end."""
 
-        def running() -> bool:
-            nonlocal coordinator
-            recorder = next((p for p in procs if p.name == "recorder"), None)
-            if (
-                recorder is not None
-                and recorder.popen.poll() is not None
-                and not over()
-                and config.restart_recorder
-                and restarts < MAX_RESTARTS
-            ):  # a new part, beside the cut one: nothing already written is touched
-                assert recorder.output is not None
-                part = next_part(recorder.output)
-                revive(recorder, f", recording into {part}", part)
-            if coordinator is None:
-                return not over() and any(a.popen.poll() is None for a in agents)
-            if coordinator.popen.poll() is None:
-                return True
-            if not over() and (final := ended(coordinator)) is not None:
-                last[:] = [final]  # it ended the mission, but its last words were lost
-            if over() or not config.restart_coordinator or restarts >= MAX_RESTARTS:
-                return False
-            # it died mid-mission: a new one carries on from its checkpoint
-            coordinator = revive(coordinator, "")
-            return True
+    def __init__(self, config: LaunchConfig, procs: list[Process], coordinator: Process | None):
+        self.config = config
+        self.procs = procs
+        self.coordinator = coordinator
+        self.agents = [p for p in procs if p.name in {r.id for r in config.robots}]
+        self.pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
+        self.armed: list[tuple[float, int, Process]] = []  # (when, step, victim) of kills under way
+        self.last: list[Mission] = []
+        self.got = threading.Event()
+        self.restarts = 0
+        self.shown = -1
 
-        while running():
-            if time.monotonic() > deadline:
-                print("launch: the mission overran its time bound; stopping", flush=True)
-                return 1
-            got.wait(0.1 if not armed else max(0.0, min(0.1, armed[0][0] - time.monotonic())))
-            got.clear()
-            while armed and time.monotonic() >= armed[0][0]:
-                _, step, victim = armed.pop(0)
-                print(
-                    f"fault: step {step}: SIGKILL {victim.name} (pid {victim.popen.pid})",
-                    flush=True,
-                )
-                victim.kill()
-            if not last:
-                continue
-            mission = last[0]
-            # the state after step N is announced right after step N + 1's commands went out:
-            # the kill is armed to land halfway through step N + 1, with the robots moving
-            while pending and mission.step + 1 >= pending[0].at_step:
-                fault = pending.pop(0)
-                due = time.monotonic() + config.wall_step / 2
-                victim = next((p for p in procs if p.name == fault.kill), None)
-                if victim is not None:  # a recorder only runs with --record
-                    armed.append((due, mission.step + 1, victim))
-            if mission.step != shown and mission.status == "running":
-                shown = mission.step
-                progress(mission)
-    mission = last[0] if last else None
-    if coordinator is not None:
-        code = coordinator.popen.wait()
-    else:
-        code = 0 if mission is not None and mission.status in SUCCESS else 1
-        end = time.monotonic() + STOP_GRACE  # the agents stop their robots and leave
-        for agent in agents:
-            try:
-                agent.popen.wait(max(0.0, end - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                break
-    if sys.stdout.isatty():
-        print(flush=True)
-    if mission is not None and mission.status != "running":
-        lost = ", ".join(mission.lost) or "none"
+    def on_mission(self, _key: str, mission: Mission) -> None:
+        self.last[:] = [mission]
+        self.got.set()
+
+    def over(self) -> bool:
+        return bool(self.last) and self.last[0].status != "running"
+
+    def revive(self, dead: Process, what: str, output: Path | None = None) -> Process:
+        """`dead` started again; writing `output` instead of its own, when given."""
+        self.restarts += 1
+        dead.pump.join(timeout=1.0)
+        argv = dead.argv
+        if output is not None:
+            argv = [str(output) if a == str(dead.output) else a for a in argv]
+        again = Process(dead.name, argv, output or dead.output)
+        self.procs[self.procs.index(dead)] = again
         print(
-            f"mission {mission.status}: {mission.step} steps, actor moves (PA) "
-            f"{mission.actor_moves}, η {mission.eta:.1f} %, robots lost: {lost}",
+            f"restart: the {dead.name} exited with status {dead.popen.returncode}; started "
+            f"it again, pid {again.popen.pid}{what} ({self.restarts} of at most {MAX_RESTARTS})",
             flush=True,
         )
-    else:
-        who = "coordinator" if coordinator is not None else "agents"
-        print(f"mission ended without a result ({who} status {code})", flush=True)
-    return code
+        return again
+
+    def running(self) -> bool:
+        """Whether the mission goes on, after restarting what may be restarted."""
+        recorder = next((p for p in self.procs if p.name == "recorder"), None)
+        if (
+            recorder is not None
+            and recorder.popen.poll() is not None
+            and not self.over()
+            and self.config.restart_recorder
+            and self.restarts < MAX_RESTARTS
+        ):  # a new part, beside the cut one: nothing already written is touched
+            assert recorder.output is not None
+            part = next_part(recorder.output)
+            self.revive(recorder, f", recording into {part}", part)
+        coordinator = self.coordinator
+        if coordinator is None:
+            return not self.over() and any(a.popen.poll() is None for a in self.agents)
+        if coordinator.popen.poll() is None:
+            return True
+        if not self.over() and (final := ended(coordinator)) is not None:
+            self.last[:] = [final]  # it ended the mission, but its last words were lost
+        if self.over() or not self.config.restart_coordinator or self.restarts >= MAX_RESTARTS:
+            return False
+        # it died mid-mission: a new one carries on from its checkpoint
+        self.coordinator = self.revive(coordinator, "")
+        return True
+
+    def fire(self) -> None:
+        """The armed kills that are due."""
+        while self.armed and time.monotonic() >= self.armed[0][0]:
+            _, step, victim = self.armed.pop(0)
+            print(f"fault: step {step}: SIGKILL {victim.name} (pid {victim.popen.pid})", flush=True)
+            victim.kill()
+
+    def arm(self, mission: Mission) -> None:
+        """The state after step N is announced right after step N + 1's commands went out: a
+        kill of step N + 1 is armed to land halfway through it, with the robots moving."""
+        while self.pending and mission.step + 1 >= self.pending[0].at_step:
+            fault = self.pending.pop(0)
+            due = time.monotonic() + self.config.wall_step / 2
+            victim = next((p for p in self.procs if p.name == fault.kill), None)
+            if victim is not None:  # a recorder only runs with --record
+                self.armed.append((due, mission.step + 1, victim))
+
+    def watch(self) -> bool:
+        """Until the mission ends; False when it overran its time bound."""
+        config = self.config
+        deadline = (
+            time.monotonic()
+            + 60
+            + config.max_steps * (4 * config.wall_step + config.report_timeout)
+        )
+        while self.running():
+            if time.monotonic() > deadline:
+                print("launch: the mission overran its time bound; stopping", flush=True)
+                return False
+            soon = max(0.0, min(0.1, self.armed[0][0] - time.monotonic())) if self.armed else 0.1
+            self.got.wait(soon)
+            self.got.clear()
+            self.fire()
+            if not self.last:
+                continue
+            mission = self.last[0]
+            self.arm(mission)
+            if mission.step != self.shown and mission.status == "running":
+                self.shown = mission.step
+                progress(mission)
+        return True
+
+    def finish(self) -> int:
+        """The exit status, once the processes that end the mission have; the result said."""
+        mission = self.last[0] if self.last else None
+        if self.coordinator is not None:
+            code = self.coordinator.popen.wait()
+        else:
+            code = 0 if mission is not None and mission.status in SUCCESS else 1
+            end = time.monotonic() + STOP_GRACE  # the agents stop their robots and leave
+            for agent in self.agents:
+                try:
+                    agent.popen.wait(max(0.0, end - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    break
+        if sys.stdout.isatty():
+            print(flush=True)
+        if mission is not None and mission.status != "running":
+            lost = ", ".join(mission.lost) or "none"
+            print(
+                f"mission {mission.status}: {mission.step} steps, actor moves (PA) "
+                f"{mission.actor_moves}, η {mission.eta:.1f} %, robots lost: {lost}",
+                flush=True,
+            )
+        else:
+            who = "coordinator" if self.coordinator is not None else "agents"
+            print(f"mission ended without a result ({who} status {code})", flush=True)
+        return code
 
 
 def secure(config: LaunchConfig, names: list[str], folder: Path) -> Security | None:
