@@ -245,18 +245,24 @@ MESSAGES: dict[str, type] = {
 @dataclass(frozen=True)
 class Topic:
     """A key under the run's namespace (`*`: any one robot's id), the message type it carries,
-    and the role that may say it: "coordinator", "world" (the world and the camera), or
-    "agent" (a robot's own agent, for its own `robot/<id>/...` keys); `auction`: in auction
-    mode the agents say it instead of the coordinator (each for its own robot)."""
+    how it travels and the role that owns it: "coordinator", "world" (the world and the
+    camera), "agent" (a robot's own agent, for its own `robot/<id>/...` keys) or "everyone"
+    (each process its own `<key>/<name>`); `auction`: in auction mode the agents own it instead
+    of the coordinator (each for its own robot).
+
+    `traffic` is "put" (the owner puts, everyone hears), "query" (the owner serves it: it alone
+    declares the queryable and replies; everyone may ask) or "token" (a liveliness token)."""
 
     key: str
-    kind: type
+    kind: type | None
     says: str
     auction: bool = False
+    traffic: str = "put"
 
 
-#: The one table of what travels where and who says it: receivers that take everything (the
-#: recorder) find a key's type here, and the access rules (`base.security`) who may put it.
+#: The one table of what travels where and who owns it: receivers that take everything (the
+#: recorder) find a key's type here, and the access rules (`base.security`) who may put it,
+#: serve it or declare it.
 TOPICS: list[Topic] = [
     Topic("robot/*/pose", Pose, "world"),
     Topic("robot/*/truth", Pose, "world"),  # the simulated world's true pose, beside the camera's
@@ -271,6 +277,11 @@ TOPICS: list[Topic] = [
     Topic("plan", Plan, "coordinator", auction=True),
     Topic("log/*", Log, "everyone"),  # each process its own, log/<name>
     Topic("mission", Mission, "coordinator", auction=True),
+    # the true map, which every agent's radar reads: the world's, or the camera's when it runs
+    Topic("world/map", WorldMap, "world", traffic="query"),
+    # a robot's past reports, asked for by the auction's peers that missed one
+    Topic("robot/*/history/*", Report, "agent", traffic="query"),
+    Topic("alive/*", None, "everyone", traffic="token"),  # each process its own, alive/<name>
 ]
 
 
@@ -279,7 +290,12 @@ def kind_of(key: str) -> type | None:
     parts = key.split("/")
     for topic in TOPICS:
         want = topic.key.split("/")
-        if len(want) == len(parts) and all(w in ("*", p) for w, p in zip(want, parts, strict=True)):
+        if (
+            topic.traffic == "put"
+            and topic.kind is not None
+            and len(want) == len(parts)
+            and all(w in ("*", p) for w, p in zip(want, parts, strict=True))
+        ):
             return topic.kind
     return None
 

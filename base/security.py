@@ -1,26 +1,17 @@
-"""Who may say what on the bus: a team's certificates, Zenoh TLS with mutual authentication, and
-the access rules that let only the coordinator command and only each agent report.
+"""Who may say, answer and hear what on the bus: a team's certificates, Zenoh TLS with mutual
+authentication, and the access rules derived from the topic table (`base.messages.TOPICS`).
 
 Every process has its own certificate, signed by the team's CA, whose common name is the
 process's name (`coordinator`, `world`, `camera`, `recorder`, `launcher`, `router`, or a robot's
 id). With TLS on, a session accepts only TLS links from holders of a certificate of the same CA
-(mutual TLS), and its access rules (Zenoh's ACL, keyed by those common names) accept a put only
-from the role that owns the key, under the run's namespace:
+(mutual TLS), and its access rules (Zenoh's ACL, keyed by those common names) take in, under the
+run's namespace, each key's traffic only from that key's owner: puts and deletes, queryables
+and replies, liveliness tokens. Subscribing and asking are open to every member; the router
+owns everything, for it forwards the others' traffic (and applies these rules itself); a name
+outside the team (or a session with no certificate of the team's CA) hears nothing and is
+heard by no one. The model, and what a stolen certificate can do: docs/security.md.
 
-- coordinator: `robot/*/cmd`, `map`, `plan`, `mission`;
-- agent X: `robot/X/report`, `robot/X/goto`, `robot/X/drive`, `robot/X/bids`, and in auction
-  mode also `robot/X/cmd`, `map`, `plan`, `mission` (each peer commands its own robot, and the
-  first live one speaks for the team);
-- world (the world and camera processes): `robot/*/pose`, `robot/*/truth`, `robot/*/leds`,
-  `camera/frame`;
-- recorder, launcher: nothing but their log;
-- router: anything, for it forwards the others' messages (and applies these rules itself);
-
-and everyone may publish its own `log/<name>` and declare its own `alive/<name>` token.
-Subscribing, querying and replying are open to every team member; a name outside the team
-(or a session with no certificate of the team's CA) hears nothing and is heard by no one.
-
-`make_certs` and `access_rules` are pure apart from the files the first writes.
+`access_rules` is pure; `make_certs` writes the files it makes.
 """
 
 from __future__ import annotations
@@ -29,6 +20,7 @@ import datetime
 import ipaddress
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,29 +38,39 @@ SERVICES = {
 }
 
 
-def says(role: str, coordination: str = "coordinator") -> list[str]:
-    """What a role may put, as key suffixes under the namespace (`{me}` the sender's name),
-    from the topic table (`base.messages.TOPICS`); its own log line is everyone's."""
+def owned(role: str, traffic: str, coordination: str = "coordinator") -> list[str]:
+    """The keys of the topic table (`base.messages.TOPICS`) of one traffic ("put", "query",
+    "token") that a role owns, as key suffixes under the namespace (`{me}`: the owner's own
+    name); the router owns everything, for it forwards what every other role says."""
     if role == "router":
-        return ["**"]  # it forwards what every other role says
+        return ["**"]
     auction = coordination == "auction"
     keys = []
     for topic in TOPICS:
-        if topic.says == role or (role == "agent" and auction and topic.auction):
-            own = role == "agent"  # an agent says only its own robot's keys
+        if topic.traffic != traffic:
+            continue
+        if topic.says == "everyone":  # each process its own `<key>/<name>`
+            keys.append(topic.key.replace("*", "{me}"))
+        elif topic.says == role or (role == "agent" and auction and topic.auction):
+            own = role == "agent"  # an agent owns only its own robot's keys
             keys.append(topic.key.replace("robot/*/", "robot/{me}/") if own else topic.key)
     return keys
 
 
-#: Zenoh's message kinds other than data and liveliness tokens: open to the whole team.
-OPEN = [
-    "declare_subscriber",
-    "declare_queryable",
-    "query",
-    "reply",
-    "declare_liveliness_subscriber",
-    "liveliness_query",
-]
+def says(role: str, coordination: str = "coordinator") -> list[str]:
+    """What a role may put (and delete)."""
+    return owned(role, "put", coordination)
+
+
+def serves(role: str, coordination: str = "coordinator") -> list[str]:
+    """What a role may answer: declare a queryable on, and reply on."""
+    return owned(role, "query", coordination)
+
+
+#: What any team member may do on any key of the run: subscribe and ask.
+OPEN = ["declare_subscriber", "query", "declare_liveliness_subscriber", "liveliness_query"]
+#: What may be sent to any team member: the rules on the way in say who may say it.
+HEAR = ["put", "delete", "liveliness_token", "declare_queryable", "reply"]
 CA = "ca"
 
 
@@ -85,50 +87,42 @@ def team_names(robots: list[str], *, camera: bool = False, recorder: bool = True
 
 
 def access_rules(namespace: str, team: list[str], coordination: str = "coordinator") -> dict:
-    """Zenoh's `access_control` block for a run: deny by default, then the table above."""
+    """Zenoh's `access_control` block for a run: deny by default; every member may subscribe,
+    ask and be sent anything; on the way in, each member's puts, answers and liveliness token
+    only on the keys it owns (the topic table, through `owned`)."""
     ns = namespace.rstrip("/")
+    everything = [f"{ns}/**"]
     rules: list[dict] = [
-        {
-            "id": "hear",  # anything may be sent to a team member: reading is open
-            "permission": "allow",
-            "flows": ["egress"],
-            "messages": ["put", "delete", "liveliness_token"],
-            "key_exprs": [f"{ns}/**"],
-        },
-        {
-            "id": "open",
-            "permission": "allow",
-            "flows": ["ingress", "egress"],
-            "messages": OPEN,
-            "key_exprs": [f"{ns}/**"],
-        },
+        {"id": "hear", "permission": "allow", "flows": ["egress"], "messages": HEAR},
+        {"id": "open", "permission": "allow", "flows": ["ingress", "egress"], "messages": OPEN},
     ]
+    for rule in rules:
+        rule["key_exprs"] = everything
     subjects: list[dict] = []
     policies: list[dict] = [{"rules": ["hear", "open"], "subjects": list(team)}]
     for name in team:
         role = role_of(name)
-        keys = [f"{ns}/{k.format(me=name)}" for k in [*says(role, coordination), f"log/{name}"]]
-        tokens = [f"{ns}/**"] if role == "router" else [f"{ns}/alive/{name}"]
-        rules.append(
-            {
-                "id": f"say-{name}",
-                "permission": "allow",
-                "flows": ["ingress"],
-                "messages": ["put", "delete"],
-                "key_exprs": sorted(set(keys)),
-            }
-        )
-        rules.append(
-            {
-                "id": f"alive-{name}",
-                "permission": "allow",
-                "flows": ["ingress"],
-                "messages": ["liveliness_token"],
-                "key_exprs": tokens,
-            }
-        )
+        mine = {
+            "say": (["put", "delete"], says(role, coordination)),
+            "answer": (["declare_queryable", "reply"], serves(role, coordination)),
+            "alive": (["liveliness_token"], owned(role, "token", coordination)),
+        }
+        ids = []
+        for what, (messages, keys) in mine.items():
+            if not keys:
+                continue
+            ids.append(f"{what}-{name}")
+            rules.append(
+                {
+                    "id": ids[-1],
+                    "permission": "allow",
+                    "flows": ["ingress"],
+                    "messages": messages,
+                    "key_exprs": sorted({f"{ns}/{k.format(me=name)}" for k in keys}),
+                }
+            )
         subjects.append({"id": name, "cert_common_names": [name]})
-        policies.append({"rules": [f"say-{name}", f"alive-{name}"], "subjects": [name]})
+        policies.append({"rules": ids, "subjects": [name]})
     return {
         "enabled": True,
         "default_permission": "deny",
@@ -187,6 +181,17 @@ class Security:
         for name in (f"{CA}.pem", f"{self.me}.pem", f"{self.me}.key"):
             if not (self.certs / name).is_file():
                 raise InputError(f"{self.certs}: no {name} (make them with `seeingeye certs`)")
+        now = datetime.datetime.now(datetime.UTC)
+        for name in (f"{CA}.pem", f"{self.me}.pem"):
+            try:
+                until = expiry(self.certs / name)
+            except ValueError as err:
+                raise InputError(f"{self.certs / name}: not a PEM certificate ({err})") from err
+            if until <= now:
+                raise InputError(
+                    f"{self.certs / name} expired on {until:%Y-%m-%d %H:%M} UTC: "
+                    "make new ones with `seeingeye certs`"
+                )
 
 
 def from_arg(path: str | None, me: str) -> Security | None:
@@ -202,33 +207,63 @@ def missing_certs(folder: Path, names: list[str]) -> list[str]:
 
 
 def make_certs(
-    folder: Path, names: list[str], *, days: int = 365, addresses: list[str] = ()
+    folder: Path, names: list[str], *, days: int = 365, addresses: Sequence[str] = ()
 ) -> list[Path]:
     """A CA (kept if the folder has one) and, for every name, a P-256 key and a certificate with
     that common name, for both ends of a link; keys are written readable by their owner only.
-    Returns the files written."""
-    from cryptography import x509
-    from cryptography.hazmat.primitives import hashes, serialization
-    from cryptography.hazmat.primitives.asymmetric import ec
-    from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
-
+    A certificate lasts `days`, or until a kept CA expires if that is sooner (an expired CA is
+    refused). Returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
     now = datetime.datetime.now(datetime.UTC)
     written: list[Path] = []
+    ca_cert, ca_key = _team_ca(folder, now, days, written)
+    until = min(now + datetime.timedelta(days=days), ca_cert.not_valid_after_utc)
+    alt = _alt_names(addresses)
+    for name in names:
+        key, cert = _member(name, ca_cert, ca_key, now, until, alt)
+        _save_key(key, folder / f"{name}.key", written)
+        _save_cert(cert, folder / f"{name}.pem", written)
+    return written
 
-    def save_key(key: ec.EllipticCurvePrivateKey, path: Path) -> None:
-        pem = key.private_bytes(
-            serialization.Encoding.PEM,
-            serialization.PrivateFormat.PKCS8,
-            serialization.NoEncryption(),
-        )
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-        with os.fdopen(fd, "wb") as out:
-            out.write(pem)
-        written.append(path)
 
-    def subject(name: str) -> x509.Name:
-        return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, name)])
+def expiry(path: Path) -> datetime.datetime:
+    """When the certificate in `path` stops being valid (UTC)."""
+    from cryptography import x509
+
+    return x509.load_pem_x509_certificate(path.read_bytes()).not_valid_after_utc
+
+
+def _subject(name: str):  # -> x509.Name
+    from cryptography import x509
+    from cryptography.x509.oid import NameOID
+
+    return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, name)])
+
+
+def _save_key(key, path: Path, written: list[Path]) -> None:
+    from cryptography.hazmat.primitives import serialization
+
+    pem = key.private_bytes(
+        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
+    )
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "wb") as out:
+        out.write(pem)
+    written.append(path)
+
+
+def _save_cert(cert, path: Path, written: list[Path]) -> None:
+    from cryptography.hazmat.primitives import serialization
+
+    path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
+    written.append(path)
+
+
+def _team_ca(folder: Path, now: datetime.datetime, days: int, written: list[Path]):
+    """The folder's CA (certificate, key), kept when it is there and still valid, else new."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
 
     ca_pem, ca_key_file = folder / f"{CA}.pem", folder / f"{CA}.key"
     if ca_pem.is_file() and ca_key_file.is_file():
@@ -236,63 +271,76 @@ def make_certs(
         ca_key = serialization.load_pem_private_key(ca_key_file.read_bytes(), password=None)
         if not isinstance(ca_key, ec.EllipticCurvePrivateKey):
             raise InputError(f"{ca_key_file}: not an EC key made by `seeingeye certs`")
-    else:
-        ca_key = ec.generate_private_key(ec.SECP256R1())
-        ca_cert = (
-            x509.CertificateBuilder()
-            .subject_name(subject("seeingeye team CA"))
-            .issuer_name(subject("seeingeye team CA"))
-            .public_key(ca_key.public_key())
-            .serial_number(x509.random_serial_number())
-            .not_valid_before(now - datetime.timedelta(minutes=5))
-            .not_valid_after(now + datetime.timedelta(days=days))
-            .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
-            .add_extension(
-                x509.KeyUsage(
-                    digital_signature=True,
-                    key_cert_sign=True,
-                    crl_sign=True,
-                    content_commitment=False,
-                    key_encipherment=False,
-                    data_encipherment=False,
-                    key_agreement=False,
-                    encipher_only=False,
-                    decipher_only=False,
-                ),
-                critical=True,
+        if ca_cert.not_valid_after_utc <= now:
+            raise InputError(
+                f"{ca_pem}: the team's CA expired on {ca_cert.not_valid_after_utc:%Y-%m-%d}: "
+                "make a new team in an empty folder"
             )
-            .sign(ca_key, hashes.SHA256())
-        )
-        save_key(ca_key, ca_key_file)
-        ca_pem.write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
-        written.append(ca_pem)
+        return ca_cert, ca_key
+    ca_key = ec.generate_private_key(ec.SECP256R1())
+    usage = x509.KeyUsage(
+        digital_signature=True,
+        key_cert_sign=True,
+        crl_sign=True,
+        content_commitment=False,
+        key_encipherment=False,
+        data_encipherment=False,
+        key_agreement=False,
+        encipher_only=False,
+        decipher_only=False,
+    )
+    ca_cert = (
+        x509.CertificateBuilder()
+        .subject_name(_subject("seeingeye team CA"))
+        .issuer_name(_subject("seeingeye team CA"))
+        .public_key(ca_key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now - datetime.timedelta(minutes=5))
+        .not_valid_after(now + datetime.timedelta(days=days))
+        .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
+        .add_extension(usage, critical=True)
+        .sign(ca_key, hashes.SHA256())
+    )
+    _save_key(ca_key, ca_key_file, written)
+    _save_cert(ca_cert, ca_pem, written)
+    return ca_cert, ca_key
+
+
+def _alt_names(addresses: Sequence[str]) -> list:
+    """localhost, 127.0.0.1 and the hosts' addresses (or names), for a certificate's SAN."""
+    from cryptography import x509
+
     alt: list[x509.GeneralName] = [x509.DNSName("localhost")]
     for address in ["127.0.0.1", *addresses]:
         try:
             alt.append(x509.IPAddress(ipaddress.ip_address(address)))
         except ValueError:  # a host's name
             alt.append(x509.DNSName(address))
-    for name in names:
-        key = ec.generate_private_key(ec.SECP256R1())
-        cert = (
-            x509.CertificateBuilder()
-            .subject_name(subject(name))
-            .issuer_name(ca_cert.subject)
-            .public_key(key.public_key())
-            .serial_number(x509.random_serial_number())
-            .not_valid_before(now - datetime.timedelta(minutes=5))
-            .not_valid_after(now + datetime.timedelta(days=days))
-            .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
-            .add_extension(
-                x509.ExtendedKeyUsage(
-                    [ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]
-                ),
-                critical=False,
-            )
-            .add_extension(x509.SubjectAlternativeName(alt), critical=False)
-            .sign(ca_key, hashes.SHA256())
-        )
-        save_key(key, folder / f"{name}.key")
-        (folder / f"{name}.pem").write_bytes(cert.public_bytes(serialization.Encoding.PEM))
-        written.append(folder / f"{name}.pem")
-    return written
+    return alt
+
+
+def _member(name: str, ca_cert, ca_key, now: datetime.datetime, until: datetime.datetime, alt):
+    """A member's key and its certificate, signed by the team's CA, valid until `until`."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import ExtendedKeyUsageOID
+
+    key = ec.generate_private_key(ec.SECP256R1())
+    usage = x509.ExtendedKeyUsage(
+        [ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]
+    )
+    cert = (
+        x509.CertificateBuilder()
+        .subject_name(_subject(name))
+        .issuer_name(ca_cert.subject)
+        .public_key(key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now - datetime.timedelta(minutes=5))
+        .not_valid_after(until)
+        .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
+        .add_extension(usage, critical=False)
+        .add_extension(x509.SubjectAlternativeName(alt), critical=False)
+        .sign(ca_key, hashes.SHA256())
+    )
+    return key, cert

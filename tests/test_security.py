@@ -265,18 +265,47 @@ def test_a_bad_security_or_router_table_is_refused(tmp_path, table, message):
         load(mission)
 
 
-def test_every_topic_has_an_owner_and_the_rules_let_only_that_owner_put_it():
+def test_every_topic_has_an_owner_and_the_rules_give_it_to_that_owner_alone():
     from base.messages import TOPICS
-    from base.security import SERVICES, says
+    from base.security import SERVICES, owned
 
-    roles = {*SERVICES.values(), "agent"}
+    roles = {*SERVICES.values(), "agent"} - {"router"}
     for topic in TOPICS:
         assert topic.says in roles | {"everyone"}, topic
-        if topic.says == "everyone":
-            continue
-        owners = [
-            r
-            for r in roles - {"router"}
-            if any(k in (topic.key, topic.key.replace("robot/*/", "robot/{me}/")) for k in says(r))
-        ]
-        assert owners == [topic.says], (topic.key, owners)
+        assert topic.traffic in ("put", "query", "token"), topic
+        mine = (
+            topic.key,
+            topic.key.replace("robot/*/", "robot/{me}/"),
+            topic.key.replace("*", "{me}"),
+        )
+        owners = sorted(r for r in roles if any(k in mine for k in owned(r, topic.traffic)))
+        assert owners == (sorted(roles) if topic.says == "everyone" else [topic.says]), topic.key
+
+
+def test_lifetimes_a_kept_ca_bounds_its_certificates_and_expired_ones_are_refused(tmp_path):
+    from base.security import expiry
+
+    team = tmp_path / "team"
+    make_certs(team, ["obs1"], days=3)
+    make_certs(team, ["obs2"], days=365)  # a robot added later: not past the CA's own expiry
+    assert expiry(team / "obs2.pem") == expiry(team / "ca.pem")
+    make_certs(team, ["obs3"], days=1)  # shorter than the CA: as asked
+    assert expiry(team / "obs3.pem") < expiry(team / "ca.pem")
+    done = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "certs", str(team), "--names", "obs4"],
+        capture_output=True,
+        text=True,
+    )
+    assert "cut to the kept CA's expiry" in done.stdout, done.stdout + done.stderr
+
+    old = tmp_path / "old"
+    make_certs(old, ["obs1"], days=0)  # a team whose time is up
+    with pytest.raises(InputError, match=r"the team's CA expired on .*empty folder"):
+        make_certs(old, ["obs2"])
+    with pytest.raises(InputError, match=r"ca\.pem expired on .* UTC: make new ones"):
+        Security(old, "obs1", ["obs1"]).check()
+    fresh = tmp_path / "fresh"
+    make_certs(fresh, ["obs1"], days=1)
+    (fresh / "obs1.pem").write_bytes((old / "obs1.pem").read_bytes())
+    with pytest.raises(InputError, match=r"obs1\.pem expired on"):
+        Security(fresh, "obs1", ["obs1"]).check()

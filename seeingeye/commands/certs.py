@@ -7,11 +7,12 @@ kept, so a robot added later gets a certificate the others trust; keep `ca.key` 
 from __future__ import annotations
 
 import argparse
+import datetime
 from pathlib import Path
 
 from base.errors import InputError
 from base.launchfile import _ID, load
-from base.security import make_certs, team_names
+from base.security import expiry, make_certs, team_names
 
 
 def certs(args: argparse.Namespace) -> int:
@@ -31,6 +32,10 @@ def certs(args: argparse.Namespace) -> int:
         written = make_certs(out, names, days=args.days, addresses=addresses)
     except OSError as err:
         raise InputError(f"{out}: cannot write: {err.strerror or err}") from err
+    until = expiry(out / f"{names[0]}.pem")
+    asked = datetime.datetime.now(datetime.UTC) + datetime.timedelta(days=args.days, minutes=-5)
+    cut = ", cut to the kept CA's expiry (a new CA: an empty folder)" if until < asked else ""
     print(f"{out}: {len(written)} files, certificates for {', '.join(names)}")
+    print(f"valid until {until:%Y-%m-%d %H:%M} UTC{cut}")
     print(f"keep {out / 'ca.key'} safe: with it anyone can make a team member")
     return 0
