@@ -197,10 +197,15 @@ def test_an_agent_cannot_fake_the_coordinators_liveliness(certs):
         assert ("coordinator", True) not in seen.items
 
 
-def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path):
+@pytest.mark.parametrize("coordination", ["coordinator", "auction"])
+def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path, coordination):
+    """Under the rules, whoever plans: the coordinator, or the agents (who then also command
+    their own robots and announce the map, the plan and the mission)."""
     out = tmp_path / "tls.json"
     done = launch(
-        "launch/navlab.toml", "--world", "grid", "--speed", "300", "--tls", "--json", str(out)
+        "launch/navlab.toml",
+        *("--world", "grid", "--speed", "300", "--tls", "--json", str(out)),
+        *("--coordination", coordination),
     )
     assert done.returncode == 0, done.stdout[-3000:]
     assert "endpoint tls/127.0.0.1:" in done.stdout
