@@ -22,7 +22,7 @@ from typing import TypeVar
 import zenoh
 
 from base.logs import logger
-from base.messages import Log, MessageError, WrongKind, decode, encode
+from base.messages import Log, MessageError, WrongKind, check_key, decode, encode
 from base.security import Security, access_rules, from_arg
 
 log = logger("bus")
@@ -108,6 +108,7 @@ class Bus:
         self._subscribers: list[list] = []  # [key, callback, subscriber]: declared again on
         self._renewing = False  # a misdelivery (see `_misdelivered`)
         self.renewed = 0
+        self._checked: set[tuple[str, type]] = set()  # keys published, found in the table
 
     @classmethod
     def of_process(cls, args: argparse.Namespace, me: str) -> Bus:
@@ -148,10 +149,14 @@ class Bus:
     def publish(self, suffix: str, message: object, *, block: bool = True) -> None:
         """Send a message; BLOCK (the default) never drops it under congestion."""
         congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        if (suffix, type(message)) not in self._checked:
+            check_key(suffix, type(message), "put")
+            self._checked.add((suffix, type(message)))
         self.session.put(self.key(suffix), encode(message), congestion_control=congestion)
 
     def subscribe(self, suffix: str, kind: type[M], callback: Callable[[str, M], None]) -> None:
         """Call `callback(key, message)` for each valid message; drop and count the others."""
+        check_key(suffix, kind, "put")
 
         def receive(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
@@ -226,10 +231,12 @@ class Bus:
 
     def serve(self, suffix: str, handler: Callable[[zenoh.Query], None]) -> None:
         """Answer queries on `suffix` (a queryable) for as long as the bus is open."""
+        check_key(suffix, None, "query")
         self._keep.append(self.session.declare_queryable(self.key(suffix), handler))
 
     def fetch(self, suffix: str, kind: type[M], *, timeout: float = 1.0) -> M | None:
         """One valid reply to a query on `suffix`, or None (no one answered, or garbage)."""
+        check_key(suffix, kind, "query")
         for reply in self.session.get(self.key(suffix), timeout=timeout):
             if reply.ok is None:
                 continue

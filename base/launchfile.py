@@ -143,7 +143,7 @@ class LaunchConfig:
     speed: float = 30.0
     max_steps: int = 1000
     report_timeout: float = 2.0
-    control_period: float = 0.2  # Tc, world seconds: the camera's (and later the controller's)
+    control_period: float = 0.2  # Tc, world seconds: the camera's and the controller's period
     world: str = "physics"  # "physics": virtual e-pucks, wheels and DFL; "grid": cell hops
     camera: str = "perfect"  # "perfect": the world's poses; "rendered": camera_gps in the loop
     pose_noise: float = 0.0  # metres, ± on each axis of a camera pose (and ±noise/R on θ)

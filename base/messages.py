@@ -285,19 +285,31 @@ TOPICS: list[Topic] = [
 ]
 
 
-def kind_of(key: str) -> type | None:
-    """The message type of a key relative to the namespace, or None for an unknown key."""
+def topic_of(key: str) -> Topic | None:
+    """The table's topic of a key relative to the namespace (a key with `*` where the table
+    has one matches too), or None for a key the table does not hold."""
     parts = key.split("/")
     for topic in TOPICS:
         want = topic.key.split("/")
-        if (
-            topic.traffic == "put"
-            and topic.kind is not None
-            and len(want) == len(parts)
-            and all(w in ("*", p) for w, p in zip(want, parts, strict=True))
-        ):
-            return topic.kind
+        if len(want) == len(parts) and all(w in ("*", p) for w, p in zip(want, parts, strict=True)):
+            return topic
     return None
+
+
+def kind_of(key: str) -> type | None:
+    """The message type put on a key relative to the namespace, or None for an unknown key."""
+    topic = topic_of(key)
+    return topic.kind if topic is not None and topic.traffic == "put" else None
+
+
+def check_key(key: str, kind: type | None, traffic: str) -> None:
+    """Refuse (ValueError: a bug, not bad input) a key the table does not hold for this
+    traffic and type: every key a process uses is one of the table's."""
+    topic = topic_of(key)
+    if topic is None or topic.traffic != traffic or (kind is not None and topic.kind is not kind):
+        held = f"{topic.traffic} of {getattr(topic.kind, '__name__', None)}" if topic else "nothing"
+        want = f"{traffic} of {getattr(kind, '__name__', None)}"
+        raise ValueError(f"{key}: the topic table (base.messages.TOPICS) holds {held}, not {want}")
 
 
 M = TypeVar("M")

@@ -104,3 +104,55 @@ def test_no_message_has_a_field_named_like_the_envelope():
 
     for kind in MESSAGES.values():  # `kind` and `v` on the wire are the kind and the version
         assert not {f.name for f in dataclasses.fields(kind)} & {"kind", "v"}, kind
+
+
+def test_a_key_outside_the_topic_table_or_of_another_type_is_refused():
+    from base.messages import Command, Pose, WorldMap, check_key
+
+    check_key("robot/obs1/pose", Pose, "put")
+    check_key("robot/*/pose", Pose, "put")
+    check_key("world/map", WorldMap, "query")
+    check_key("robot/obs1/history/12", None, "query")
+    with pytest.raises(ValueError, match="holds nothing"):
+        check_key("robot/obs1/posture", Pose, "put")
+    with pytest.raises(ValueError, match="holds put of Pose, not put of Command"):
+        check_key("robot/obs1/pose", Command, "put")
+    with pytest.raises(ValueError, match="holds query of WorldMap, not put"):
+        check_key("world/map", WorldMap, "put")
+
+
+def test_every_key_the_code_names_is_in_the_topic_table():
+    """Each `publish`, `subscribe`, `serve` and `fetch` of the packages, read from the source
+    (an f-string's fields as `*`): the table is the one place keys are defined."""
+    import ast
+
+    from conftest import ROOT
+
+    from base.messages import topic_of
+
+    verbs = {"publish": "put", "subscribe": "put", "serve": "query", "fetch": "query"}
+    named, wrong = 0, []
+    for package in ("base", "coordinator", "sim", "agents", "camera_gps", "seeingeye"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if not (
+                    isinstance(node, ast.Call)
+                    and isinstance(node.func, ast.Attribute)
+                    and node.func.attr in verbs
+                    and node.args
+                ):
+                    continue
+                first = node.args[0]
+                if isinstance(first, ast.Constant) and isinstance(first.value, str):
+                    key = first.value
+                elif isinstance(first, ast.JoinedStr):
+                    key = "".join(
+                        v.value if isinstance(v, ast.Constant) else "*" for v in first.values
+                    )
+                else:
+                    continue  # a key made elsewhere: checked when it is used (Bus)
+                named += 1
+                topic = topic_of(key)
+                if topic is None or topic.traffic != verbs[node.func.attr]:
+                    wrong.append(f"{path.relative_to(ROOT)}:{node.lineno} {key}")
+    assert named >= 30 and wrong == []
