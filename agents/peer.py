@@ -267,6 +267,7 @@ class Peer:
             pending[:] = [(step, team, plan)]
 
         def execute(step: int, commands: dict[str, Cell], plan: StepPlan) -> Outcome:
+            referee.await_camera(step)
             cell = commands.get(self.me)
             if cell is not None:
                 target = self.targets.get(self.me)

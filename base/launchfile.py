@@ -74,6 +74,8 @@ RESERVED = ("world", "camera", "coordinator", "recorder", "launcher")
 WORLDS = ("physics", "grid")
 COORDINATIONS = ("coordinator", "auction")
 CAMERAS = ("perfect", "rendered", "real")
+#: the mission's own processes a [[fault]] may kill, besides the robots' agents
+KILLABLE = ("coordinator", "recorder", "camera", "router", "world")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
 
@@ -97,9 +99,10 @@ class Host:
 
 @dataclass(frozen=True)
 class Fault:
-    """Halfway through step `at_step`, with the robots moving: SIGKILL the robot's process
-    (`kill`); or from that step's command on, trap the robot in place (`trap`: the world stops
-    moving it, an obstacle no sensor sees)."""
+    """Halfway through step `at_step`, with the robots moving: SIGKILL the robot's process, or
+    one of the mission's own (`kill`: the coordinator, recorder, camera, router or world); or
+    from that step's command on, trap the robot in place (`trap`: the world stops moving it, an
+    obstacle no sensor sees); or blind the camera for some steps (`blind`)."""
 
     at_step: int
     kill: str = ""
@@ -300,7 +303,25 @@ def load(path: str | Path) -> LaunchConfig:
     )
     _check_floor(where, config)
     check_clock(config, where)
+    _check_kills(where, config)
     return config
+
+
+def _check_kills(where: str, config: LaunchConfig) -> None:
+    """A kill of a process this mission does not run is refused."""
+    runs = {
+        "camera": config.camera != "perfect",
+        "router": config.router == "start",
+        "coordinator": config.coordination == "coordinator",
+    }
+    why = {
+        "camera": 'camera = "perfect" runs no camera process',
+        "router": "the launcher starts a router only for an empty [router] table",
+        "coordinator": "auction mode runs no coordinator",
+    }
+    for fault in config.faults:
+        if not runs.get(fault.kill, True):
+            raise InputError(f"{where}: [[fault]] kills the {fault.kill}, but {why[fault.kill]}")
 
 
 def _read(where: str, path: Path) -> dict:
@@ -329,8 +350,8 @@ def _robots(where: str, data: dict) -> list[Robot]:
 
 
 def _faults(where: str, data: dict, ids: list[str]) -> list[Fault]:
-    """The [[fault]] tables: each kills or traps a robot (or kills the coordinator or the
-    recorder), or blinds the camera, at a step."""
+    """The [[fault]] tables: each kills or traps a robot (or kills one of the mission's own
+    processes), or blinds the camera, at a step."""
     faults = []
     for f in _tables(where, data, "fault"):
         if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}, {"at_step", "blind"}):
@@ -346,11 +367,11 @@ def _faults(where: str, data: dict, ids: list[str]) -> list[Fault]:
             )
             continue
         what = "kill" if "kill" in f else "trap"
-        processes = ("coordinator", "recorder") if what == "kill" else ()
+        processes = KILLABLE if what == "kill" else ()
         if f[what] not in ids and f[what] not in processes:
             raise InputError(
                 f"{where}: [[fault]] {what}s {f[what]!r}, which is not a robot"
-                + (" nor the coordinator or the recorder" if processes else "")
+                + (f" nor one of {', '.join(KILLABLE)}" if processes else "")
             )
         faults.append(Fault(_int(where, "at_step", f["at_step"], 0), **{what: str(f[what])}))
     return faults

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import statistics
 import threading
 import time
@@ -28,18 +27,22 @@ import numpy as np
 from base import logs
 from base.bus import Bus, watch_end
 from base.camera import LED_HEIGHT, Camera
-from base.epuck import V_MAX
+from base.epuck import CELL
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapfile import format_map
 from base.messages import Frame, Leds, Pose, WorldMap, encode
 from base.stopping import leave_on
-from camera_gps.detect import Pose2, associate, find_leds, obstacle_grid, poses
+from camera_gps.checkpoint import Checkpoint, Saved
+from camera_gps.detect import Pose2, find_leds, obstacle_grid, poses
 from camera_gps.frames import FrameSource, Truthful, configured, open_source
+from camera_gps.tracks import Tracker
 
 log = logger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
 FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
+SAVE_EVERY = 0.05  # wall seconds between the tracks written for a camera started again
+TAKE_UP = 1.0  # wall seconds a camera started again looks for the robots where they were
 
 
 def snapshot(
@@ -76,62 +79,6 @@ def snapshot(
     )
 
 
-class Tracker:
-    """Robots' tracks: bound by identity at start-up, then kept by optimal association."""
-
-    CONFIRM = 3  # frames a newly lit triplet must hold still before it is bound
-
-    def __init__(self, period: float) -> None:
-        self.tracks: dict[str, Pose2] = {}
-        self.unseen: dict[str, float] = {}  # wall seconds since last seen
-        self.period = period
-        self._before: list[Pose2] = []  # triplets lit before the current robot was asked
-        self._candidate: list[Pose2] = []  # the new triplet, frame after frame
-
-    def _new(self, found: list[Pose2]) -> list[Pose2]:
-        taken = [*self.tracks.values(), *self._before]
-        return [p for p in found if all(math.dist(p[:2], t[:2]) > 0.05 for t in taken)]
-
-    def start_binding(self, found: list[Pose2]) -> None:
-        """What is lit before a robot is asked to light up is not that robot."""
-        self._before = self._new(found)
-        self._candidate = []
-
-    def bind(self, robot: str, found: list[Pose2]) -> bool:
-        """Bind `robot` to the one triplet that appeared since it was asked to light up and
-        has stayed put for `CONFIRM` frames; True once bound."""
-        new = self._new(found)
-        if len(new) != 1:
-            self._candidate = []  # none yet, or more than one new light: wait for a clear view
-            return False
-        if self._candidate and math.dist(self._candidate[-1][:2], new[0][:2]) > 0.01:
-            self._candidate = []
-        self._candidate.append(new[0])
-        if len(self._candidate) < self.CONFIRM:
-            return False
-        self.tracks[robot] = new[0]
-        self.unseen[robot] = 0.0
-        self._before, self._candidate = [], []
-        return True
-
-    def update(self, found: list[Pose2], speed: float, dt: float | None = None) -> dict[str, bool]:
-        """Move the tracks to this frame's triplets (`dt` wall seconds after the last);
-        robot → seen. Each track's gate is how far its robot can have gone since it was last
-        seen, at the e-puck's top speed: one lost track never widens another's."""
-        dt = self.period if dt is None else dt
-        robots = list(self.tracks)
-        seen = dict.fromkeys(robots, False)
-        gates = [0.02 + V_MAX * (self.unseen[r] + dt) * speed for r in robots]
-        pairs = associate([self.tracks[r] for r in robots], found, gates)
-        for index, match in pairs.items():
-            robot = robots[index]
-            self.tracks[robot] = found[match]
-            seen[robot] = True
-        for robot, ok in seen.items():
-            self.unseen[robot] = 0.0 if ok else self.unseen[robot] + dt
-        return seen
-
-
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m camera_gps")
     parser.add_argument("--config", required=True)
@@ -144,6 +91,9 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--security", help="the run's security file: TLS and access rules")
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    parser.add_argument(
+        "--checkpoint", help="the floor and tracks, for a camera started again (the launcher's)"
+    )
     parser.add_argument(
         "--frames",
         help="device:N, video:PATH or MODULE:FACTORY (default: the launch file's real camera)",
@@ -227,10 +177,12 @@ def track(
     seeing: Seeing,
     speed: float,
     ended: threading.Event,
+    checkpoint: Checkpoint | None = None,
 ) -> Figures:
-    """Every Tc until the mission ends: a frame, its triplets, the tracks moved, the poses out."""
+    """Every Tc until the mission ends: a frame, its triplets, the tracks moved, the poses out
+    (and, every `SAVE_EVERY`, the tracks to the checkpoint)."""
     figures = Figures()
-    next_frame = 0.0
+    next_frame = next_save = 0.0
     last = time.monotonic()
     while not ended.is_set():
         started = time.monotonic()
@@ -247,9 +199,32 @@ def track(
             bus.publish(f"robot/{robot}/pose", pose, block=False)
             if seen[robot] and isinstance(source, Truthful):
                 figures.identity(robot, source.nearest(x, y))
+        if checkpoint is not None and started >= next_save:
+            next_save = started + SAVE_EVERY
+            checkpoint.save({r: p for r, p in tracker.tracks.items() if seen[r]})
         figures.add(time.monotonic() - started, tracker.period, frame is not None, seen)
         time.sleep(max(0.0, tracker.period - (time.monotonic() - started)))
     return figures
+
+
+def take_up(
+    source: FrameSource, tracker: Tracker, seeing: Seeing, saved: Saved, ended: threading.Event
+) -> list[str]:
+    """A camera started again: the robots found within a cell of their last saved pose, over a
+    few frames, are tracked again at once; the others (returned) must light up."""
+    deadline = time.monotonic() + TAKE_UP
+    placed: set[str] = set()
+    while not ended.is_set() and len(placed) < len(saved.tracks) and time.monotonic() < deadline:
+        placed.update(tracker.resume(saved.tracks, seeing.poses(source.frame()), CELL))
+        time.sleep(tracker.period)
+    late = (time.time() - saved.stamp) * 1e3
+    log.info(
+        "taken up from the last poses (%.0f ms old): %s; to light up: %s",
+        late,
+        ", ".join(sorted(placed)) or "none",
+        ", ".join(r for r in saved.tracks if r not in placed) or "none",
+    )
+    return [r for r in saved.tracks if r not in placed]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -267,22 +242,30 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(
             f"camera: the launch file's camera is {config.camera!r}: name the frames with --frames"
         )
+    checkpoint = Checkpoint(args.checkpoint) if args.checkpoint else None
+    saved = checkpoint.load() if checkpoint is not None else None
     with Bus.of_process(args, "camera") as bus:
         logging.getLogger().addHandler(bus.log_handler("camera"))
         source = open_source(args.frames or configured(config), config, camera, bus)
-        empty = source.empty()
+        empty = saved.empty if saved is not None else source.empty()
         if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
             camera = camera.sized(empty.shape[1], empty.shape[0])  # a homography is kept
-        reply = encode(WorldMap(floor_map(empty, camera, config.truth())))
+        rows = saved.rows if saved is not None else floor_map(empty, camera, config.truth())
+        if checkpoint is not None and saved is None:
+            checkpoint.start(empty, rows)
+        reply = encode(WorldMap(rows))
         # the radar's and the world's map: what the camera saw
         bus.serve("world/map", lambda query: query.reply(bus.key("world/map"), reply))
         tracker = Tracker(config.wall_period)
         seeing = Seeing(camera, empty)
         ended = threading.Event()
         watch_end(bus, ended)
-        bind(bus, source, tracker, [r.id for r in config.robots], seeing, ended)
+        robots = [r.id for r in config.robots]
+        if saved is not None:
+            robots = take_up(source, tracker, seeing, saved, ended)
+        bind(bus, source, tracker, robots, seeing, ended)
         bus.token("camera")
-        log.info("%s", track(bus, source, tracker, seeing, config.speed, ended))
+        log.info("%s", track(bus, source, tracker, seeing, config.speed, ended, checkpoint))
     return 0
 
 

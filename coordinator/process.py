@@ -129,6 +129,7 @@ def coordinate(
                 [o for o in commands if o != getattr(actor, "id", None)], plan.targets, strict=False
             )
         )
+        referee.await_camera(step)
         for robot, cell in commands.items():
             bus.publish(f"robot/{robot}/cmd", Command(robot, step, cell, targets.get(robot)))
         sent = time.perf_counter()

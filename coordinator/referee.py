@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -32,6 +33,7 @@ STUCK_AFTER = 5
 MISSES_ALLOWED = 3
 REJOIN_AFTER = 0.2  # seconds: a report must come this long after a robot was lost, to rejoin
 REJOIN_WINDOW = 10.0  # seconds after a loss in which the mission does not call itself stalled
+CAMERA_WAIT = 30.0  # seconds the mission holds for a dead camera process to be back
 
 log = logger("coordinator")
 
@@ -46,6 +48,7 @@ class Reports:
         self.shape = shape
         self.refused = 0
         self.gone: set[str] = set()  # seen alive, then gone (and not back since)
+        self.losses: Counter[str] = Counter()  # how often each was seen to go
         self.latest: dict[str, Report] = {}  # each robot's newest report
         self.heard: dict[str, float] = {}  # when each robot's last report came, repeats too
         self.changed = threading.Condition()
@@ -84,6 +87,7 @@ class Reports:
             elif name in self.alive:
                 self.alive.discard(name)
                 self.gone.add(name)
+                self.losses[name] += 1
             self.changed.notify_all()
 
     def wait(self, step: int, robots: list[str], timeout: float) -> dict[str, Report]:
@@ -182,6 +186,8 @@ class Referee:
         self.misses: dict[str, int] = dict.fromkeys(self.robots, 0)
         self.wrecks = Wrecks(bus, reports.shape, config.pose_noise)
         self.explored = 0
+        self.camera = config.camera != "perfect"  # poses come from the camera process
+        self.camera_losses = 0  # the camera's losses when the step's commands went out
 
     def to_json(self) -> dict:
         """What a restarted coordinator needs to judge the next steps as this one would."""
@@ -209,8 +215,12 @@ class Referee:
             self.wrecks.watch(robot)
 
     def judge(self, step: int, commands: dict[str, Cell], got: dict[str, Report]) -> Outcome:
-        """The step's outcome from the reports `got` for the `commands` sent."""
+        """The step's outcome from the reports `got` for the `commands` sent. A robot that
+        did not get there while the camera was down (its poses stale) is not counted stuck."""
         outcome = Outcome({}, [])
+        blind = self.camera and (
+            "camera" in self.reports.gone or self.reports.losses["camera"] != self.camera_losses
+        )
         for robot, cell in commands.items():
             report = got.get(robot)
             if robot in self.reports.gone:
@@ -238,7 +248,7 @@ class Referee:
             blocked = any(r != robot and got[r].cell == cell for r in commands if r in got)
             if not moving or report.reached:
                 self.not_reached[robot] = 0
-            elif not blocked:
+            elif not blocked and not blind:
                 self.not_reached[robot] += 1
             if self.not_reached[robot] >= STUCK_AFTER:
                 outcome.lost.append(robot)
@@ -257,6 +267,24 @@ class Referee:
             log.info("step %d: lost robots touched %s: obstacles", step, touched)
         outcome.blocked.extend(touched)
         return outcome
+
+    def await_camera(self, step: int) -> None:
+        """Before step `step`'s commands: while the camera process is down (its token gone),
+        hold every robot — command nobody, count no step — until it is back, for up to
+        `CAMERA_WAIT` (the launcher starts a dead one again)."""
+        if self.camera and "camera" in self.reports.gone:
+            log.warning("before step %d: the camera is down: every robot holds", step)
+            started = time.perf_counter()
+            with self.reports.changed:
+                back = self.reports.changed.wait_for(
+                    lambda: "camera" not in self.reports.gone, CAMERA_WAIT
+                )
+            waited = time.perf_counter() - started
+            if back:
+                log.warning("the camera is back after %.1f s: step %d goes on", waited, step)
+            else:
+                log.error("the camera stayed down %.0f s: step %d goes on without it", waited, step)
+        self.camera_losses = self.reports.losses["camera"]
 
     def may_return(self, robots: Iterable[str] | None = None) -> bool:
         """Was a robot (of `robots`) lost to liveliness or silence lately (a cut link)?"""

@@ -9,7 +9,7 @@ import uuid
 import pytest
 
 from base.bus import Bus
-from base.messages import Command, Report
+from base.messages import Command, Report, encode
 
 WAIT = 10.0  # seconds; every wait ends on an event long before this on a healthy machine
 
@@ -81,7 +81,8 @@ def test_a_message_under_another_key_is_dropped_and_the_subscribers_are_declared
     hub.subscribe("robot/*/report", Report, inbox)
     with Bus(namespace, connect=hub.endpoints()) as other:
         send_until(other, inbox, lambda: report(1), lambda items: len(items) >= 1)
-        other.publish("robot/obs1/report", stray)
+        # as Zenoh's misdelivery would hand it over: past `publish`, which refuses the wrong type
+        other.session.put(other.key("robot/obs1/report"), encode(stray))
         deadline = time.monotonic() + WAIT
         while hub.renewed < 1 and time.monotonic() < deadline:
             time.sleep(0.05)

@@ -115,7 +115,7 @@ def test_the_obstacle_map_from_the_empty_floor_is_the_map_file(name):
 
 
 def test_tracks_keep_their_robots_when_two_pass_close_and_go_stale_when_unseen(navlab):
-    from camera_gps.process import Tracker
+    from camera_gps.tracks import Tracker
 
     cam, renderer, empty = navlab
     tracker = Tracker(period=0.2 / 30)
@@ -191,7 +191,7 @@ def test_the_rendered_camera_is_a_frame_source_that_knows_the_truth(navlab):
 
 
 def test_one_lost_track_does_not_let_another_steal_its_robot():
-    from camera_gps.process import Tracker
+    from camera_gps.tracks import Tracker
 
     tracker = Tracker(period=0.033)
     tracker.tracks = {"A": (0.5, 0.5, 0.0), "B": (1.5, 1.5, 0.0)}
@@ -204,7 +204,7 @@ def test_one_lost_track_does_not_let_another_steal_its_robot():
 
 
 def test_a_triplet_lit_before_the_request_is_not_bound_to_the_asked_robot():
-    from camera_gps.process import Tracker
+    from camera_gps.tracks import Tracker
 
     tracker = Tracker(period=0.033)
     stray = [(1.0, 1.0, 0.0)]  # a reflection triplet, or a robot whose agent lit early
@@ -329,7 +329,8 @@ def test_recorded_frames_carry_their_detections_as_foxglove_image_annotations(na
     from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 
     from base.messages import Frame, decode, encode
-    from camera_gps.process import Tracker, snapshot
+    from camera_gps.process import snapshot
+    from camera_gps.tracks import Tracker
     from seeingeye import views
 
     cam, renderer, empty = navlab
@@ -360,7 +361,7 @@ def test_recorded_frames_carry_their_detections_as_foxglove_image_annotations(na
 
 
 def test_a_robot_out_of_view_goes_stale_and_the_others_keep_their_own_poses():
-    from camera_gps.process import Tracker
+    from camera_gps.tracks import Tracker
 
     cam = Camera((NAVLAB.shape[0] * CELL, NAVLAB.shape[1] * CELL), margin=-0.3)  # zoomed in
     renderer = Renderer(cam, NAVLAB, seed=6)
@@ -391,7 +392,8 @@ def test_record_frame_draws_a_recorded_frame_and_its_detections(navlab, tmp_path
     from mcap.writer import Writer
 
     from base.messages import encode
-    from camera_gps.process import Tracker, snapshot
+    from camera_gps.process import snapshot
+    from camera_gps.tracks import Tracker
 
     cam, renderer, empty = navlab
     a = Seen(*centre((5, 5)), 0.3)
@@ -430,3 +432,40 @@ def test_record_frame_draws_a_recorded_frame_and_its_detections(navlab, tmp_path
         text=True,
     )
     assert refused.returncode == 2 and "no camera frames" in refused.stderr
+
+
+def test_a_camera_started_again_takes_up_its_tracks_where_the_robots_held(navlab, tmp_path):
+    """The checkpoint keeps the empty floor, the map and the last poses; the new camera places
+    every robot found within a cell of where it was, in a frame of its own, and no other."""
+    from camera_gps.checkpoint import Checkpoint
+    from camera_gps.tracks import Tracker
+
+    cam, renderer, empty = navlab
+    first = Checkpoint(tmp_path / "camera.checkpoint.json")
+    assert first.load() is None  # a first start
+    first.start(empty, ["#..", "..."])
+    robots = {"obs1": Seen(*centre((4, 3)), 0.0), "obs2": Seen(*centre((4, 5)), 1.0)}
+    found = poses(renderer.frame(list(robots.values())), empty, cam)
+    before = Tracker(0.2)
+    for robot in robots:
+        before.tracks[robot] = nearest(found, robots[robot])
+    first.save(before.tracks)
+
+    saved = Checkpoint(tmp_path / "camera.checkpoint.json").load()
+    assert saved is not None and saved.rows == ["#..", "..."]
+    assert np.array_equal(saved.empty, empty)
+    # obs1 held, a little off; obs2 is two cells away (another robot's place): not obs2's
+    moved = [Seen(robots["obs1"].x + 0.02, robots["obs1"].y, 0.1), Seen(*centre((4, 8)), 1.0)]
+    after = Tracker(0.2)
+    placed = after.resume(saved.tracks, poses(renderer.frame(moved), empty, cam), CELL)
+    assert placed == ["obs1"]
+    assert math.dist(after.tracks["obs1"][:2], (moved[0].x, moved[0].y)) < 0.004
+
+
+def test_a_checkpoint_that_cannot_be_read_is_a_first_start(tmp_path, caplog):
+    from camera_gps.checkpoint import Checkpoint
+
+    path = tmp_path / "camera.checkpoint.json"
+    path.write_text('{"rows": [], "tracks": {"obs1": [1, 2]}, "stamp": 0}')  # a short pose
+    assert Checkpoint(path).load() is None
+    assert "starting afresh" in caplog.text

@@ -1,5 +1,7 @@
-"""A coordinator that dies mid-mission: the launcher starts another, which carries on from
-the checkpoint written before every step, to the very result of an undisturbed run."""
+"""Processes that die mid-mission: the launcher starts the coordinator again (it carries on
+from the checkpoint written before every step, to the very result of an undisturbed run), the
+camera (it takes up its tracks) and the router (every client comes back); a dead world is
+said as such."""
 
 import json
 import os
@@ -10,8 +12,9 @@ import subprocess
 import sys
 import time
 
-from conftest import ROOT, launch
-from test_processes import FAST, LAUNCH, start
+import pytest
+from conftest import ROOT, launch, shipped
+from test_processes import FAST, LAUNCH, capped, start
 
 
 def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_same(tmp_path):
@@ -130,3 +133,89 @@ def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_
     )
     mission = ended(coordinator)
     assert mission is not None and (mission.status, mission.step) == ("actor-lost", 13)
+
+
+def test_a_camera_sigkilled_mid_mission_is_restarted_takes_up_its_tracks_and_loses_no_robot(
+    tmp_path,
+):
+    path = capped(
+        LAUNCH / "navlab-camera.toml", 22, tmp_path, '\n[[fault]]\nat_step = 8\nkill = "camera"\n'
+    )
+    done = launch(str(path), timeout=400)
+    text = done.stdout
+    assert "mission max-steps: 22 steps" in text and "robots lost: none" in text, text[-3000:]
+    assert "restart: the camera exited with status -9" in text
+    # every robot where it held: tracked again from the last poses, none asked to light up
+    assert re.search(
+        r"taken up from the last poses \(\d+ ms old\): actor, obs1, obs2, obs3; "
+        r"to light up: none",
+        text,
+    ), text[-3000:]
+    assert re.search(r"before step \d+: the camera is down: every robot holds", text)
+    assert re.search(r"the camera is back after [\d.]+ s", text)
+    # the new camera kept every robot's identity: no pose nearer another robot than its own
+    figures = re.findall(r"camera: (\d+) frames .*identity: (\d+) poses .*, (\d+) nearer", text)
+    assert figures and all(int(mistaken) == 0 for *_, mistaken in figures), figures
+
+
+def test_a_router_sigkilled_mid_mission_is_restarted_and_every_client_comes_back(tmp_path):
+    path = tmp_path / "router.toml"
+    path.write_text(shipped("navlab-secure.toml") + '\n[[fault]]\nat_step = 20\nkill = "router"\n')
+    done = launch(str(path), *FAST, timeout=300)
+    text = done.stdout
+    assert done.returncode == 0 and "mission reached" in text, text[-3000:]
+    assert "restart: the router exited with status -9" in text
+    assert "robots lost: none" in text  # each lost with its link, and back with it
+    assert text.count("listening on tls/127.0.0.1:") == 2  # on the run's endpoint again
+    port = set(re.findall(r"listening on tls/127.0.0.1:(\d+)", text))
+    assert len(port) == 1
+
+
+def test_a_dead_world_ends_the_mission_in_one_line_with_its_own_status(tmp_path):
+    path = tmp_path / "world.toml"
+    path.write_text(shipped("navlab.toml") + '\n[[fault]]\nat_step = 10\nkill = "world"\n')
+    done = launch(str(path), *FAST, timeout=300)
+    assert done.returncode == 3, done.stdout[-3000:]
+    assert "launch: the world exited with status -9: the mission cannot go on" in done.stdout
+    assert "mission reached" not in done.stdout
+
+
+def test_a_kill_of_a_process_the_mission_does_not_run_is_refused(tmp_path):
+    from base.errors import InputError
+    from base.launchfile import load
+
+    for kill, why in [("camera", "runs no camera process"), ("router", "starts a router only")]:
+        path = tmp_path / f"{kill}.toml"
+        path.write_text(shipped("navlab.toml") + f'\n[[fault]]\nat_step = 3\nkill = "{kill}"\n')
+        with pytest.raises(InputError, match=why):
+            load(path)
+
+
+def test_the_soak_kills_a_service_only_where_the_mission_runs_it_and_times_its_return():
+    import random
+
+    from seeingeye.commands.soak import Result, Watch, _faults
+
+    services = {}
+    for seed in range(200):
+        for mission in ("navlab.toml", "navlab-secure.toml", "navlab-camera.toml"):
+            names, tables, cut = _faults(random.Random(seed), mission, ["obs1", "obs2"], True)
+            for service in ("camera", "router"):
+                if any(n.startswith(f"kill {service}") for n in names):
+                    services.setdefault(service, set()).add(mission)
+                    assert f'kill = "{service}"' in tables
+            if mission != "navlab.toml":
+                assert cut is None  # their own topology stays
+    assert services == {"camera": {"navlab-camera.toml"}, "router": {"navlab-secure.toml"}}
+
+    result = Result("navlab-camera.toml", ["kill camera at 8"])
+    watch = Watch(result, frozenset())
+    for line in [
+        "fault: step 8: SIGKILL camera (pid 1)",
+        "restart: the camera exited with status -9; started it again, pid 2",
+        "[camera] 01:02:03.456 INFO camera: taken up from the last poses (90 ms old): obs1",
+        "mission reached: 85 steps, actor moves (PA) 58, η 94.4 %, robots lost: none",
+    ]:
+        watch.line(line)
+    assert list(result.recovery) == ["camera"] and len(result.recovery["camera"]) == 1
+    assert result.status == "reached" and result.steps == 85 and result.lost == []

@@ -31,7 +31,10 @@ from base.stopping import leave_on
 from coordinator.mission import SUCCESS
 
 STOP_GRACE = 5.0
-MAX_RESTARTS = 10  # a coordinator that keeps dying is a bug, not bad luck
+MAX_RESTARTS = 10  # a process that keeps dying is a bug, not bad luck
+#: the mission's own processes the launcher watches (besides the coordinator and the agents)
+SERVICES = ("world", "recorder", "camera", "router")
+DIED = 3  # the exit status when a process the mission needs died: not the mission's own failure
 
 
 def free_port() -> int:
@@ -194,6 +197,8 @@ class Commands:
         argv = [*self.start("world", "camera_gps"), *self.shared, "--connect", self.endpoint]
         if self.config.camera == "rendered":  # the simulation's camera, plugged in by name
             argv += ["--frames", "sim.frames:rendered"]
+        # its empty floor and tracks, for a camera started again mid-mission
+        argv += ["--checkpoint", str(self.folder / "camera.checkpoint.json")]
         return [*argv, *self.listen("world")]
 
     def recorder(self, out: Path) -> list[str]:
@@ -322,6 +327,7 @@ class Supervisor:
         self.got = threading.Event()
         self.restarts = 0
         self.shown = -1
+        self.fatal = ""  # why the mission cannot go on, when a process it needs died
 
     def on_mission(self, _key: str, mission: Mission) -> None:
         self.last[:] = [mission]
@@ -347,18 +353,27 @@ class Supervisor:
         return again
 
     def running(self) -> bool:
-        """Whether the mission goes on, after restarting what may be restarted."""
-        recorder = next((p for p in self.procs if p.name == "recorder"), None)
-        if (
-            recorder is not None
-            and recorder.popen.poll() is not None
-            and not self.over()
-            and self.config.restart_recorder
-            and self.restarts < MAX_RESTARTS
-        ):  # a new part, beside the cut one: nothing already written is touched
-            assert recorder.output is not None
-            part = next_part(recorder.output)
-            self.revive(recorder, f", recording into {part}", part)
+        """Whether the mission goes on, after restarting what may be restarted: the recorder
+        (into a new part), the camera and the router (as they were), the coordinator (from
+        its checkpoint). A dead world ends it."""
+        for process in list(self.procs):
+            code = process.popen.poll()
+            if code is None or self.over() or process.name not in SERVICES:
+                continue
+            if process.name == "world":
+                if code != 0:  # 0: it saw the end
+                    self.fatal = f"the world exited with status {code}: the mission cannot go on"
+                    return False
+                continue
+            if self.restarts >= MAX_RESTARTS:
+                continue
+            if process.name == "recorder" and self.config.restart_recorder:
+                # a new part, beside the cut one: nothing already written is touched
+                assert process.output is not None
+                part = next_part(process.output)
+                self.revive(process, f", recording into {part}", part)
+            elif process.name in ("camera", "router"):
+                self.revive(process, "")
         coordinator = self.coordinator
         if coordinator is None:
             return not self.over() and any(a.popen.poll() is None for a in self.agents)
@@ -416,6 +431,9 @@ class Supervisor:
 
     def finish(self) -> int:
         """The exit status, once the processes that end the mission have; the result said."""
+        if self.fatal:
+            print(f"launch: {self.fatal}", flush=True)
+            return DIED
         mission = self.last[0] if self.last else None
         if self.coordinator is not None:
             code = self.coordinator.popen.wait()

@@ -1,18 +1,21 @@
 """`seeingeye soak --missions N [--seed S]`: many missions, each with random faults, and a table.
 
-Each mission is a shipped launch file (`navlab`, `navlab-1`, `navlab-6`, `navlab-auction`) run
-through `seeingeye launch` with grid motion and recording, plus one to three faults drawn from
-the seed: an observer SIGKILLed, an observer trapped, the coordinator SIGKILLed (the launcher
-restarts it), the recorder SIGKILLed (restarted into a new part), garbage on every key for the
-whole mission, and — where network namespaces can be made (root and iproute2, `sim.netns`) —
-a cut link: the mission runs on three hosts (the world, coordinator, recorder and a router whose
-clients they all are on lab1, half the observers on lab2, the others and the actor on lab3,
-speed 30) and lab2's or lab3's link
-goes down for 2–5 s at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin
-yet; with lab3 cut, the coordinator waits for the actor). The
-table: missions completed (the actor at the goal), steps, robots lost, messages dropped by the
-processes, how long a restarted coordinator took from its kill to resuming, and for cut links
-how long the loss took to be seen and the robots to rejoin.
+Each mission is a shipped launch file (`navlab`, `navlab-1`, `navlab-6`, `navlab-auction`,
+`navlab-secure`: TLS and a router, `navlab-camera`: the rendered camera in the loop) run through
+`seeingeye launch` with recording (grid motion at speed 150, but the camera mission at its own
+physics and pace), plus one to three faults drawn from the seed: an observer SIGKILLed, an
+observer trapped, the coordinator SIGKILLed (the launcher restarts it from its checkpoint), the
+recorder SIGKILLed (restarted into a new part), the camera SIGKILLed (camera missions: restarted,
+it takes up its tracks), the router SIGKILLed (router missions: restarted on its endpoint),
+garbage on every key for the whole mission, and — where network namespaces can be made (root
+and iproute2, `sim.netns`) — a cut link: the mission runs on three hosts (the world,
+coordinator, recorder and a router whose clients they all are on lab1, half the observers on
+lab2, the others and the actor on lab3, speed 30) and lab2's or lab3's link goes down for 2–5 s
+at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin; with lab3 cut, the
+coordinator waits for the actor). The table: missions completed (the actor at the goal),
+steps, robots lost, messages dropped by the processes, for each killed service how long it
+took from the kill to the mission moving again, and for cut links how long the loss took to be
+seen and the robots to rejoin.
 """
 
 from __future__ import annotations
@@ -35,9 +38,24 @@ from base.files import write_json
 from seeingeye.paths import ROOT
 from sim.netns import Lab, available
 
-MISSIONS = ("navlab.toml", "navlab-1.toml", "navlab-6.toml", "navlab-auction.toml")
+MISSIONS = (
+    "navlab.toml",
+    "navlab-1.toml",
+    "navlab-6.toml",
+    "navlab-auction.toml",
+    "navlab-secure.toml",
+    "navlab-camera.toml",
+)
 FAULTS = ("kill observer", "trap observer", "kill coordinator", "kill recorder", "garbage")
+#: the services a mission of its kind may lose, besides FAULTS
+SERVICE_FAULTS = {"navlab-camera.toml": "kill camera", "navlab-secure.toml": "kill router"}
 CUT = "cut link"
+#: what shows a killed service's mission moving again: its own line, after the kill
+RESUMED = {
+    "coordinator": r"resuming from the checkpoint",
+    "camera": r"camera: taken up from the last poses",
+    "router": r"coordinator: step \d+: \S+ is back",
+}
 
 
 @dataclass
@@ -48,7 +66,7 @@ class Result:
     steps: int = 0
     lost: list[str] = field(default_factory=list)
     dropped: int = 0  # keys on which some process dropped a message (logged once a key)
-    recovery: list[float] = field(default_factory=list)  # seconds, coordinator kill → resume
+    recovery: dict[str, list[float]] = field(default_factory=dict)  # service → kill → moving, s
     seconds: float = 0.0
     cut_seen: float | None = None  # seconds from the cut to the first of its robots lost
     cut_back: float | None = None  # seconds from the link's return to the last one back
@@ -59,7 +77,12 @@ def _faults(
 ) -> tuple[list[str], str, tuple[int, float, int] | None]:
     """The faults of one mission, as names, as [[fault]] tables, and a cut link's (step,
     seconds, lab host) when one is drawn."""
-    chosen = rnd.sample([*FAULTS, CUT] if cuts else FAULTS, rnd.randint(1, 3))
+    drawn = [
+        *FAULTS,
+        *([CUT] if cuts else []),
+        *([SERVICE_FAULTS[mission]] * 3 if mission in SERVICE_FAULTS else []),
+    ]
+    chosen = list(dict.fromkeys(rnd.sample(drawn, rnd.randint(1, 3))))
     cut = None
     if CUT in chosen:
         chosen.remove(CUT)
@@ -80,12 +103,14 @@ def _faults(
         elif fault == "trap observer":
             tables.append(f'[[fault]]\nat_step = {step}\ntrap = "{victims[-1]}"\n')
             names.append(f"trap {victims[-1]} at {step}")
-        elif fault in ("kill coordinator", "kill recorder"):
+        elif fault.startswith("kill ") and fault != "kill observer":
             who = fault.split()[1]
             tables.append(f'[[fault]]\nat_step = {step}\nkill = "{who}"\n')
             names.append(f"kill {who} at {step}")
         else:
             names.append("garbage")
+    if "secure" in mission or "camera" in mission:
+        cut = None  # their own topology (a router, a slow world): not moved to the lab
     if cut is not None:
         names.append(f"cut lab{cut[2]} at {cut[0]} for {cut[1]:g} s")
     return names, "\n".join(tables), cut
@@ -103,6 +128,38 @@ def _garbage(namespace: str, endpoint: str, stop: threading.Event) -> None:
                 n += 1
 
 
+class Watch:
+    """What a mission's output says, line by line, into its Result: the faults' times and the
+    recoveries, cut links' losses and returns, drops, and the result."""
+
+    def __init__(self, result: Result, cut_off: frozenset[str]) -> None:
+        self.result = result
+        self.cut_off = cut_off
+        self.down = self.up = 0.0  # when a cut link went down and came back
+        self.killed: dict[str, float] = {}  # service → when, while it has not resumed
+
+    def line(self, line: str) -> None:
+        result, now = self.result, time.monotonic()
+        robot = re.search(r"coordinator: step \d+: (\S+) (is gone|missed|is back)", line)
+        if robot and robot.group(1) in self.cut_off and self.down:
+            if robot.group(2) != "is back" and result.cut_seen is None:
+                result.cut_seen = now - self.down
+            elif robot.group(2) == "is back" and self.up:
+                result.cut_back = now - self.up
+        killed = re.match(r"fault: step \d+: SIGKILL (\S+)", line)
+        if killed and killed.group(1) in RESUMED:
+            self.killed[killed.group(1)] = now
+        for service, when in list(self.killed.items()):
+            if re.search(RESUMED[service], line):
+                result.recovery.setdefault(service, []).append(now - when)
+                del self.killed[service]
+        if "dropped a message on" in line:
+            result.dropped += 1
+        if m := re.match(r"mission (\S+): (\d+) steps, .*robots lost: (.*)$", line):
+            result.status, result.steps = m.group(1), int(m.group(2))
+            result.lost = [] if m.group(3) == "none" else m.group(3).split(", ")
+
+
 def run_one(
     path: Path,
     mission: str,
@@ -115,35 +172,23 @@ def run_one(
     """One mission through the launcher; with `cut`, on `lab`, `cut_off` naming the robots
     the cut takes off."""
     result = Result(mission, faults)
+    watch = Watch(result, cut_off)
     started = time.monotonic()
     prefix = lab.run(1) if lab is not None and cut is not None else []
+    pace = [] if "camera" in mission else ["--world", "grid", "--speed", "30" if prefix else "150"]
     cutter: threading.Thread | None = None
-    down = up = 0.0
 
     def pull_the_cable(seconds: float, host: int) -> None:
-        nonlocal down, up
         assert lab is not None
-        down = time.monotonic()
+        watch.down = time.monotonic()
         lab.cut(host)
         time.sleep(seconds)
         lab.mend(host)
-        up = time.monotonic()
+        watch.up = time.monotonic()
 
+    argv = [*prefix, sys.executable, "-m", "seeingeye", "launch", str(path), *pace]
     proc = subprocess.Popen(
-        [
-            *prefix,
-            sys.executable,
-            "-m",
-            "seeingeye",
-            "launch",
-            str(path),
-            "--world",
-            "grid",
-            "--speed",
-            "30" if prefix else "150",
-            "--record",
-            str(folder / "soak.mcap"),
-        ],
+        [*argv, "--record", str(folder / "soak.mcap")],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -151,33 +196,18 @@ def run_one(
     )
     stop = threading.Event()
     spewer = None
-    kills: list[float] = []
     assert proc.stdout is not None
     try:
         for line in proc.stdout:
             if cut is not None and cutter is None and line.startswith(f"step {cut[0]}:"):
                 cutter = threading.Thread(target=pull_the_cable, args=(cut[1], cut[2]))
                 cutter.start()
-            robot = re.search(r"coordinator: step \d+: (\S+) (is gone|missed|is back)", line)
-            if robot and robot.group(1) in cut_off and down:
-                if robot.group(2) != "is back" and result.cut_seen is None:
-                    result.cut_seen = time.monotonic() - down
-                elif robot.group(2) == "is back" and up:
-                    result.cut_back = time.monotonic() - up
             m = re.match(r"namespace (\S+) endpoint (\S+)", line)
             if m and "garbage" in faults and spewer is None:
                 spewer = threading.Thread(target=_garbage, args=(*m.groups(), stop))
                 spewer.start()
-            if re.match(r"fault: step \d+: SIGKILL coordinator", line):
-                kills.append(time.monotonic())
-            if "resuming from the checkpoint" in line and kills:
-                result.recovery.append(time.monotonic() - kills.pop(0))
-            if "dropped a message on" in line:
-                result.dropped += 1
-            if m := re.match(r"mission (\S+): (\d+) steps, .*robots lost: (.*)$", line):
-                result.status, result.steps = m.group(1), int(m.group(2))
-                result.lost = [] if m.group(3) == "none" else m.group(3).split(", ")
-        proc.wait(timeout=600)
+            watch.line(line)
+        proc.wait(timeout=900)
     finally:
         stop.set()
         proc.kill()
@@ -226,21 +256,22 @@ def soak(args: argparse.Namespace) -> int:
                 flush=True,
             )
     done = [r for r in results if r.status == "reached"]
-    recovery = [t for r in results for t in r.recovery]
+    recovery: dict[str, list[float]] = {}
+    for r in results:
+        for service, times in r.recovery.items():
+            recovery.setdefault(service, []).extend(times)
     seen = [r.cut_seen for r in results if r.cut_seen is not None]
     back = [r.cut_back for r in results if r.cut_back is not None]
     cut_links = sum(any(f.startswith("cut") for f in r.faults) for r in results)
+    kills = {
+        service: sum(f.startswith(f"kill {service}") for r in results for f in r.faults)
+        for service in RESUMED
+    }
     print(
         f"\n{len(done)} of {len(results)} missions completed (the actor at the goal); "
         f"steps median {statistics.median(r.steps for r in results):.0f}; "
         f"robots lost {sum(len(r.lost) for r in results)}; "
-        f"keys with dropped messages {sum(r.dropped for r in results)}; "
-        + (
-            f"coordinator kill → resumed median {statistics.median(recovery):.2f} s, "
-            f"worst {max(recovery):.2f} s ({len(recovery)} kills)"
-            if recovery
-            else "no coordinator killed"
-        )
+        f"keys with dropped messages {sum(r.dropped for r in results)}"
         + (
             f"; {cut_links} cut links: loss seen after median {statistics.median(seen):.1f} s "
             f"(worst {max(seen):.1f}), rejoined after median {statistics.median(back):.1f} s "
@@ -249,6 +280,12 @@ def soak(args: argparse.Namespace) -> int:
             else f"; {cut_links} cut links"
         )
     )
+    print(f"\n{'killed':12} {'kills':>5} {'moving again':>13} {'median s':>9} {'worst s':>8}")
+    for service, count in kills.items():
+        times = recovery.get(service, [])
+        median = f"{statistics.median(times):.2f}" if times else "-"
+        worst = f"{max(times):.2f}" if times else "-"
+        print(f"{service:12} {count:>5} {len(times):>13} {median:>9} {worst:>8}")
     if args.json:
         write_json(args.json, {"missions": [r.__dict__ for r in results]})
     return 0 if len(done) == len(results) else 1
