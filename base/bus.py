@@ -114,11 +114,10 @@ class Bus:
     def of_process(cls, args: argparse.Namespace, me: str) -> Bus:
         """The bus of a process started by the launcher, from its `--namespace`, `--listen`,
         `--connect`, `--security` (`me`'s credentials) and `--client` arguments."""
-        connect = args.connect
         return cls(
             args.namespace,
             listen=args.listen,
-            connect=[connect] if connect else [],
+            connect=args.connect.split(",") if args.connect else [],  # routers: any of them
             security=from_arg(args.security, me),
             client=args.client,
         )

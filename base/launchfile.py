@@ -30,8 +30,9 @@
     certs = "../certs"                # made by `seeingeye certs`; default: fresh ones per run
     acl = true                        # the access rules of base/security.py (the default)
     [router]                          # meet through a Zenoh router, not the world's listener
-    endpoint = "tcp/10.0.0.1:7447"    # one already running (zenohd); leave out to have the
-                                      # launcher start `seeingeye router` on the world's host
+    endpoint = "tcp/10.0.0.1:7447"    # one already running (zenohd), or a list of them; leave
+                                      # out to have the launcher start `seeingeye router` on
+    count = 2                         # the world's host, or this many, linked to each other
     [camera_gps]                      # the camera's geometry and source (all optional)
     source = 0                        # "real": a VideoCapture index or a video file
     height = 2.5                      # H, metres of the lens above the floor
@@ -70,7 +71,7 @@ from base.policy import ALGORITHMS, LAUNCHED, POLICIES, Policy
 from base.scenario import Scenario
 
 ROLES = ("observer", "actor")
-RESERVED = ("world", "camera", "coordinator", "recorder", "launcher")
+RESERVED = ("world", "camera", "coordinator", "recorder", "launcher", "router")
 WORLDS = ("physics", "grid")
 COORDINATIONS = ("coordinator", "auction")
 CAMERAS = ("perfect", "rendered", "real")
@@ -166,8 +167,14 @@ class LaunchConfig:
     tls: bool = False  # [security] tls: Zenoh over TLS, mutual authentication, access rules
     certs: str = ""  # [security] certs: a folder made by `seeingeye certs`; "": made per run
     acl: bool = True  # [security] acl: the access rules (with TLS)
-    router: str = ""  # [router]: "" peers meet at the world; "start": the launcher starts one;
-    # else the endpoint of a router already running
+    router: str = ""  # [router]: "" peers meet at the world; "start": the launcher starts
+    # `routers` of them; else the endpoints of routers already running, comma-separated
+    routers: int = 1  # [router] count: how many the launcher starts (linked; clients know all)
+
+    @property
+    def router_endpoints(self) -> list[str]:
+        """The endpoints of routers already running (none when the launcher starts them)."""
+        return [] if self.router in ("", "start") else self.router.split(",")
 
     @property
     def observers(self) -> list[Robot]:
@@ -244,6 +251,7 @@ _FILLED = {
     "certs",
     "acl",
     "router",
+    "routers",
 }
 _TABLES = {"robot", "fault", "host", "camera_gps", "coordinator", "recorder", "security", "router"}
 _DEFAULTS = {f.name: f.default for f in fields(LaunchConfig)}
@@ -276,7 +284,7 @@ def load(path: str | Path) -> LaunchConfig:
     hosts, placed = _hosts(where, data, robots)
     restart = _restarts(where, data)
     tls, certs, acl = _security(where, path.parent, data.get("security"))
-    router = _router(where, data.get("router"))
+    router, routers = _router(where, data.get("router"))
     settings = _typed(where, {k: data[k] for k in _SETTINGS if k in data})
     try:  # the policy's own checks; its fields are the launch file's keys
         chosen = {k: settings.pop(k) for k in _POLICY_KEYS if k in settings}
@@ -299,6 +307,7 @@ def load(path: str | Path) -> LaunchConfig:
         certs=certs,
         acl=acl,
         router=router,
+        routers=routers,
         **settings,
     )
     _check_floor(where, config)
@@ -499,18 +508,34 @@ def _security(where: str, folder: Path, table: object) -> tuple[bool, str, bool]
     return tls, certs, acl
 
 
-def _router(where: str, table: object) -> str:
-    """[router]: "start" (the launcher starts one) or a running router's endpoint."""
+def _router(where: str, table: object) -> tuple[str, int]:
+    """[router]: "start" and how many (`count`: the launcher starts them), or the endpoints of
+    routers already running (`endpoint`: one, or a list)."""
     if table is None:
-        return ""
-    if not isinstance(table, dict) or not set(table) <= {"endpoint"}:
-        raise InputError(f"{where}: [router] may hold endpoint (a router already running)")
-    endpoint = table.get("endpoint", "start")
-    if endpoint != "start" and not (
-        isinstance(endpoint, str) and re.fullmatch(r"(tcp|tls)/[^/:]+:\d{1,5}", endpoint)
+        return "", 1
+    if not isinstance(table, dict) or not set(table) <= {"endpoint", "count"} or len(table) > 1:
+        raise InputError(
+            f"{where}: [router] may hold endpoint (routers already running) or count "
+            "(how many the launcher starts)"
+        )
+    count = table.get("count", 1)
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 4:
+        raise InputError(f"{where}: [router] count must be 1 to 4, got {count!r}")
+    endpoints = table.get("endpoint", "start")
+    if endpoints == "start":
+        return "start", count
+    endpoints = [endpoints] if isinstance(endpoints, str) else endpoints
+    if (
+        not isinstance(endpoints, list)
+        or not endpoints
+        or not all(
+            isinstance(e, str) and re.fullmatch(r"(tcp|tls)/[^/:,]+:\d{1,5}", e) for e in endpoints
+        )
     ):
-        raise InputError(f"{where}: [router] endpoint must be like tcp/10.0.0.1:7447")
-    return endpoint
+        raise InputError(
+            f"{where}: [router] endpoint must be like tcp/10.0.0.1:7447, or a list of such"
+        )
+    return ",".join(endpoints), 1
 
 
 def _camera_setup(where: str, folder: Path, table: object) -> CameraSetup:
@@ -605,7 +630,7 @@ def _robot(where: str, index: int, table: dict) -> Robot:
         raise InputError(
             f"{where}: robot {index}: id {rid!r} must be a letter then letters, digits, _ or -"
         )
-    if rid in RESERVED:
+    if rid in RESERVED or re.fullmatch(r"router\d+", rid):
         raise InputError(f"{where}: robot id {rid!r} is the name of a process; choose another")
     if role not in ROLES:
         raise InputError(f"{where}: robot {rid}: role {role!r} is not one of {ROLES}")

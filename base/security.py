@@ -75,12 +75,20 @@ CA = "ca"
 
 
 def role_of(name: str) -> str:
-    return SERVICES.get(name, "agent")
+    """A process's role by its name: `router2`, `router3` … are routers too."""
+    return SERVICES.get(name.rstrip("0123456789") if name.startswith("router") else name, "agent")
 
 
-def team_names(robots: list[str], *, camera: bool = False, recorder: bool = True) -> list[str]:
+def router_names(count: int) -> list[str]:
+    """The names of the routers a launch starts: `router`, then `router2` …"""
+    return ["router", *(f"router{i}" for i in range(2, count + 1))]
+
+
+def team_names(
+    robots: list[str], *, camera: bool = False, recorder: bool = True, routers: int = 1
+) -> list[str]:
     """Every process name a launch needs a certificate for."""
-    names = ["launcher", "world", "coordinator", "router"]
+    names = ["launcher", "world", "coordinator", *router_names(routers)]
     names += ["camera"] if camera else []
     names += ["recorder"] if recorder else []
     return names + list(robots)

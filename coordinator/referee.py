@@ -33,6 +33,7 @@ STUCK_AFTER = 5
 MISSES_ALLOWED = 3
 REJOIN_AFTER = 0.2  # seconds: a report must come this long after a robot was lost, to rejoin
 REJOIN_WINDOW = 10.0  # seconds after a loss in which the mission does not call itself stalled
+GONE_AFTER = 0.3  # seconds a vanished token must stay away before its process counts as gone
 CAMERA_WAIT = 30.0  # seconds the mission holds for a dead camera process to be back
 
 log = logger("coordinator")
@@ -49,6 +50,7 @@ class Reports:
         self.refused = 0
         self.gone: set[str] = set()  # seen alive, then gone (and not back since)
         self.losses: Counter[str] = Counter()  # how often each was seen to go
+        self.vanished: dict[str, float] = {}  # tokens gone less than GONE_AFTER ago: when
         self.latest: dict[str, Report] = {}  # each robot's newest report
         self.heard: dict[str, float] = {}  # when each robot's last report came, repeats too
         self.changed = threading.Condition()
@@ -80,15 +82,29 @@ class Reports:
         )
 
     def on_alive(self, name: str, alive: bool) -> None:
+        """A token seen or vanished. A vanished one counts as gone only once it has stayed
+        away `GONE_AFTER`: a router's clients that fail over to another router declare
+        their tokens again within milliseconds, and they were never gone."""
         with self.changed:
             if alive:
                 self.alive.add(name)
+                self.vanished.pop(name, None)
                 self.gone.discard(name)  # back (a link that came back): it may rejoin
             elif name in self.alive:
                 self.alive.discard(name)
+                self.vanished[name] = stamp = time.perf_counter()
+                timer = threading.Timer(GONE_AFTER, self._confirm, (name, stamp))
+                timer.daemon = True
+                timer.start()
+            self.changed.notify_all()
+
+    def _confirm(self, name: str, stamp: float) -> None:
+        with self.changed:
+            if self.vanished.get(name) == stamp:  # not back since it vanished
+                del self.vanished[name]
                 self.gone.add(name)
                 self.losses[name] += 1
-            self.changed.notify_all()
+                self.changed.notify_all()
 
     def wait(self, step: int, robots: list[str], timeout: float) -> dict[str, Report]:
         """Reports of `step` from `robots`, once all are in or gone, or at the deadline."""

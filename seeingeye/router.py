@@ -40,6 +40,10 @@ def nested(flat: dict[str, object]) -> dict:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The router's options, for `python -m seeingeye.router` and `seeingeye router` alike."""
     parser.add_argument("--listen", default="tcp/0.0.0.0:7447", help="where (tcp/0.0.0.0:7447)")
+    parser.add_argument(
+        "--connect", action="append", default=[], help="another router to link to (repeatable)"
+    )
+    parser.add_argument("--name", default="router", help="its name in the team (router)")
     parser.add_argument("--security", help="a run's security file: TLS and access rules")
     parser.add_argument("--namespace", default="", help="the run's namespace (for the rules)")
     parser.add_argument("--print-config", action="store_true", help="print it as a zenohd config")
@@ -68,10 +72,12 @@ def serve(args: argparse.Namespace) -> int:
 
     from base.bus import config, settings
 
-    security = from_arg(args.security, "router")
+    security = from_arg(args.security, args.name)
     if security is not None and not args.namespace:
         raise InputError("access rules are per run: give --namespace too")
-    flat = settings(args.listen, (), mode="router", security=security, namespace=args.namespace)
+    flat = settings(
+        args.listen, args.connect, mode="router", security=security, namespace=args.namespace
+    )
     if args.print_config:
         print(json.dumps(nested(flat), indent=2))
         return 0

@@ -71,3 +71,60 @@ def test_the_router_prints_a_zenohd_config_with_the_runs_rules(tmp_path):
         timeout=60,
     )
     assert refused.returncode == 2 and "not a security file" in refused.stderr
+
+
+def test_of_two_routers_one_sigkilled_loses_nothing(tmp_path):
+    """The launcher starts two routers, the second linked to the first, and every process
+    knows both: when the first dies its clients move to the second within milliseconds, no
+    robot is taken as gone, and the mission is the undisturbed one (85 steps); the dead
+    router is started again too."""
+    text = shipped("navlab-secure.toml")
+    text = text.replace("[router]", "[router]\ncount = 2\n", 1)
+    mission = tmp_path / "two.toml"
+    mission.write_text(text + '\n[[fault]]\nat_step = 20\nkill = "router"\n')
+    done = launch(str(mission), *FAST)
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert "started router pid" in done.stdout and "started router2 pid" in done.stdout
+    assert "fault: step 20: SIGKILL router " in done.stdout
+    assert "restart: the router exited with status -9" in done.stdout
+    assert "is gone (liveliness)" not in done.stdout  # nobody was taken for lost
+    assert "mission reached: 85 steps" in done.stdout and "robots lost: none" in done.stdout
+
+
+def test_the_router_table_names_routers_running_or_how_many_to_start(tmp_path):
+    import pytest
+
+    from base.errors import InputError
+    from base.launchfile import load
+    from base.security import role_of, team_names
+
+    text = shipped("navlab.toml")
+    cases = {
+        "[router]\ncount = 3\n": ("start", 3),
+        '[router]\nendpoint = ["tcp/10.0.0.1:7447", "tcp/10.0.0.2:7447"]\n': (
+            "tcp/10.0.0.1:7447,tcp/10.0.0.2:7447",
+            1,
+        ),
+        '[router]\nendpoint = "tcp/10.0.0.1:7447"\n': ("tcp/10.0.0.1:7447", 1),
+    }
+    for table, (router, routers) in cases.items():
+        path = tmp_path / "r.toml"
+        path.write_text(text + "\n" + table)
+        config = load(path)
+        assert (config.router, config.routers) == (router, routers), table
+    assert team_names(["obs1"], routers=3)[3:6] == ["router", "router2", "router3"]
+    assert role_of("router2") == "router" and role_of("routerx") == "agent"
+    for table, said in {
+        "[router]\ncount = 0\n": "count must be 1 to 4",
+        '[router]\ncount = 2\nendpoint = "tcp/10.0.0.1:7447"\n': "may hold endpoint",
+        "[router]\nendpoint = []\n": "or a list of such",
+        '[router]\nendpoint = ["tcp/a:1,tcp/b:2"]\n': "or a list of such",
+    }.items():
+        path = tmp_path / "r.toml"
+        path.write_text(text + "\n" + table)
+        with pytest.raises(InputError, match=said):
+            load(path)
+    robot = text.replace('id = "obs1"', 'id = "router2"')
+    path.write_text(robot)
+    with pytest.raises(InputError, match="is the name of a process"):
+        load(path)

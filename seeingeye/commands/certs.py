@@ -18,7 +18,9 @@ from base.security import expiry, make_certs, team_names
 def certs(args: argparse.Namespace) -> int:
     if args.launch:
         config = load(args.launch)
-        names = team_names([r.id for r in config.robots], camera=config.camera != "perfect")
+        names = team_names(
+            [r.id for r in config.robots], camera=config.camera != "perfect", routers=config.routers
+        )
         addresses = [h.address for h in config.hosts]
     else:
         names = [n.strip() for n in args.names.split(",") if n.strip()]

@@ -26,7 +26,7 @@ from base.bus import NAMESPACE, Bus, tls_endpoints
 from base.errors import InputError
 from base.launchfile import LaunchConfig, Robot, check_clock, describe, load
 from base.messages import Mission
-from base.security import Security, make_certs, missing_certs, team_names
+from base.security import Security, make_certs, missing_certs, router_names, team_names
 from base.stopping import leave_on
 from coordinator.mission import SUCCESS
 
@@ -34,6 +34,13 @@ STOP_GRACE = 5.0
 MAX_RESTARTS = 10  # a process that keeps dying is a bug, not bad luck
 #: the mission's own processes the launcher watches (besides the coordinator and the agents)
 SERVICES = ("world", "recorder", "camera", "router")
+
+
+def service(name: str) -> str:
+    """A process's kind: `router2` … are routers."""
+    return "router" if name.startswith("router") else name
+
+
 DIED = 3  # the exit status when a process the mission needs died: not the mission's own failure
 
 
@@ -131,10 +138,16 @@ def preflight(args: argparse.Namespace, config: LaunchConfig) -> tuple[str, str,
         raise InputError(f"{args.file}: port {port} is already taken on 127.0.0.1")
     world_host = config.host_of("world")
     here = world_host.address if world_host else "127.0.0.1"
-    # peers meet at the world's listener, or at a router: started here, or already running
-    endpoint = config.router if config.router not in ("", "start") else f"tcp/{here}:{port}"
+    # peers meet at the world's listener, or at routers: started here, or already running
+    endpoints = config.router_endpoints or [f"tcp/{here}:{port}"]
+    if config.router == "start":
+        endpoints += [f"tcp/{here}:{free_port()}" for _ in range(config.routers - 1)]
+    endpoint = ",".join(endpoints)
     names = team_names(
-        [r.id for r in config.robots], camera=config.camera != "perfect", recorder=True
+        [r.id for r in config.robots],
+        camera=config.camera != "perfect",
+        recorder=True,
+        routers=config.routers,
     )
     if config.certs and (missing := missing_certs(Path(config.certs), names)):
         raise InputError(
@@ -177,10 +190,16 @@ class Commands:
         host = self.config.host_of(process)
         return ["--listen", f"tcp/{host.address}:0"] if host is not None else []
 
-    def router(self) -> list[str]:
+    def router(self, index: int = 0) -> list[str]:
+        """The `index`th router the launcher starts: it listens on its endpoint and links to
+        the routers before it (each client knows them all)."""
         level = ["--log-level", self.args.log_level]
-        meet = ["--listen", self.endpoint, "--namespace", self.namespace]
-        return [*self.start("world", "seeingeye.router"), *meet, *level, *self.security]
+        endpoints = self.endpoint.split(",")
+        meet = ["--listen", endpoints[index], "--namespace", self.namespace]
+        links = [a for e in endpoints[:index] for a in ("--connect", e)]
+        name = ["--name", router_names(index + 1)[-1]]
+        argv = [*self.start("world", "seeingeye.router"), *meet, *links, *name]
+        return [*argv, *level, *self.security]
 
     def world(self) -> list[str]:
         argv = [*self.start("world", "sim.world"), *self.shared, "--links", str(self.folder)]
@@ -243,7 +262,7 @@ def launch(args: argparse.Namespace) -> int:
     config = configured(args)
     namespace, endpoint, names = preflight(args, config)
     print(f"launch {describe(config)}", flush=True)
-    shown = tls_endpoints([endpoint])[0] if config.tls else endpoint
+    shown = ",".join(tls_endpoints(endpoint.split(","))) if config.tls else endpoint
     print(f"namespace {namespace} endpoint {shown}", flush=True)
 
     # before the first child, so none is left behind; raised only where no lock is cut short
@@ -256,7 +275,8 @@ def launch(args: argparse.Namespace) -> int:
             security = secure(config, names, folder)
             argv = Commands(config, args, folder, namespace, endpoint, security is not None)
             if config.router == "start":
-                procs.append(Process("router", argv.router()))
+                for index, name in enumerate(router_names(config.routers)):
+                    procs.append(Process(name, argv.router(index)))
             procs.append(Process("world", argv.world()))
             if config.camera != "perfect":
                 procs.append(Process("camera", argv.camera()))
@@ -270,7 +290,9 @@ def launch(args: argparse.Namespace) -> int:
                 coordinator = Process("coordinator", argv.coordinator(checkpoint), checkpoint)
                 procs.append(coordinator)
             for p in procs:
-                host = config.host_of("world" if p.name in ("camera", "router") else p.name)
+                host = config.host_of(
+                    "world" if service(p.name) in ("camera", "router") else p.name
+                )
                 where = f" on {host.name} ({host.address})" if host is not None else ""
                 print(f"started {p.name} pid {p.popen.pid}{where}", flush=True)
             return supervise(config, namespace, endpoint, procs, coordinator, security)
@@ -297,7 +319,7 @@ def supervise(
         bus = Bus(
             namespace,
             listen=listen,
-            connect=[endpoint],
+            connect=endpoint.split(","),
             security=security,
             client=bool(config.router),
         )
@@ -358,7 +380,7 @@ class Supervisor:
         its checkpoint). A dead world ends it."""
         for process in list(self.procs):
             code = process.popen.poll()
-            if code is None or self.over() or process.name not in SERVICES:
+            if code is None or self.over() or service(process.name) not in SERVICES:
                 continue
             if process.name == "world":
                 if code != 0:  # 0: it saw the end
@@ -372,7 +394,7 @@ class Supervisor:
                 assert process.output is not None
                 part = next_part(process.output)
                 self.revive(process, f", recording into {part}", part)
-            elif process.name in ("camera", "router"):
+            elif service(process.name) in ("camera", "router"):
                 self.revive(process, "")
         coordinator = self.coordinator
         if coordinator is None:

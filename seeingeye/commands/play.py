@@ -62,7 +62,10 @@ def _security(launch_file: str | None, tls: bool):
             f"([security] certs; made by `seeingeye certs DIR --launch {launch_file}`)"
         )
     names = team_names(
-        [r.id for r in config.robots], camera=config.camera != "perfect", recorder=True
+        [r.id for r in config.robots],
+        camera=config.camera != "perfect",
+        recorder=True,
+        routers=config.routers,
     )
     certs = Path(config.certs)
     if missing := missing_certs(certs, ["router"]):
