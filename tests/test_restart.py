@@ -206,6 +206,7 @@ def test_the_soak_kills_a_service_only_where_the_mission_runs_it_and_times_its_r
                     assert f'kill = "{service}"' in tables
             if mission != "navlab.toml":
                 assert cut is None  # their own topology stays
+            assert names, (seed, mission)  # every mission has a fault
     assert services == {"camera": {"navlab-camera.toml"}, "router": {"navlab-secure.toml"}}
 
     result = Result("navlab-camera.toml", ["kill camera at 8"])

@@ -77,9 +77,10 @@ def _faults(
 ) -> tuple[list[str], str, tuple[int, float, int] | None]:
     """The faults of one mission, as names, as [[fault]] tables, and a cut link's (step,
     seconds, lab host) when one is drawn."""
+    # a router's or the camera's mission keeps its own topology (not moved to the lab): no cut
     drawn = [
         *FAULTS,
-        *([CUT] if cuts else []),
+        *([CUT] if cuts and mission not in SERVICE_FAULTS else []),
         *([SERVICE_FAULTS[mission]] * 3 if mission in SERVICE_FAULTS else []),
     ]
     chosen = list(dict.fromkeys(rnd.sample(drawn, rnd.randint(1, 3))))
@@ -109,8 +110,6 @@ def _faults(
             names.append(f"kill {who} at {step}")
         else:
             names.append("garbage")
-    if "secure" in mission or "camera" in mission:
-        cut = None  # their own topology (a router, a slow world): not moved to the lab
     if cut is not None:
         names.append(f"cut lab{cut[2]} at {cut[0]} for {cut[1]:g} s")
     return names, "\n".join(tables), cut
