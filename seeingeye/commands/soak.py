@@ -81,6 +81,7 @@ def _faults(
     drawn = [
         *FAULTS,
         *([CUT] if cuts and mission not in SERVICE_FAULTS else []),
+        # thrice: a mission of that kind draws its own service's kill about as often as not
         *([SERVICE_FAULTS[mission]] * 3 if mission in SERVICE_FAULTS else []),
     ]
     chosen = list(dict.fromkeys(rnd.sample(drawn, rnd.randint(1, 3))))
