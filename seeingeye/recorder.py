@@ -20,6 +20,7 @@ on SIGTERM; a SIGKILL loses at most the last second.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import signal
 import sys
@@ -29,6 +30,7 @@ from collections import Counter
 from pathlib import Path
 
 import zenoh
+from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
 
 from base import logs
@@ -36,8 +38,11 @@ from base.bus import Bus, watch_end
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.messages import (
+    TOPICS,
+    Bids,
     Frame,
     KnownMap,
+    Leds,
     Log,
     MessageError,
     Mission,
@@ -48,18 +53,60 @@ from base.messages import (
 )
 from seeingeye import provenance, views
 from seeingeye.json_view import as_json, json_schema
-from seeingeye.live import Live, LiveError
+from seeingeye.live import Declared, Described, Live, LiveError
 
 FLUSH_EVERY = 1.0
 SCENE_EVERY = 50_000_000  # ns: 20 robot scenes a second at most
 PROFILE = "seeingeye"
 log = logger("recorder")
-Described = tuple[str, str, bytes]  # a schema: name, encoding, text
+# the views drawn of each message kind (`Recorder._views`), with their foxglove types
+VIEWS: dict[type, list[tuple[str, type]]] = {
+    KnownMap: [("/views/map", fm.Grid)],
+    Frame: [("/views/camera", fm.CompressedImage), ("/views/camera_marks", fm.ImageAnnotations)],
+    Plan: [("/views/plan", fm.SceneUpdate)],
+    Log: [("/views/log", fm.Log)],
+    Pose: [("/views/robots", fm.SceneUpdate), ("/tf", fm.FrameTransforms)],
+}
+CAMERA_ONLY = {Frame, Leds}  # and the world's true poses, robot/*/truth
 
 
 def _protobuf(view: object) -> Described:
     schema = view.get_schema()  # type: ignore[attr-defined]
     return schema.name, schema.encoding, schema.data
+
+
+@functools.cache
+def _json(kind: type) -> Described:
+    return kind.KIND, "jsonschema", json.dumps(json_schema(kind)).encode()  # type: ignore[attr-defined]
+
+
+def live_channels(config: LaunchConfig) -> list[Declared]:
+    """Every decodable channel a run of `config` carries, for the live view to declare before
+    a client connects: each put topic of the table, per robot where it has one, and its views."""
+    robots = [r.id for r in config.robots]
+    processes = [*robots, "world", "recorder"]
+    if config.coordination != "auction":
+        processes.append("coordinator")
+    camera = config.camera != "perfect"
+    if camera:
+        processes.append("camera")
+    kinds: list[type] = []
+    declared: list[Declared] = []
+    for topic in TOPICS:
+        kind = topic.kind
+        if topic.traffic != "put" or kind is None or (kind in CAMERA_ONLY and not camera):
+            continue
+        if kind is Bids and config.coordination != "auction":
+            continue
+        if topic.key.endswith("/truth") and not camera:
+            continue
+        names = processes if topic.key.startswith("log/") else robots
+        keys = [topic.key.replace("*", n) for n in names] if "*" in topic.key else [topic.key]
+        declared += [(f"/{key}", "json", _json(kind)) for key in keys]
+        kinds += [kind] if kind not in kinds else []
+    for kind in kinds:
+        declared += [(view, "protobuf", _protobuf(cls)) for view, cls in VIEWS.get(kind, [])]
+    return declared
 
 
 class Recorder:
@@ -142,8 +189,7 @@ class Recorder:
             stamp = getattr(message, "stamp", None)
             sent = int(stamp * 1e9) if isinstance(stamp, float) and stamp > 0 else ns
             text = json.dumps(as_json(message), allow_nan=False).encode()
-            described = (kind.KIND, "jsonschema", json.dumps(json_schema(kind)).encode())
-            self._write(f"/{relative}", "json", described, key, text, ns, sent)
+            self._write(f"/{relative}", "json", _json(kind), key, text, ns, sent)
             self._views(relative, key, message, ns, sent)
 
     def _views(self, relative: str, key: str, message: object, ns: int, sent: int) -> None:
@@ -207,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.live is not None:
         try:
             host = args.listen.split("/", 1)[-1].rsplit(":", 1)[0]  # where it listens, too
-            live = Live(args.live, host)
+            live = Live(args.live, host, live_channels(config) if config is not None else ())
             log.info("live: Foxglove WebSocket on %s", live.url)
         except LiveError as err:  # the recording matters more: it goes on without
             log.error("live view off: %s", err)

@@ -95,15 +95,24 @@ def read_live(
     *,
     allow_errors: bool = False,
 ) -> tuple[dict[str, dict[str, Any]], list[dict[str, Any]]]:
-    """What Foxglove's client saw of the server at `url`: the advertised channels by topic, and
-    the messages received (their `data` as bytes), `count` of them on every subscribed channel
-    or whatever came within `seconds`. Subscribes to every channel, or only to `topics`. Raises
-    RuntimeError if the client reported a message it could not parse, unless allow_errors."""
+    """What Foxglove's client saw of the server at `url`: the advertised channels by topic (each
+    with "heard", the messages received before it), and the messages received (their `data` as
+    bytes), `count` of them on every subscribed channel or whatever came within `seconds`.
+    Subscribes to every channel, or only to `topics`. Raises RuntimeError if the client reported
+    a message it could not parse, or the server an error status (a subscription it refused),
+    unless allow_errors."""
     events = read_events(url, count, seconds, topics)
     errors = [event["message"] for event in events if event["event"] == "error"]
+    # the server's own complaints: an error status (level 2) such as "Unknown channel ID"
+    errors += [e["message"] for e in events if e["event"] == "status" and e["level"] >= 2]
     if errors and not allow_errors:
-        raise RuntimeError(f"FoxgloveClient could not parse what the server sent: {errors}")
-    channels = {event["topic"]: event for event in events if event["event"] == "advertise"}
+        raise RuntimeError(f"FoxgloveClient or the server reported errors: {errors}")
+    channels = {}  # each with "heard": how many messages came before it was advertised
+    heard = 0
+    for event in events:
+        if event["event"] == "advertise":
+            channels[event["topic"]] = {**event, "heard": heard}
+        heard += event["event"] == "message"
     messages = [
         {**event, "data": base64.b64decode(event["data"])}
         for event in events

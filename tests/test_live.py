@@ -22,6 +22,10 @@ def watch(url: str, count: int = 3, seconds: float = 60) -> dict[str, list]:
     from app_ws import decode
 
     channels, messages = read_live(url, count, seconds, WATCHED)
+    # every channel the run carries was there when the client came (so none was advertised to
+    # it in the SDK's window where a quick subscription is refused as an unknown channel)
+    late = {topic: c["heard"] for topic, c in channels.items() if c["heard"]}
+    assert not late, f"advertised after messages had come: {late}"
     readers = {
         topic: json_reader(c["schemaName"], c["schemaEncoding"], c["schema"].encode())
         for topic, c in channels.items()

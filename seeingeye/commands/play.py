@@ -42,6 +42,27 @@ def _messages(paths: list[Path]):
             ) from err
 
 
+def _declared(paths: list[Path]) -> list:
+    """The channels the live view will carry (all but raw/), from each part's summary; a part
+    without one (a recorder killed) declares nothing: its channels come as they are met."""
+    declared: dict[str, tuple] = {}
+    for path in paths:
+        try:
+            with path.open("rb") as f:
+                summary = make_reader(f).get_summary()
+        except (McapError, OSError, ValueError, struct.error):
+            continue  # _messages says why, in one line
+        if summary is None:
+            continue
+        for channel in summary.channels.values():
+            if channel.topic.startswith("raw/") or channel.topic in declared:
+                continue
+            schema = summary.schemas.get(channel.schema_id)
+            described = (schema.name, schema.encoding, schema.data) if schema else None
+            declared[channel.topic] = (channel.topic, channel.message_encoding, described)
+    return list(declared.values())
+
+
 def _security(launch_file: str | None, tls: bool):
     """A replay onto a TLS team: the team of `launch_file`'s lasting certificates, seen as
     its router, the one name whose puts the access rules take on every key (a replay forwards
@@ -90,7 +111,7 @@ def play(args: argparse.Namespace) -> int:
         from seeingeye.live import Live, LiveError
 
         try:
-            live = Live(args.live_port)
+            live = Live(args.live_port, channels=_declared(parts))
         except LiveError as err:
             raise InputError(f"--live: {err}") from err
         print(f"live: Foxglove WebSocket on {live.url}", flush=True)
