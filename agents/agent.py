@@ -130,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
+    parser.add_argument(
+        "--rejoin", action="store_true", help="auction mode: restarted mid-mission, come back in"
+    )
     logs.add_argument(parser)
     args = parser.parse_args(argv)
     logs.setup(args.id, args.log_level)
@@ -210,11 +213,19 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
         if config.coordination == "auction":  # no coordinator: we plan our own part
             from agents.peer import Peer
 
-            peer = Peer(bus, config, args.id, agent.commands, json_out=args.json)
+            peer = Peer(
+                bus, config, args.id, agent.commands, json_out=args.json, rejoin=args.rejoin
+            )
             planning = peer.start()
         observer = args.role == "observer"
+        first = 0
+        if peer is not None and args.rejoin:  # our first report is our cue: see agents.peer
+            if not peer.cued.wait(START_TIMEOUT):
+                log.error("%s cannot rejoin the auction: no live peer's state", args.id)
+                return 1
+            first = peer.cue - 1
         # every robot's SV is known at the start, the blind actor's too (SPEC §1)
-        report = Report(args.id, 0, here, True, sv_states(truth, here))
+        report = Report(args.id, first, here, True, sv_states(truth, here))
         while not agent.over.is_set() and not (peer is not None and peer.over.is_set()):
             history[report.step] = report
             bus.publish(f"robot/{args.id}/report", report)

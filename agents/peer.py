@@ -16,10 +16,20 @@ copy costs a repeat and a duplicate changes nothing. Waits end when the awaited 
 The first live robot in the launch file's order speaks for the team: it publishes the map, the
 plan and the mission state the coordinator would (the launcher, the recorder and the views read
 them), and the final state.
+
+A peer restarted mid-mission (its process died; the launcher started it again with `--rejoin`)
+asks a live peer for its state (`robot/<id>/checkpoint`, the state before that peer's current
+step), names a return step s at least `REJOIN_LEAD` ahead, and makes its first report one of
+step s − 1. Every live peer takes a lost robot's report of the very step it judges as its cue
+(`Referee.on_cue`): they all count it in again from step s, at that report's cell. The returning
+peer then takes a live peer's state before step s — which counts it in — and carries on from it
+as a restarted coordinator carries on from its checkpoint.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import queue
 import random
 import threading
@@ -27,13 +37,15 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
+import zenoh
+
 from base.bus import Bus
 from base.grid import Cell
 from base.launchfile import LaunchConfig
 from base.logs import logger
-from base.messages import Bids, Command, Mission, Report
+from base.messages import Bids, Checkpoint, Command, Mission, Report, encode
 from base.policy import Policy
-from coordinator.mission import Outcome, Run, run_mission
+from coordinator.mission import Outcome, Progress, Run, run_mission
 from coordinator.peer_step import Claim, peer_plan_step
 from coordinator.referee import Referee, Reports, first_reports
 from coordinator.step import StepPlan, Team
@@ -41,6 +53,7 @@ from coordinator.step import StepPlan, Team
 START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
 ASK_AFTER = 0.1  # wall seconds a report may be late, past its step, before it is asked for
+REJOIN_LEAD = 0.5  # wall seconds (3 steps at least) ahead a restarted peer names its return step
 
 log = logger("peer")
 
@@ -116,6 +129,7 @@ class Peer:
         commands: queue.Queue[Command],
         *,
         json_out: str | None = None,
+        rejoin: bool = False,
     ) -> None:
         self.bus = bus
         self.config = config
@@ -134,6 +148,10 @@ class Peer:
         self.stopping = threading.Event()  # the agent is leaving: the bus is about to close
         self.conflicts = 0
         self.targets: dict[str, Cell | None] = {}  # this step's, by observer
+        self.rejoin = rejoin  # restarted mid-mission: we come back into a running auction
+        self.cue = 0  # then, the step we come back at (our first report is of the one before)
+        self.cued = threading.Event()
+        self.saved: tuple[int, dict] | None = None  # our state before our current step
 
     # -- the bus ---------------------------------------------------------------------------
 
@@ -142,6 +160,7 @@ class Peer:
         self.bus.subscribe("robot/*/bids", Bids, self._heard)
         self.bus.watch_alive(self._alive)
         self.bus.subscribe("mission", Mission, self._mission)
+        self.bus.serve(f"robot/{self.me}/checkpoint", self._answer)
         threading.Thread(target=self._resend, name="resend", daemon=True).start()
         thread = threading.Thread(target=self._run, name="peer", daemon=True)
         thread.start()
@@ -150,6 +169,11 @@ class Peer:
     def _mission(self, _key: str, mission: Mission) -> None:
         if mission.status != "running":
             self.final.set()
+
+    def _answer(self, query: zenoh.Query) -> None:
+        if (saved := self.saved) is not None:
+            state = Checkpoint(self.me, saved[0], json.dumps(saved[1]))
+            query.reply(query.key_expr, encode(state))
 
     def _alive(self, name: str, alive: bool) -> None:
         self.reports.on_alive(name, alive)
@@ -257,8 +281,22 @@ class Peer:
                     self.reports.on_report("", report)
 
     def run(self) -> Run:
-        cells, start = first_reports(self.reports, self.config, START_TIMEOUT, self.gather)
-        referee = self.referee = Referee(self.bus, self.config, self.reports, cells)
+        resume: Progress | None = None
+        if self.rejoin:
+            resume, judged = self._return()
+            cells, start = dict(resume.cells), Outcome({}, [])
+        else:
+            cells, start = first_reports(self.reports, self.config, START_TIMEOUT, self.gather)
+        referee = self.referee = Referee(
+            self.bus, self.config, self.reports, cells, rejoin=True, on_cue=True
+        )
+        if resume is not None:
+            referee.restore(judged)
+
+        def save(progress: Progress) -> None:
+            judged = referee.to_json()
+            self.saved = progress.step, {"progress": progress.to_json(), "referee": judged}
+
         bound = 3 * self.config.wall_step + self.config.report_timeout
         pending: list[tuple[int, Team, StepPlan]] = []
         actor = self.config.actor_robot
@@ -292,12 +330,52 @@ class Peer:
             max_steps=self.config.max_steps,
             on_step=hold,
             planner=self.plan,
+            resume=resume,
+            checkpoint=save,
         )
         members = self.members()
         if members and members[0] == self.me:
             for held in pending:
                 referee.announce(*held)
         return run
+
+    def _return(self) -> tuple[Progress, dict]:
+        """Restarted mid-mission: our cue (see the module's note), then the state to carry on
+        from — a live peer's before our return step, the loop's and its referee's."""
+        deadline = time.monotonic() + START_TIMEOUT
+        # one that counts us lost: taken back before that, we would be a member that never
+        # reported, not a lost robot's cue
+        now = self._state(0, deadline, lambda judged: self.me in judged["lost"])
+        lead = max(3, math.ceil(REJOIN_LEAD / max(self.config.wall_step, 1e-3)))
+        self.cue = now.step + lead
+        self.cued.set()
+        log.warning("restarted after step %d: back in the auction at step %d", now.step, self.cue)
+        later = deadline + lead * (4 * self.config.wall_step + 1)
+        state = self._state(self.cue - 1, later, lambda judged: self.me not in judged["lost"])
+        if state.step > self.cue - 1:
+            log.warning("no state before step %d: carrying on from step %d", self.cue, state.step)
+        data = json.loads(state.state)
+        return Progress.from_json(data["progress"]), data["referee"]
+
+    def _state(
+        self, done: int, deadline: float, fits: Callable[[dict], bool] = lambda _: True
+    ) -> Checkpoint:
+        """A live peer's state after step `done` at least, whose referee's state `fits`,
+        asked for until the deadline."""
+        while time.monotonic() < deadline and not self.final.is_set():
+            for robot in self.order:
+                if robot == self.me or robot not in self.reports.alive:
+                    continue
+                got = self.bus.fetch(f"robot/{robot}/checkpoint", Checkpoint, timeout=0.2)
+                if got is None or got.robot != robot or got.step < done:
+                    continue
+                try:
+                    if fits(json.loads(got.state)["referee"]):
+                        return got
+                except (ValueError, KeyError, TypeError):
+                    log.warning("%s sent a state we cannot read", robot)
+            time.sleep(RESEND)
+        raise RuntimeError(f"no live peer's state after step {done}: cannot rejoin the auction")
 
     # -- one step's planning -------------------------------------------------------------
 

@@ -25,6 +25,8 @@
     restart = true                    # a coordinator that dies is started again (the default)
     [recorder]
     restart = true                    # a recorder that dies records on into run.part2.mcap …
+    [agent]
+    restart = true                    # auction mode: an observer's agent that dies comes back in
     [security]                        # who may say what on the bus (leave out: plain TCP)
     tls = true                        # Zenoh over TLS only, every process with its certificate
     certs = "../certs"                # made by `seeingeye certs`; default: fresh ones per run
@@ -160,6 +162,7 @@ class LaunchConfig:
     recorded: bool = False  # set by the launcher with --record: the mission waits for it
     restart_coordinator: bool = True  # [coordinator] restart: a dead one is started again
     restart_recorder: bool = True  # [recorder] restart: a dead one records a new file part
+    restart_agents: bool = True  # [agent] restart: auction mode, a dead observer's comes back
     hosts: list[Host] = field(default_factory=list)
     placed: dict[str, str] = field(default_factory=dict)  # world, coordinator, recorder → host
     faults: list[Fault] = field(default_factory=list)
@@ -243,6 +246,7 @@ _FILLED = {
     "recorded",
     "restart_coordinator",
     "restart_recorder",
+    "restart_agents",
     "hosts",
     "placed",
     "faults",
@@ -253,7 +257,17 @@ _FILLED = {
     "router",
     "routers",
 }
-_TABLES = {"robot", "fault", "host", "camera_gps", "coordinator", "recorder", "security", "router"}
+_TABLES = {
+    "robot",
+    "fault",
+    "host",
+    "camera_gps",
+    "coordinator",
+    "recorder",
+    "agent",
+    "security",
+    "router",
+}
 _DEFAULTS = {f.name: f.default for f in fields(LaunchConfig)}
 #: the plain values a launch file may set, each checked by `_typed`: LaunchConfig's own
 #: fields and the policy's, so a field added to either is a key at once
@@ -301,6 +315,7 @@ def load(path: str | Path) -> LaunchConfig:
         camera_gps=setup,
         restart_coordinator=restart["coordinator"],
         restart_recorder=restart["recorder"],
+        restart_agents=restart["agent"],
         hosts=hosts,
         placed=placed,
         tls=tls,
@@ -414,9 +429,9 @@ def _hosts(where: str, data: dict, robots: list[Robot]) -> tuple[list[Host], dic
 
 
 def _restarts(where: str, data: dict) -> dict[str, bool]:
-    """[coordinator] and [recorder] restart: whether a dead one is started again."""
+    """[coordinator], [recorder] and [agent] restart: whether a dead one is started again."""
     restart = {}
-    for name in ("coordinator", "recorder"):
+    for name in ("coordinator", "recorder", "agent"):
         entry = data.get(name, {})
         if not isinstance(entry, dict) or not set(entry) <= {"restart"}:
             raise InputError(f"{where}: [{name}] may hold restart = true or false")

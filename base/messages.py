@@ -123,6 +123,17 @@ class WorldMap:
 
 
 @dataclass(frozen=True)
+class Checkpoint:
+    """An auction peer's mission state before a step (`coordinator.mission.Progress` and its
+    referee's, as JSON text), for a restarted peer to carry on from (`agents.peer`)."""
+
+    KIND: ClassVar[str] = "checkpoint"
+    robot: str
+    step: int  # the steps done: this is the state before step `step` + 1
+    state: str
+
+
+@dataclass(frozen=True)
 class KnownMap:
     """The coordinator's fused known map at the start of a step: map-file rows (`?` unknown)."""
 
@@ -231,6 +242,7 @@ MESSAGES: dict[str, type] = {
         Bids,
         Goto,
         WorldMap,
+        Checkpoint,
         KnownMap,
         Plan,
         Log,
@@ -281,6 +293,8 @@ TOPICS: list[Topic] = [
     Topic("world/map", WorldMap, "world", traffic="query"),
     # a robot's past reports, asked for by the auction's peers that missed one
     Topic("robot/*/history/*", Report, "agent", traffic="query"),
+    # an auction peer's state before its current step, asked for by a restarted peer
+    Topic("robot/*/checkpoint", Checkpoint, "agent", traffic="query"),
     Topic("alive/*", None, "everyone", traffic="token"),  # each process its own, alive/<name>
 ]
 

@@ -188,9 +188,13 @@ class Referee:
         cells: dict[str, Cell],
         *,
         rejoin: bool = False,
+        on_cue: bool = False,
     ):
         self.bus = bus
         self.rejoin = rejoin  # a lost robot whose process is back takes part again
+        # ... at the step after the one its report names (auction peers: each judges alike),
+        # rather than as soon as it reports (the coordinator)
+        self.on_cue = on_cue
         self.held: dict[str, set[Cell]] = {}  # cells made obstacles for a robot when lost
         self.lost_at: dict[str, float] = {}  # perf_counter seconds
         self.reports = reports
@@ -324,12 +328,17 @@ class Referee:
         return outcome
 
     def _rejoin(self, step: int, commands: dict[str, Cell], outcome: Outcome) -> None:
-        """Robots lost to liveliness or silence whose process is back, with a report: they
-        take part again from the next step, at the cell they last reported; the cells made
-        obstacles for them are freed. Stuck robots stay lost: their process never left."""
+        """Robots lost to liveliness or silence whose process is back, with a report (`on_cue`:
+        a report of this very step): they take part again from the next step, at the cell they
+        last reported; the cells made obstacles for them are freed. Stuck robots stay lost:
+        their process never left."""
         for robot in sorted(self.lost - self.stuck):
             report = self.reports.latest.get(robot)
-            fresh = self.reports.heard.get(robot, 0.0) > self.lost_at.get(robot, 0.0) + REJOIN_AFTER
+            if self.on_cue:  # a restarted peer's first report names the step before its return
+                fresh = report is not None and report.step == step
+            else:
+                heard = self.reports.heard.get(robot, 0.0)
+                fresh = heard > self.lost_at.get(robot, 0.0) + REJOIN_AFTER
             if robot in commands or report is None or not fresh:
                 continue  # no sign of life since it was lost
             if robot not in self.reports.alive and self.bus.is_alive(robot):

@@ -58,3 +58,16 @@ def navlab_recording(tmp_path_factory) -> Path:
     done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     return out
+
+
+@pytest.fixture(scope="session")
+def camera_mission(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
+    """The whole navlab mission with the lab loop closed (the rendered camera, physics), the
+    camera blind for three steps from step 10, recorded: the slowest mission of the suite,
+    run once for the tests of the loop, of a blind camera and of the camera's views."""
+    out = tmp_path_factory.mktemp("camera") / "camera.mcap"
+    text = shipped("navlab-camera.toml") + "\n[[fault]]\nat_step = 10\nblind = 3\n"
+    path = out.with_suffix(".toml")
+    path.write_text(text)
+    done = launch(str(path), "--record", str(out), timeout=400)
+    return done, out

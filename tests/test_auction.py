@@ -80,14 +80,24 @@ def test_the_auction_gives_the_coordinators_commands_step_by_step(coordinated, d
     assert "conflicting claims" in done.stdout and " 0 conflicting" in done.stdout
 
 
-@pytest.mark.parametrize("victim", ["obs1", "obs2", "obs3"])  # obs1 speaks for the team
+@pytest.mark.parametrize(
+    ("victim", "restart"), [("obs1", True), ("obs2", True), ("obs3", False)]
+)  # obs1 speaks for the team
 def test_sigkill_of_any_observer_at_a_random_moment_and_the_auction_still_reaches_the_goal(
-    victim, tmp_path
+    victim, restart, tmp_path
 ):
+    """Restarted (the default), the killed peer comes back in: every peer takes it back at
+    the step it named, and the four end alike, nobody lost. With `[agent] restart = false` its
+    area goes to the others."""
     delay = random.Random(victim).uniform(0.0, 3.0)  # seconds after step 10: any phase
+    path = (
+        AUCTION
+        if restart
+        else variant(AUCTION.read_text() + "\n[agent]\nrestart = false\n", "no-restart")
+    )
     out = tmp_path / "run.mcap"
     # 0.1 s of wall time a step: the kill lands somewhere in steps 10 to 40
-    proc = start(str(AUCTION), "--world", "grid", "--speed", "60", "--record", str(out))
+    proc = start(str(path), "--world", "grid", "--speed", "60", "--record", str(out))
     pid = None
     try:
         lines = []
@@ -105,10 +115,30 @@ def test_sigkill_of_any_observer_at_a_random_moment_and_the_auction_still_reache
         proc.kill()
     text = "".join(lines) + rest
     assert proc.returncode == 0, text[-2000:]
-    assert re.search(rf"mission reached: .*robots lost: {victim}$", text, re.M), text[-2000:]
     _, cells = recorded(out)
     for step, where in cells.items():
         assert len(set(where.values())) == len(where), (step, where)
+    ends = re.findall(r"\[(\w+)\].* (\S+) after (\d+) steps \(auction\), lost: (.*?);", text)
+    if not restart:
+        assert re.search(rf"mission reached: .*robots lost: {victim}$", text, re.M), text[-2000:]
+        assert "--rejoin" not in text and f"restart: the {victim}" not in text
+        return
+    assert re.search(rf"restart: the {victim} exited with status -9; started it again", text)
+    cue = re.search(
+        rf"\[{victim}\].*restarted after step (\d+): back in the auction at step (\d+)", text
+    )
+    assert cue, text[-3000:]
+    back = int(cue.group(2))
+    taken = re.findall(rf"\[(\w+)\].*step (\d+): {victim} is back: it rejoins", text)
+    others = {"obs1", "obs2", "obs3", "actor"} - {victim}
+    assert {peer for peer, _ in taken} == others, taken  # every live peer took it back ...
+    assert {int(step) for _, step in taken} == {back - 1}, taken  # ... after the same step
+    assert re.search(r"mission reached: .*robots lost: none$", text, re.M), text[-2000:]
+    # the four peers, the returned one too, ended the same mission: same status, same steps
+    assert {peer for peer, *_ in ends} == others | {victim}, ends
+    assert len({(status, steps, lost) for _, status, steps, lost in ends}) == 1, ends
+    assert ends[0][1:] == ("reached", ends[0][2], "none")
+    assert any(victim in where for step, where in cells.items() if step >= back)  # it moved on
 
 
 def test_killing_the_recorder_does_not_disturb_the_auction(tmp_path):

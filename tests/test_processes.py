@@ -461,9 +461,10 @@ def test_record_makes_its_folder_and_refuses_an_unwritable_path(tmp_path):
     assert "started" not in refused.stdout
 
 
-def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal():
-    """world → rendered frame → camera_gps → pose → DFL → serial link → world."""
-    done = launch(str(LAUNCH / "navlab-camera.toml"), timeout=400)
+def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal(camera_mission):
+    """world → rendered frame → camera_gps → pose → DFL → serial link → world (three steps
+    of it blind: the next test)."""
+    done, _ = camera_mission
     assert done.returncode == 0, done.stdout[-2000:]
     assert "empty floor: 89 obstacle cells found, 0 differ from the map file" in done.stdout
     for robot in ("obs1", "obs2", "obs3", "actor"):  # identity, one robot lit at a time
@@ -479,17 +480,13 @@ def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal():
     assert frames > 1000 and checked > 3 * frames and mistaken == 0
 
 
-def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns(tmp_path):
+def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns(camera_mission):
     """No frames for three steps from step 10: every pose goes stale, every agent holds its
-    robot, and the mission carries on when frames come back (to step 20 here; the lab loop's
-    test runs a whole mission with the camera)."""
+    robot, and the mission carries on when frames come back, to the goal."""
     from mcap.reader import make_reader
 
-    blind = "\n[[fault]]\nat_step = 10\nblind = 3\n"
-    path = capped(LAUNCH / "navlab-camera.toml", 20, tmp_path, blind)
-    out = tmp_path / "blind.mcap"
-    done = launch(str(path), "--record", str(out), timeout=400)
-    assert "mission max-steps: 20 steps" in done.stdout, done.stdout[-2000:]
+    done, out = camera_mission
+    assert "mission reached" in done.stdout, done.stdout[-2000:]
     assert "robots lost: none" in done.stdout
     assert "the camera delivers no frames: every pose is stale" in done.stdout
     assert re.search(r"frames again after \d+ missed", done.stdout)

@@ -139,11 +139,11 @@ def test_a_camera_sigkilled_mid_mission_is_restarted_takes_up_its_tracks_and_los
     tmp_path,
 ):
     path = capped(
-        LAUNCH / "navlab-camera.toml", 22, tmp_path, '\n[[fault]]\nat_step = 8\nkill = "camera"\n'
+        LAUNCH / "navlab-camera.toml", 16, tmp_path, '\n[[fault]]\nat_step = 6\nkill = "camera"\n'
     )
     done = launch(str(path), timeout=400)
     text = done.stdout
-    assert "mission max-steps: 22 steps" in text and "robots lost: none" in text, text[-3000:]
+    assert "mission max-steps: 16 steps" in text and "robots lost: none" in text, text[-3000:]
     assert "restart: the camera exited with status -9" in text
     # every robot where it held: tracked again from the last poses, none asked to light up
     assert re.search(
@@ -220,3 +220,15 @@ def test_the_soak_kills_a_service_only_where_the_mission_runs_it_and_times_its_r
         watch.line(line)
     assert list(result.recovery) == ["camera"] and len(result.recovery["camera"]) == 1
     assert result.status == "reached" and result.steps == 85 and result.lost == []
+    # an auction peer killed counts as a "peer" and is back when a live peer takes it back;
+    # an observer killed under a coordinator is no service: it does not come back
+    for mission, back in (("navlab-auction.toml", ["peer"]), ("navlab.toml", [])):
+        result = Result(mission, ["kill obs1 at 5"])
+        watch = Watch(result, frozenset())
+        for line in [
+            "fault: step 5: SIGKILL obs1 (pid 1)",
+            "restart: the obs1 exited with status -9; started it again, pid 2, to rejoin",
+            "[obs2] 01:02:03.456 WARNING coordinator: step 12: obs1 is back: it rejoins at (3, 4)",
+        ]:
+            watch.line(line)
+        assert list(result.recovery) == back, mission

@@ -16,11 +16,10 @@ from collections import Counter, defaultdict
 
 import jsonschema
 import pytest
-from conftest import launch
 from foxglove_app import json_reader, normalize_byte_array
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
-from test_processes import LAUNCH, capped, cli
+from test_processes import LAUNCH, cli
 
 from base.launchfile import load
 from base.mapfile import parse_map
@@ -30,18 +29,9 @@ JPEG = b"\xff\xd8\xff"
 
 
 @pytest.fixture(scope="module")
-def camera(tmp_path_factory):
-    """A camera mission's first steps: rendered frames, true poses beside measured ones."""
-    folder = tmp_path_factory.mktemp("camera")
-    out = folder / "camera.mcap"
-    done = launch(
-        str(capped(LAUNCH / "navlab-camera.toml", 6, folder)),
-        "--record",
-        str(out),
-        timeout=400,
-    )
-    assert "mission max-steps: 6 steps" in done.stdout, done.stdout[-2000:]
-    return out
+def camera(camera_mission):
+    """A camera mission: rendered frames, true poses beside measured ones."""
+    return camera_mission[1]
 
 
 def official(schema_name: str):
@@ -50,9 +40,10 @@ def official(schema_name: str):
     return getattr(importlib.import_module(f"foxglove_schemas_protobuf.{short}_pb2"), short)
 
 
-def decoded(path):
+def decoded(path, steps: int | None = None):
     """(topic, encoding, schema name, log time, publish time, value) of every message, each
-    decoded as the app would; a channel the app would refuse fails the test."""
+    decoded as the app would; a channel the app would refuse fails the test. With `steps`,
+    only the messages up to the mission state of that step."""
     factory = DecoderFactory()
     readers: dict[int, object] = {}
     with path.open("rb") as f:
@@ -70,6 +61,8 @@ def decoded(path):
                 again = official(schema.name).FromString(message.data)
                 assert again.SerializeToString() == value.SerializeToString(), channel.topic
             yield channel, schema, message, value
+            if steps is not None and channel.topic == "/mission" and value["step"] >= steps:
+                return
 
 
 def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navlab_recording):
@@ -178,7 +171,7 @@ def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):
     counts: Counter[str] = Counter()
     truth_seen = defaultdict(int)
     schemas: dict[str, dict] = {}
-    for channel, schema, message, value in decoded(camera):
+    for channel, schema, message, value in decoded(camera, steps=6):  # a whole mission: slow
         counts[channel.topic] += 1
         if channel.message_encoding == "json":
             body = schemas.setdefault(schema.name, json.loads(schema.data))

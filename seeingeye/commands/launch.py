@@ -398,6 +398,7 @@ class Supervisor:
                 self.revive(process, "")
         coordinator = self.coordinator
         if coordinator is None:
+            self.rejoin()
             return not self.over() and any(a.popen.poll() is None for a in self.agents)
         if coordinator.popen.poll() is None:
             return True
@@ -408,6 +409,22 @@ class Supervisor:
         # it died mid-mission: a new one carries on from its checkpoint
         self.coordinator = self.revive(coordinator, "")
         return True
+
+    def rejoin(self) -> None:
+        """Auction mode: an observer's agent that died mid-mission is started again with
+        `--rejoin` (it comes back into the auction: `agents.peer`). The actor is not: the
+        mission ends when it is lost."""
+        observers = {r.id for r in self.config.observers}
+        for agent in list(self.agents):
+            code = agent.popen.poll()
+            if code in (None, 0) or self.over() or agent.name not in observers:
+                continue
+            if not self.config.restart_agents or self.restarts >= MAX_RESTARTS:
+                continue
+            if "--rejoin" not in agent.argv:
+                agent.argv = [*agent.argv, "--rejoin"]
+            again = self.revive(agent, ", to rejoin the auction")
+            self.agents[self.agents.index(agent)] = again
 
     def fire(self) -> None:
         """The armed kills that are due."""

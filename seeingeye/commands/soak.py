@@ -11,11 +11,12 @@ garbage on every key for the whole mission, and — where network namespaces can
 and iproute2, `sim.netns`) — a cut link: the mission runs on three hosts (the world,
 coordinator, recorder and a router whose clients they all are on lab1, half the observers on
 lab2, the others and the actor on lab3, speed 30) and lab2's or lab3's link goes down for 2–5 s
-at step 10, 20 or 30 (coordinator mode only: auction peers do not rejoin; with lab3 cut, the
-coordinator waits for the actor). The table: missions completed (the actor at the goal),
-steps, robots lost, messages dropped by the processes, for each killed service how long it
-took from the kill to the mission moving again, and for cut links how long the loss took to be
-seen and the robots to rejoin.
+at step 10, 20 or 30 (coordinator mode only: a cut-off auction peer does not rejoin; with lab3
+cut, the coordinator waits for the actor). A SIGKILLed auction peer is restarted by the launcher
+and comes back in at a step the live peers agree on. The table: missions completed (the actor
+at the goal), steps, robots lost, messages dropped by the processes, for each killed service
+how long it took from the kill to the mission moving again (for an auction peer: to its return),
+and for cut links how long the loss took to be seen and the robots to rejoin.
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ RESUMED = {
     "coordinator": r"resuming from the checkpoint",
     "camera": r"camera: taken up from the last poses",
     "router": r"coordinator: step \d+: \S+ is back",
+    "peer": r"\S+ is back: it rejoins",  # an auction peer, restarted: the first peer to take it
 }
 
 
@@ -135,6 +137,7 @@ class Watch:
     def __init__(self, result: Result, cut_off: frozenset[str]) -> None:
         self.result = result
         self.cut_off = cut_off
+        self.auction = "auction" in result.mission
         self.down = self.up = 0.0  # when a cut link went down and came back
         self.killed: dict[str, float] = {}  # service → when, while it has not resumed
 
@@ -147,8 +150,8 @@ class Watch:
             elif robot.group(2) == "is back" and self.up:
                 result.cut_back = now - self.up
         killed = re.match(r"fault: step \d+: SIGKILL (\S+)", line)
-        if killed and killed.group(1) in RESUMED:
-            self.killed[killed.group(1)] = now
+        if killed and (service := _service(killed.group(1), self.auction)) in RESUMED:
+            self.killed[service] = now
         for service, when in list(self.killed.items()):
             if re.search(RESUMED[service], line):
                 result.recovery.setdefault(service, []).append(now - when)
@@ -158,6 +161,11 @@ class Watch:
         if m := re.match(r"mission (\S+): (\d+) steps, .*robots lost: (.*)$", line):
             result.status, result.steps = m.group(1), int(m.group(2))
             result.lost = [] if m.group(3) == "none" else m.group(3).split(", ")
+
+
+def _service(name: str, auction: bool) -> str:
+    """What a killed process counts as in the table: an auction mission's robot is a "peer"."""
+    return "peer" if auction and name not in RESUMED and name != "recorder" else name
 
 
 def run_one(
@@ -264,7 +272,11 @@ def soak(args: argparse.Namespace) -> int:
     back = [r.cut_back for r in results if r.cut_back is not None]
     cut_links = sum(any(f.startswith("cut") for f in r.faults) for r in results)
     kills = {
-        service: sum(f.startswith(f"kill {service}") for r in results for f in r.faults)
+        service: sum(
+            f.startswith("kill ") and _service(f.split()[1], "auction" in r.mission) == service
+            for r in results
+            for f in r.faults
+        )
         for service in RESUMED
     }
     print(
