@@ -11,8 +11,8 @@
 4. `pose_of`: the centre from the real LED layout — on the line from A through M, the midpoint
    of BC, at the ring's radius from A (SPEC §7's note: the paper's AM = MD is off by ~14 mm) —
    and the heading from the centre to A.
-5. `associate`: new poses to the previous ones by an optimal assignment (scipy's Hungarian
-   method), with a gate: a detection too far from every track is nobody's.
+5. `associate`: new poses to the previous ones by an optimal assignment (the Hungarian method,
+   `assignment.assign`), with a gate: a detection too far from every track is nobody's.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import math
 
 import cv2
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from base.camera import LED_HEIGHT, LED_RING, Camera, led_spacing
+from camera_gps.assignment import assign
 
 Pose2 = tuple[float, float, float]  # x, y, θ
 
@@ -157,7 +157,7 @@ def associate(
     cost = np.array([[math.dist(p[:2], s[:2]) for s in seen] for p in previous])
     beyond = cost > gates[:, None]
     big = 1e6
-    rows, cols = linear_sum_assignment(np.where(beyond, big, cost))
+    rows, cols = assign(np.where(beyond, big, cost))
     return {int(r): int(c) for r, c in zip(rows, cols, strict=True) if not beyond[r, c]}
 
 

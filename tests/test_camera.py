@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 from conftest import ROOT
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from base.camera import LED_HEIGHT, Camera, calibrated, led_spacing
 from base.epuck import CELL, centre, front_leds
@@ -469,3 +471,37 @@ def test_a_checkpoint_that_cannot_be_read_is_a_first_start(tmp_path, caplog):
     path.write_text('{"rows": [], "tracks": {"obs1": [1, 2]}, "stamp": 0}')  # a short pose
     assert Checkpoint(path).load() is None
     assert "starting afresh" in caplog.text
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(0, 7).flatmap(
+        lambda n: st.integers(0, 7).flatmap(
+            lambda m: st.lists(
+                st.sampled_from([0.0, 1.0, 2.0, 0.013, 0.05, 0.3, 1e6]) | st.floats(0, 5),
+                min_size=n * m,
+                max_size=n * m,
+            ).map(lambda values: np.array(values, dtype=float).reshape(n, m))
+        )
+    )
+)
+def test_the_assignment_costs_what_scipys_costs_on_any_matrix(cost):
+    """Ties (repeated values) and the tracker's gate (1e6) included; any shape, empty too."""
+    from scipy.optimize import linear_sum_assignment
+
+    from camera_gps.assignment import assign
+
+    rows, cols = assign(cost)
+    want_rows, want_cols = linear_sum_assignment(cost)
+    assert len(rows) == len(want_rows) == min(cost.shape)
+    assert len(set(rows.tolist())) == len(rows) and len(set(cols.tolist())) == len(cols)
+    assert list(rows) == sorted(rows)
+    assert cost[rows, cols].sum() == pytest.approx(cost[want_rows, want_cols].sum(), abs=1e-9)
+
+
+def test_the_assignment_refuses_what_is_no_cost_matrix():
+    from camera_gps.assignment import assign
+
+    for bad in (np.zeros(3), np.array([[1.0, np.inf]]), np.array([[np.nan]])):
+        with pytest.raises(ValueError, match="finite costs"):
+            assign(bad)
