@@ -398,7 +398,7 @@ def test_sigterm_to_the_launcher_stops_every_process_and_every_robot():
                 pids.append(int(m.group(1)))
             if line.startswith("step 10:"):
                 break
-        assert len(pids) == 6
+        assert len(pids) == 7  # the world, four agents, the coordinator and its standby
         time.sleep(0.1)  # halfway through a step: the robots are moving
         proc.send_signal(signal.SIGTERM)
         rest = proc.communicate(timeout=60)[0]

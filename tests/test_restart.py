@@ -47,6 +47,9 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
     text = "".join(lines)
     assert proc.returncode == 0, text[-3000:]
     assert text.count("restart: the coordinator exited with status -9") == 2, text[-3000:]
+    # the first by the standby, waiting since the start; the second, within 3 s of that, before
+    # the next standby is started, by a new coordinator
+    assert "exited with status -9; its standby, pid" in text.split("restart:")[1], text[-3000:]
     assert len(re.findall(r"resuming from the checkpoint before step \d+", text)) == 2
     calm_run, killed_run = json.loads(calm.read_text()), json.loads(out.read_text())
     for key in ("status", "N", "PA", "NA", "steps", "eta", "known"):

@@ -42,6 +42,8 @@ def service(name: str) -> str:
 
 
 DIED = 3  # the exit status when a process the mission needs died: not the mission's own failure
+STANDBY = "coordinator-standby"
+SPARE_AFTER = 3.0  # seconds after a standby took over before the next one starts (CPU for it)
 
 
 def free_port() -> int:
@@ -64,12 +66,15 @@ class Process:
     file it writes that the launcher reads or moves on (the recorder's MCAP file, the
     coordinator's checkpoint), named in its argv after `--out` or `--checkpoint`."""
 
-    def __init__(self, name: str, argv: list[str], output: Path | None = None) -> None:
+    def __init__(
+        self, name: str, argv: list[str], output: Path | None = None, *, standby: bool = False
+    ) -> None:
         self.name = name
         self.argv = argv
         self.output = output
         self.popen = subprocess.Popen(
             argv,
+            stdin=subprocess.PIPE if standby else None,  # a standby waits for its go there
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -82,6 +87,16 @@ class Process:
         assert self.popen.stdout is not None
         for line in self.popen.stdout:
             print(f"[{self.name}] {line.rstrip()}", flush=True)
+
+    def go(self) -> bool:
+        """A standby told to take over; False if it is not there to hear it."""
+        try:
+            assert self.popen.stdin is not None
+            self.popen.stdin.write("go\n")
+            self.popen.stdin.flush()
+        except (OSError, ValueError):
+            return False
+        return self.popen.poll() is None
 
     def kill(self) -> None:
         if self.popen.poll() is None:
@@ -289,6 +304,8 @@ def launch(args: argparse.Namespace) -> int:
                 checkpoint = folder / "coordinator.checkpoint.json"
                 coordinator = Process("coordinator", argv.coordinator(checkpoint), checkpoint)
                 procs.append(coordinator)
+                if config.restart_coordinator:  # imported and waiting: a restart in no time
+                    procs.append(standby(coordinator))
             for p in procs:
                 host = config.host_of(
                     "world" if service(p.name) in ("camera", "router") else p.name
@@ -334,6 +351,13 @@ def supervise(
     return watch.finish()
 
 
+def standby(coordinator: Process) -> Process:
+    """A second coordinator, started now and waiting (`--standby`) to take over from the
+    first when it dies: the new one's 1 s of imports is spent before, not after, the death."""
+    argv = [a for a in coordinator.argv if a != "--standby"]
+    return Process(STANDBY, [*argv, "--standby"], coordinator.output, standby=True)
+
+
 class Supervisor:
     """The launcher's watch over a running mission: its progress, the scripted kills, the
     restarts (the recorder into a new part, the coordinator from its checkpoint), its end."""
@@ -350,6 +374,8 @@ class Supervisor:
         self.restarts = 0
         self.shown = -1
         self.fatal = ""  # why the mission cannot go on, when a process it needs died
+        self.standby = next((p for p in procs if p.name == STANDBY), None)
+        self.spare_due = 0.0  # when the next standby starts, once one took over
 
     def on_mission(self, _key: str, mission: Mission) -> None:
         self.last[:] = [mission]
@@ -396,6 +422,7 @@ class Supervisor:
                 self.revive(process, f", recording into {part}", part)
             elif service(process.name) in ("camera", "router"):
                 self.revive(process, "")
+        self.spare()
         coordinator = self.coordinator
         if coordinator is None:
             self.rejoin()
@@ -407,8 +434,36 @@ class Supervisor:
         if self.over() or not self.config.restart_coordinator or self.restarts >= MAX_RESTARTS:
             return False
         # it died mid-mission: a new one carries on from its checkpoint
-        self.coordinator = self.revive(coordinator, "")
+        self.coordinator = self.take_over(coordinator)
         return True
+
+    def take_over(self, dead: Process) -> Process:
+        """The standby carries on from `dead`'s checkpoint, or a new coordinator does."""
+        spare, self.standby = self.standby, None
+        if spare is None or spare.popen.poll() is not None or not spare.go():
+            if spare is not None:
+                spare.kill()
+            dead.argv = [a for a in dead.argv if a != "--standby"]
+            return self.revive(dead, "")
+        self.restarts += 1
+        self.procs.remove(spare)
+        self.procs[self.procs.index(dead)] = spare
+        spare.name = dead.name
+        self.spare_due = time.monotonic() + SPARE_AFTER
+        print(
+            f"restart: the {dead.name} exited with status {dead.popen.returncode}; its standby, "
+            f"pid {spare.popen.pid}, took over ({self.restarts} of at most {MAX_RESTARTS})",
+            flush=True,
+        )
+        return spare
+
+    def spare(self) -> None:
+        """A new standby, a while after the last one took over."""
+        if self.spare_due and time.monotonic() >= self.spare_due and self.coordinator:
+            self.spare_due = 0.0
+            if not self.over() and self.restarts < MAX_RESTARTS:
+                self.standby = standby(self.coordinator)
+                self.procs.append(self.standby)
 
     def rejoin(self) -> None:
         """Auction mode: an observer's agent that died mid-mission is started again with
@@ -550,7 +605,7 @@ def shutdown(procs: list[Process]) -> None:
     coordinator go first: an agent stops its robot on the way out, through the world's link,
     and the recorder keeps their last words; a router goes last."""
     last = [p for p in procs if p.name in ("world", "camera", "recorder")]
-    hub = [p for p in procs if p.name == "router"]  # it carries the others' last words
+    hub = [p for p in procs if service(p.name) == "router"]  # it carries the others' last words
     end = time.monotonic() + STOP_GRACE
     for group in ([p for p in procs if p not in last + hub], last, hub):
         for p in group:
