@@ -220,9 +220,11 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
         observer = args.role == "observer"
         first = 0
         if peer is not None and args.rejoin:  # our first report is our cue: see agents.peer
-            if not peer.cued.wait(START_TIMEOUT):
-                log.error("%s cannot rejoin the auction: no live peer's state", args.id)
-                return 1
+            deadline = time.monotonic() + START_TIMEOUT
+            while not peer.cued.wait(0.1):
+                if peer.over.is_set() or time.monotonic() > deadline:
+                    log.error("%s cannot rejoin the auction", args.id)
+                    return 1
             first = peer.cue - 1
         # every robot's SV is known at the start, the blind actor's too (SPEC §1)
         report = Report(args.id, first, here, True, sv_states(truth, here))

@@ -58,6 +58,10 @@ REJOIN_LEAD = 0.5  # wall seconds (3 steps at least) ahead a restarted peer name
 log = logger("peer")
 
 
+class CannotRejoin(RuntimeError):
+    """A restarted peer found no live peer's state to come back into the mission with."""
+
+
 class Ledger:
     """Every peer's latest `Bids` state for each step, and waits on them."""
 
@@ -250,6 +254,8 @@ class Peer:
 
                     write_json(self.json_out, run_json(run, self.config.actor_robot is not None))
                 self.referee.final(run)
+        except CannotRejoin as err:
+            log.error("%s", err)
         except Exception as err:  # the agent must go on stopping its robot: log, never crash
             if self.stopping.is_set():  # the agent is leaving and its bus closing under us
                 log.info("the auction peer stopped with its agent (%s)", err)
@@ -375,7 +381,9 @@ class Peer:
                 except (ValueError, KeyError, TypeError):
                     log.warning("%s sent a state we cannot read", robot)
             time.sleep(RESEND)
-        raise RuntimeError(f"no live peer's state after step {done}: cannot rejoin the auction")
+        if self.final.is_set():
+            raise CannotRejoin("the mission ended before we could rejoin it")
+        raise CannotRejoin(f"no live peer's state after step {done}: cannot rejoin the auction")
 
     # -- one step's planning -------------------------------------------------------------
 
