@@ -197,7 +197,8 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
 
             driver = Driver(link, clock, agent.latest, telemetry)
             driver.halt()
-        bus.token(args.id)
+        if not args.rejoin:  # back in an auction, the peer declares it once counted lost
+            bus.token(args.id)
         history: dict[int, Report] = {}  # every report made, for peers that missed one
 
         def answer(query: zenoh.Query) -> None:
@@ -250,5 +251,10 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
             peer.stopping.set()
         if driver is not None and driver.trouble:
             log.info("link trouble: %s", dict(driver.trouble + link.trouble))
+        if peer is not None and peer.cut_off:
+            from agents.peer import CUT_OFF
+
+            log.info("left the mission, cut off")
+            return CUT_OFF
         log.info("mission over")
     return 0

@@ -53,13 +53,22 @@ from coordinator.step import StepPlan, Team
 START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
 ASK_AFTER = 0.1  # wall seconds a report may be late, past its step, before it is asked for
-REJOIN_LEAD = 0.5  # wall seconds (3 steps at least) ahead a restarted peer names its return step
+REJOIN_LEAD = 0.2  # wall seconds (3 steps at least) ahead a restarted peer names its return step
 
 log = logger("peer")
 
 
 class CannotRejoin(RuntimeError):
     """A restarted peer found no live peer's state to come back into the mission with."""
+
+
+class CutOff(RuntimeError):
+    """The peer was out of sight of the team while the rest carried the mission on: it
+    leaves, and its agent's exit status (`CUT_OFF`) has the launcher start it again to rejoin."""
+
+
+CUT_OFF = 4  # the agent's exit status when its peer left the mission, cut off
+CUT_WAIT = 30.0  # wall seconds a peer out of sight of the team holds before judging anyway
 
 
 class Ledger:
@@ -156,6 +165,7 @@ class Peer:
         self.cue = 0  # then, the step we come back at (our first report is of the one before)
         self.cued = threading.Event()
         self.saved: tuple[int, dict] | None = None  # our state before our current step
+        self.cut_off = False  # we left the mission, out of sight while the others went on
 
     # -- the bus ---------------------------------------------------------------------------
 
@@ -220,6 +230,57 @@ class Peer:
         lost = self.referee.lost if self.referee is not None else set()
         return [r for r in self.order if r in self.reports.alive and r not in lost]
 
+    def in_sight(self) -> bool:
+        """Whether we see enough of the team to judge a step for it: more than half of the
+        robots the mission still counts on (us too), or half with the actor in it (the first
+        of them without an actor). Of the two sides of a cut link at most one does, so only
+        one side ever takes the other's robots for lost; out of sight, a peer holds (`hold`)."""
+        lost = self.referee.lost if self.referee is not None else set()
+        counted = [r for r in self.order if r not in lost]
+        if not counted:
+            return True
+        seen = [r for r in counted if r == self.me or r not in self.reports.gone]
+        actor = self.config.actor_robot
+        key = actor.id if actor is not None else counted[0]
+        return 2 * len(seen) > len(counted) or (2 * len(seen) == len(counted) and key in seen)
+
+    def hold(
+        self, step: int, robots: list[str], bound: float, got: dict[str, Report]
+    ) -> dict[str, Report]:
+        """Out of sight of the team at step `step` (a cut link, mostly): judge nothing, wait
+        for the others. Back in sight, the step's reports are gathered again — unless a live
+        peer counts us lost: it carried the mission on without us, and we leave (`CutOff`)
+        to come back in as a restarted peer does. Past `CUT_WAIT`, the step is judged as it
+        stands."""
+        gone = sorted(r for r in self.order if r in self.reports.gone)
+        log.warning("step %d: %s out of sight: holding until they are back", step, ", ".join(gone))
+        started = time.monotonic()
+        with self.reports.changed:
+            back = self.reports.changed.wait_for(self.in_sight, CUT_WAIT)
+        if not back:
+            log.error(
+                "step %d: still out of sight after %.0f s: judging without them", step, CUT_WAIT
+            )
+            return got
+        for robot in self.order:
+            if robot == self.me or robot not in self.reports.alive:
+                continue
+            state = self.bus.fetch(f"robot/{robot}/checkpoint", Checkpoint, timeout=0.5)
+            try:
+                counted_out = (
+                    state is not None and self.me in json.loads(state.state)["referee"]["lost"]
+                )
+            except (ValueError, KeyError, TypeError):
+                continue
+            if counted_out:
+                raise CutOff(f"step {step}: {robot} went on without us")
+        log.warning(
+            "step %d: back in sight after %.1f s: the step goes on",
+            step,
+            time.monotonic() - started,
+        )
+        return self.gather(step, robots, bound)
+
     def gone(self, robot: str) -> bool:
         return robot in self.reports.gone or (
             self.referee is not None and robot in self.referee.lost
@@ -256,6 +317,9 @@ class Peer:
                 self.referee.final(run)
         except CannotRejoin as err:
             log.error("%s", err)
+        except CutOff as err:
+            self.cut_off = True
+            log.warning("%s: leaving, to come back in", err)
         except Exception as err:  # the agent must go on stopping its robot: log, never crash
             if self.stopping.is_set():  # the agent is leaving and its bus closing under us
                 log.info("the auction peer stopped with its agent (%s)", err)
@@ -323,7 +387,10 @@ class Peer:
                 for held in pending:
                     referee.announce(*held)
             pending.clear()
-            return referee.judge(step, commands, self.gather(step, list(commands), bound))
+            got = self.gather(step, list(commands), bound)
+            if not self.in_sight():
+                got = self.hold(step, list(commands), bound, got)
+            return referee.judge(step, commands, got)
 
         run = run_mission(
             self.reports.shape,
@@ -350,8 +417,10 @@ class Peer:
         from — a live peer's before our return step, the loop's and its referee's."""
         deadline = time.monotonic() + START_TIMEOUT
         # one that counts us lost: taken back before that, we would be a member that never
-        # reported, not a lost robot's cue
+        # reported, not a lost robot's cue. So our token waits until then: a restart quicker
+        # than GONE_AFTER would otherwise look to the others as if we had never left
         now = self._state(0, deadline, lambda judged: self.me in judged["lost"])
+        self.bus.token(self.me)
         lead = max(3, math.ceil(REJOIN_LEAD / max(self.config.wall_step, 1e-3)))
         self.cue = now.step + lead
         self.cued.set()

@@ -50,18 +50,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--checkpoint", help="the loop's state, written before every step; resumed from if there"
     )
-    parser.add_argument(
-        "--standby",
-        action="store_true",
-        help="wait, imported, for a line on stdin (the launcher's go) before starting: a "
-        "standby that takes over a dead coordinator's checkpoint at once",
-    )
     logs.add_argument(parser)
     args = parser.parse_args(argv)
     logs.setup("coordinator", args.log_level)
     leave_on(lambda: SystemExit(143))
-    if args.standby and not sys.stdin.readline():
-        return 0  # the launcher is gone: there is nobody to stand in for
     # Zenoh delivers on its own threads; a 0.5 ms GIL switch interval (not 5 ms) lets the step
     # loop wake as soon as the last report is in (shared/notes/zenoh.md measured the same)
     sys.setswitchinterval(0.0005)

@@ -26,10 +26,11 @@ def lab():
         yield made
 
 
-def launch_file(tmp_path, lab: Lab, router: bool = False):
+def launch_file(tmp_path, lab: Lab, router: bool = False, auction: bool = False):
     """navlab on three hosts: peers meeting at the world's listener, or with `router` every
-    process a client of a router on lab1."""
-    text = shipped("navlab.toml").replace('world = "physics"', 'world = "grid"')
+    process a client of a router on lab1; with `auction`, no coordinator."""
+    text = shipped("navlab-auction.toml" if auction else "navlab.toml")
+    text = text.replace('world = "physics"', 'world = "grid"')
     path = tmp_path / "hosts.toml"
     placed = lab.placed(text, {"obs1": 2, "obs2": 2, "obs3": 3, "actor": 3})
     path.write_text(placed + ("\n[router]\n" if router else ""))
@@ -62,16 +63,23 @@ def test_three_hosts_run_the_mission_to_the_goal(lab, tmp_path):
 HOSTS = {2: ("obs1", "obs2"), 3: ("obs3", "actor")}
 
 
-@pytest.mark.parametrize("host", [2, 3])
+@pytest.mark.parametrize(
+    ("host", "auction"), [(2, False), (3, False), (2, True), (3, True)], ids=str
+)
 def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_returns(
-    lab, tmp_path, host
+    lab, tmp_path, host, auction
 ):
     """Every process a client of a router on lab1 (a peer mesh is not cut-proof: README). A
     host's link goes down for 4 s mid-mission: its robots are lost (their cells held as
     obstacles). With lab2 cut the others carry on; with lab3 cut the actor is gone too, and
     the coordinator waits for it, no step counted. When the link returns they rejoin, and
-    the mission reaches the goal with nobody lost."""
-    proc = launcher(lab, launch_file(tmp_path, lab, router=True), "--speed", "30")
+    the mission reaches the goal with nobody lost. In auction mode each cut-off peer is out
+    of sight of the team and holds: with lab2 cut the others (the actor with them) carry on,
+    and the two cut-off peers, back in sight and counted lost, leave and come back in as
+    restarted peers; with lab3 cut no side sees enough of the team, every peer holds, and
+    the step goes on when the link returns, nobody lost."""
+    path = launch_file(tmp_path, lab, router=True, auction=auction)
+    proc = launcher(lab, path, "--speed", "30")
     lines, stamps = [], []
     cut = threading.Event()
 
@@ -103,7 +111,19 @@ def test_a_cut_link_stops_that_hosts_robots_and_the_mission_resumes_when_it_retu
     timed = list(zip(stamps, lines, strict=True))
     gone = [t for t, line in timed if re.search(rf"({here}) (is gone|missed)", line)]
     back = [t for t, line in timed if re.search(rf"({here}) is back", line)]
+    held = [t for t, line in timed if "out of sight: holding" in line]
+    if auction:
+        assert held and min(held) > down, out[-3000:]  # nobody judged for a team it cannot see
+    if auction and host == 3:  # no side saw enough of the team: no one was lost
+        assert not gone and not back, out[-3000:]
+        assert "back in sight after" in out and "went on without us" not in out
+        assert re.search(r"mission reached: .*robots lost: none", out), out[-3000:]
+        return
     assert gone and back, out[-3000:]
+    if auction:  # the cut-off peers left (status 4) and were started again to come back in
+        for robot in HOSTS[host]:
+            assert re.search(rf"\[{robot}\].*went on without us: leaving", out), out[-3000:]
+            assert f"restart: the {robot} exited with status 4" in out, out[-3000:]
     # the other host never noticed the cut (a robot whose lease lapsed on a busy machine, at
     # another moment, is lost and rejoins like any other: that is not the cut)
     noticed = [

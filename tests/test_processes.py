@@ -65,16 +65,21 @@ def assert_all_gone(pids: list[int]) -> None:
 
 @pytest.mark.parametrize("world", ["grid", "physics"])
 def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
-    """With physics too: every robot reaches every commanded cell, so the plan is the same."""
+    """With physics too: every robot reaches every commanded cell, so the plan is the same
+    (the whole mission in the grid world, its first 40 steps with physics: the lab loop's
+    test runs a whole physics mission)."""
     out = tmp_path / "run.json"
+    steps = 400 if world == "grid" else 40
+    path = tmp_path / "navlab.toml"
+    path.write_text(shipped("navlab.toml").replace("max_steps = 400", f"max_steps = {steps}"))
     clock = FAST if world == "grid" else PHYSICS
-    done = launch(str(LAUNCH / "navlab.toml"), *clock, "--json", str(out))
-    assert done.returncode == 0, done.stdout[-2000:]
-    assert "mission reached" in done.stdout
+    done = launch(str(path), *clock, "--json", str(out))
+    assert done.returncode == (0 if world == "grid" else 1), done.stdout[-2000:]
+    assert ("mission reached" if world == "grid" else "mission max-steps: 40") in done.stdout
     for name in ("world", "obs1", "obs2", "obs3", "actor", "coordinator"):
         assert re.search(rf"started {name} pid \d+", done.stdout)
     processes = json.loads(out.read_text())
-    config = load(LAUNCH / "navlab.toml")
+    config = load(path)
     scenario = Scenario(
         config.truth(),
         tuple(r.start for r in config.observers),
@@ -311,37 +316,6 @@ def test_the_shipped_launch_files_load():
     assert grid("..").shape == (1, 2)
 
 
-def test_the_recording_reads_back_and_every_message_fits_its_schema(tmp_path):
-    import jsonschema
-    from mcap.reader import make_reader
-
-    from base.messages import kind_of
-
-    out = tmp_path / "run.mcap"
-    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
-    assert done.returncode == 0, done.stdout[-2000:]
-    counts: dict[str, int] = {}
-    checked = 0
-    with out.open("rb") as f:
-        reader = make_reader(f)
-        for schema, channel, message in reader.iter_messages():
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if channel.message_encoding != "json":
-                continue
-            body = json.loads(message.data)
-            jsonschema.validate(body, json.loads(schema.data))
-            assert schema.name == kind_of(channel.topic[1:]).KIND
-            checked += 1
-    assert checked > 1000
-    json_topics = [t for t in counts if t.startswith("/robot") or t in ("/map", "/mission")]
-    for topic in json_topics:  # each valid message is kept twice, decoded and raw
-        assert counts[topic] == counts[f"raw{topic}"], topic
-    assert counts["/views/map"] == counts["/map"] > 50
-    assert counts["/views/robots"] > 10
-    info = cli("record", "info", str(out))
-    assert info.returncode == 0 and "foxglove.Grid" in info.stdout
-
-
 def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     out = tmp_path / "cut.mcap"
     proc = start(
@@ -394,11 +368,11 @@ def test_sigterm_to_the_launcher_stops_every_process_and_every_robot():
     pids = []
     try:
         for line in proc.stdout:
-            if m := re.match(r"started \S+ pid (\d+)", line):
-                pids.append(int(m.group(1)))
+            if m := re.match(r"started \S+ pid (\d+)|standby pid (\d+)", line):
+                pids.append(int(m.group(1) or m.group(2)))
             if line.startswith("step 10:"):
                 break
-        assert len(pids) == 7  # the world, four agents, the coordinator and its standby
+        assert len(pids) == 7  # the world, four agents, the coordinator, a standby
         time.sleep(0.1)  # halfway through a step: the robots are moving
         proc.send_signal(signal.SIGTERM)
         rest = proc.communicate(timeout=60)[0]

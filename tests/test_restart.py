@@ -47,9 +47,11 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
     text = "".join(lines)
     assert proc.returncode == 0, text[-3000:]
     assert text.count("restart: the coordinator exited with status -9") == 2, text[-3000:]
-    # the first by the standby, waiting since the start; the second, within 3 s of that, before
-    # the next standby is started, by a new coordinator
-    assert "exited with status -9; its standby, pid" in text.split("restart:")[1], text[-3000:]
+    # the first from the standby (imported, waiting since the mission's first step); the
+    # second, within 3 s of that, before the next standby is started, by a new process
+    first, second = text.split("restart:")[1:3]
+    assert "from the standby" in first.splitlines()[0], text[-3000:]
+    assert "from the standby" not in second.splitlines()[0], text[-3000:]
     assert len(re.findall(r"resuming from the checkpoint before step \d+", text)) == 2
     calm_run, killed_run = json.loads(calm.read_text()), json.loads(out.read_text())
     for key in ("status", "N", "PA", "NA", "steps", "eta", "known"):
@@ -92,7 +94,7 @@ def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
 
     from seeingeye.commands.soak import _faults
 
-    drawn, hosts = 0, set()
+    drawn, hosts, missions = 0, set(), set()
     for seed in range(300):
         rnd = random.Random(seed)
         for mission, observers in (
@@ -105,13 +107,15 @@ def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
                 assert not any(n.startswith("cut") for n in names)
                 continue
             drawn += 1
-            assert mission == "navlab.toml", mission
+            missions.add(mission)
+            assert mission != "navlab-1.toml"  # an observer on either side of the cut
             step, seconds, host = cut
             hosts.add(host)
             assert step in (10, 20, 30) and 2.0 <= seconds <= 5.0
             assert "garbage" not in names and names[-1].startswith(f"cut lab{host} ")
         assert _faults(random.Random(seed), "navlab.toml", ["obs1", "obs2"], cuts=False)[2] is None
     assert drawn > 30 and hosts == {2, 3}
+    assert missions == {"navlab.toml", "navlab-auction.toml"}  # the auction's peers too
 
 
 def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_words_were_lost(
@@ -154,8 +158,11 @@ def test_a_camera_sigkilled_mid_mission_is_restarted_takes_up_its_tracks_and_los
         r"to light up: none",
         text,
     ), text[-3000:]
-    assert re.search(r"before step \d+: the camera is down: every robot holds", text)
-    assert re.search(r"the camera is back after [\d.]+ s", text)
+    # from the standby the camera is back within a second; if it was still down when a step's
+    # commands were due, the coordinator held that step until it was back
+    # (tests/test_referee.py holds the rule to it on its own)
+    if re.search(r"before step \d+: the camera is down: every robot holds", text):
+        assert re.search(r"the camera is back after [\d.]+ s", text)
     # the new camera kept every robot's identity: no pose nearer another robot than its own
     figures = re.findall(r"camera: (\d+) frames .*identity: (\d+) poses .*, (\d+) nearer", text)
     assert figures and all(int(mistaken) == 0 for *_, mistaken in figures), figures

@@ -23,6 +23,7 @@ from test_processes import LAUNCH, cli
 
 from base.launchfile import load
 from base.mapfile import parse_map
+from base.messages import kind_of
 
 ROBOTS = ("obs1", "obs2", "obs3", "actor")
 JPEG = b"\xff\xd8\xff"
@@ -65,9 +66,21 @@ def decoded(path, steps: int | None = None):
                 return
 
 
+def fits(schemas: dict[str, jsonschema.protocols.Validator], schema, data: bytes) -> None:
+    """A JSON message against its channel's schema (a closed object, its fields required);
+    one validator a schema, the schema itself checked once: validating is then fast."""
+    if schema.name not in schemas:
+        body = json.loads(schema.data)
+        assert body["additionalProperties"] is False and body["required"]
+        kind = jsonschema.validators.validator_for(body)
+        kind.check_schema(body)
+        schemas[schema.name] = kind(body)
+    schemas[schema.name].validate(json.loads(data))
+
+
 def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navlab_recording):
     counts: Counter[str] = Counter()
-    schemas: dict[str, dict] = {}
+    schemas: dict[str, jsonschema.protocols.Validator] = {}
     known_maps: dict[int, list[str]] = {}
     grids: list[object] = []
     with navlab_recording.open("rb") as f:
@@ -75,9 +88,8 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navla
     for channel, schema, message, value in decoded(navlab_recording):
         counts[channel.topic] += 1
         if channel.message_encoding == "json":
-            body = schemas.setdefault(schema.name, json.loads(schema.data))
-            jsonschema.validate(json.loads(message.data), body)
-            assert body["additionalProperties"] is False and body["required"]
+            fits(schemas, schema, message.data)
+            assert schema.name == kind_of(channel.topic[1:]).KIND, channel.topic
             if channel.topic == "/map":
                 known_maps[message.log_time] = value["rows"]
         elif channel.topic == "/views/map":
@@ -170,12 +182,11 @@ def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab_recordi
 def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):
     counts: Counter[str] = Counter()
     truth_seen = defaultdict(int)
-    schemas: dict[str, dict] = {}
+    schemas: dict[str, jsonschema.protocols.Validator] = {}
     for channel, schema, message, value in decoded(camera, steps=6):  # a whole mission: slow
         counts[channel.topic] += 1
         if channel.message_encoding == "json":
-            body = schemas.setdefault(schema.name, json.loads(schema.data))
-            jsonschema.validate(json.loads(message.data), body)
+            fits(schemas, schema, message.data)
         if channel.topic == "/views/camera":
             data = normalize_byte_array(value.data)
             assert data[:3] == JPEG and value.format == "jpeg"

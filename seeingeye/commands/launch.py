@@ -42,7 +42,7 @@ def service(name: str) -> str:
 
 
 DIED = 3  # the exit status when a process the mission needs died: not the mission's own failure
-STANDBY = "coordinator-standby"
+STANDBY = "standby"  # `seeingeye.standby`: imported, waiting to become a restarted process
 SPARE_AFTER = 3.0  # seconds after a standby took over before the next one starts (CPU for it)
 
 
@@ -88,15 +88,20 @@ class Process:
         for line in self.popen.stdout:
             print(f"[{self.name}] {line.rstrip()}", flush=True)
 
-    def go(self) -> bool:
-        """A standby told to take over; False if it is not there to hear it."""
+    def become(self, name: str, argv: list[str], output: Path | None) -> bool:
+        """A standby made the process `argv` would start; False if it cannot be (it died, or
+        it runs elsewhere: another host's prefix)."""
+        head = self.argv[: self.argv.index("-m") + 1]
+        if argv[: len(head)] != head or self.popen.poll() is not None:
+            return False
         try:
             assert self.popen.stdin is not None
-            self.popen.stdin.write("go\n")
+            self.popen.stdin.write(json.dumps(argv[len(head) :]) + "\n")
             self.popen.stdin.flush()
         except (OSError, ValueError):
             return False
-        return self.popen.poll() is None
+        self.name, self.argv, self.output = name, argv, output
+        return True
 
     def kill(self) -> None:
         if self.popen.poll() is None:
@@ -304,8 +309,6 @@ def launch(args: argparse.Namespace) -> int:
                 checkpoint = folder / "coordinator.checkpoint.json"
                 coordinator = Process("coordinator", argv.coordinator(checkpoint), checkpoint)
                 procs.append(coordinator)
-                if config.restart_coordinator:  # imported and waiting: a restart in no time
-                    procs.append(standby(coordinator))
             for p in procs:
                 host = config.host_of(
                     "world" if service(p.name) in ("camera", "router") else p.name
@@ -351,13 +354,6 @@ def supervise(
     return watch.finish()
 
 
-def standby(coordinator: Process) -> Process:
-    """A second coordinator, started now and waiting (`--standby`) to take over from the
-    first when it dies: the new one's 1 s of imports is spent before, not after, the death."""
-    argv = [a for a in coordinator.argv if a != "--standby"]
-    return Process(STANDBY, [*argv, "--standby"], coordinator.output, standby=True)
-
-
 class Supervisor:
     """The launcher's watch over a running mission: its progress, the scripted kills, the
     restarts (the recorder into a new part, the coordinator from its checkpoint), its end."""
@@ -374,8 +370,14 @@ class Supervisor:
         self.restarts = 0
         self.shown = -1
         self.fatal = ""  # why the mission cannot go on, when a process it needs died
-        self.standby = next((p for p in procs if p.name == STANDBY), None)
-        self.spare_due = 0.0  # when the next standby starts, once one took over
+        # a `seeingeye.standby` on the world's host (`spare`)
+        self.standby: Process | None = None
+        self.spare_due = 0.0
+        world = next((p for p in procs if p.name == "world"), None)
+        self.standby_argv = None
+        if world is not None:
+            head = world.argv[: world.argv.index("-m") + 1]
+            self.standby_argv = [*head, "seeingeye.standby"]
 
     def on_mission(self, _key: str, mission: Mission) -> None:
         self.last[:] = [mission]
@@ -391,11 +393,19 @@ class Supervisor:
         argv = dead.argv
         if output is not None:
             argv = [str(output) if a == str(dead.output) else a for a in argv]
-        again = Process(dead.name, argv, output or dead.output)
+        spare, self.standby = self.standby, None
+        if spare is not None and spare.become(dead.name, argv, output or dead.output):
+            self.procs.remove(spare)
+            again, how = spare, ", from the standby"
+            self.spare_due = time.monotonic() + SPARE_AFTER
+        else:
+            if spare is not None and spare.popen.poll() is None:
+                self.standby = spare  # it runs on another host: it stays for one of there
+            again, how = Process(dead.name, argv, output or dead.output), ""
         self.procs[self.procs.index(dead)] = again
         print(
-            f"restart: the {dead.name} exited with status {dead.popen.returncode}; started "
-            f"it again, pid {again.popen.pid}{what} ({self.restarts} of at most {MAX_RESTARTS})",
+            f"restart: the {dead.name} exited with status {dead.popen.returncode}; started it "
+            f"again, pid {again.popen.pid}{how}{what} ({self.restarts} of at most {MAX_RESTARTS})",
             flush=True,
         )
         return again
@@ -434,36 +444,22 @@ class Supervisor:
         if self.over() or not self.config.restart_coordinator or self.restarts >= MAX_RESTARTS:
             return False
         # it died mid-mission: a new one carries on from its checkpoint
-        self.coordinator = self.take_over(coordinator)
+        self.coordinator = self.revive(coordinator, "")
         return True
 
-    def take_over(self, dead: Process) -> Process:
-        """The standby carries on from `dead`'s checkpoint, or a new coordinator does."""
-        spare, self.standby = self.standby, None
-        if spare is None or spare.popen.poll() is not None or not spare.go():
-            if spare is not None:
-                spare.kill()
-            dead.argv = [a for a in dead.argv if a != "--standby"]
-            return self.revive(dead, "")
-        self.restarts += 1
-        self.procs.remove(spare)
-        self.procs[self.procs.index(dead)] = spare
-        spare.name = dead.name
-        self.spare_due = time.monotonic() + SPARE_AFTER
-        print(
-            f"restart: the {dead.name} exited with status {dead.popen.returncode}; its standby, "
-            f"pid {spare.popen.pid}, took over ({self.restarts} of at most {MAX_RESTARTS})",
-            flush=True,
-        )
-        return spare
-
     def spare(self) -> None:
-        """A new standby, a while after the last one took over."""
-        if self.spare_due and time.monotonic() >= self.spare_due and self.coordinator:
-            self.spare_due = 0.0
-            if not self.over() and self.restarts < MAX_RESTARTS:
-                self.standby = standby(self.coordinator)
-                self.procs.append(self.standby)
+        """A standby ready for the next restart: from the start (its imports overlap the
+        mission's own start), and `SPARE_AFTER` after the last one stood in (none when nothing
+        may be restarted any more)."""
+        if self.standby is not None and self.standby.popen.poll() is None:
+            return
+        if self.standby_argv is None:
+            return
+        if time.monotonic() < self.spare_due or self.over() or self.restarts >= MAX_RESTARTS:
+            return
+        self.standby = Process(STANDBY, self.standby_argv, standby=True)
+        self.procs.append(self.standby)
+        print(f"standby pid {self.standby.popen.pid}: ready for a restart", flush=True)
 
     def rejoin(self) -> None:
         """Auction mode: an observer's agent that died mid-mission is started again with

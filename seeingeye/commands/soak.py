@@ -11,9 +11,10 @@ garbage on every key for the whole mission, and — where network namespaces can
 and iproute2, `sim.netns`) — a cut link: the mission runs on three hosts (the world,
 coordinator, recorder and a router whose clients they all are on lab1, half the observers on
 lab2, the others and the actor on lab3, speed 30) and lab2's or lab3's link goes down for 2–5 s
-at step 10, 20 or 30 (coordinator mode only: a cut-off auction peer does not rejoin; with lab3
-cut, the coordinator waits for the actor). A SIGKILLed auction peer is restarted by the launcher
-and comes back in at a step the live peers agree on. The table: missions completed (the actor
+at step 10, 20 or 30 (with lab3 cut, the coordinator waits for the actor; in auction mode a peer
+out of sight of the team holds, and one the others went on without leaves and comes back in).
+A SIGKILLed auction peer is restarted by the launcher and comes back in at a step the live
+peers agree on. The table: missions completed (the actor
 at the goal), steps, robots lost, messages dropped by the processes, for each killed service
 how long it took from the kill to the mission moving again (for an auction peer: to its return),
 and for cut links how long the loss took to be seen and the robots to rejoin.
@@ -90,7 +91,7 @@ def _faults(
     cut = None
     if CUT in chosen:
         chosen.remove(CUT)
-        if "auction" not in mission and len(observers) > 1:  # an observer on either side
+        if len(observers) > 1:  # an observer on either side
             cut = (rnd.choice((10, 20, 30)), round(rnd.uniform(2.0, 5.0), 1), rnd.choice((2, 3)))
             chosen = [f for f in chosen if f != "garbage"]  # its session is outside the lab
     if "auction" in mission:  # no coordinator to kill
@@ -143,7 +144,8 @@ class Watch:
 
     def line(self, line: str) -> None:
         result, now = self.result, time.monotonic()
-        robot = re.search(r"coordinator: step \d+: (\S+) (is gone|missed|is back)", line)
+        # the coordinator's lines, or in auction mode any peer's
+        robot = re.search(r"\w+: step \d+: (\S+) (is gone|missed|is back)", line)
         if robot and robot.group(1) in self.cut_off and self.down:
             if robot.group(2) != "is back" and result.cut_seen is None:
                 result.cut_seen = now - self.down

@@ -1,0 +1,76 @@
+"""The referee's rules on their own, over a stand-in for the bus: a camera that is down holds
+the step; a lost robot's report of the very step judged is its cue to rejoin (auction peers)."""
+
+import threading
+import time
+from types import SimpleNamespace
+
+from conftest import LAUNCH
+
+from base.launchfile import load
+from base.messages import Report
+from coordinator.referee import GONE_AFTER, Referee, Reports
+
+CONFIG = load(LAUNCH / "navlab-camera.toml")
+BUS = SimpleNamespace(subscribe=lambda *_: None, is_alive=lambda *_: False)
+
+
+def referee(**rules) -> tuple[Referee, Reports]:
+    reports = Reports(CONFIG.truth().shape)
+    for robot in ("camera", "obs1", "obs2", "obs3", "actor"):
+        reports.on_alive(robot, True)
+    cells = {r.id: r.start for r in CONFIG.robots}
+    return Referee(BUS, CONFIG, reports, cells, **rules), reports
+
+
+def test_a_camera_that_is_down_holds_the_next_step_until_it_is_back_and_costs_no_robot():
+    judge, reports = referee()
+    reports.on_alive("camera", False)
+    time.sleep(GONE_AFTER + 0.2)  # gone: no longer a flicker
+    back = threading.Timer(0.5, reports.on_alive, ("camera", True))
+    back.start()
+    started = time.monotonic()
+    judge.await_camera(7)
+    held = time.monotonic() - started
+    back.join()
+    assert 0.4 < held < 5.0  # until the token came back, not the 30 s bound
+    # the step after: every robot that did not get there (its poses stale) is not held to it
+    commands = {r.id: (r.start[0] + 1, r.start[1]) for r in CONFIG.robots}
+    got = {r: Report(r, 7, judge.cells[r], False, []) for r in commands}
+    judge.camera_losses -= 1  # as if the camera went while the step's robots were moving
+    judge.judge(7, commands, got)
+    assert all(n == 0 for n in judge.not_reached.values()), judge.not_reached
+
+
+def test_a_camera_that_is_up_holds_nothing():
+    judge, _ = referee()
+    started = time.monotonic()
+    judge.await_camera(3)
+    assert time.monotonic() - started < 0.1
+
+
+def test_on_cue_a_lost_robot_rejoins_after_the_step_its_report_names_and_not_before():
+    judge, reports = referee(rejoin=True, on_cue=True)
+    judge.lost = {"obs2"}
+    commands = {"obs1": (4, 4), "obs3": (8, 4), "actor": (2, 3)}
+    reports.on_report("", Report("obs2", 32, (6, 4), True, []))  # its cue: back after step 32
+    for step in (30, 31):
+        outcome = judge.judge(
+            step, commands, {r: Report(r, step, c, True, []) for r, c in commands.items()}
+        )
+        assert outcome.rejoined == [] and "obs2" in judge.lost, step
+    outcome = judge.judge(
+        32, commands, {r: Report(r, 32, c, True, []) for r, c in commands.items()}
+    )
+    assert outcome.rejoined == ["obs2"] and outcome.cells["obs2"] == (6, 4)
+    assert "obs2" not in judge.lost
+
+
+def test_on_cue_a_gone_robot_does_not_rejoin_even_with_its_cue():
+    judge, reports = referee(rejoin=True, on_cue=True)
+    judge.lost = {"obs2"}
+    reports.on_report("", Report("obs2", 12, (6, 4), True, []))
+    reports.on_alive("obs2", False)
+    time.sleep(GONE_AFTER + 0.2)
+    outcome = judge.judge(12, {"obs1": (4, 4)}, {"obs1": Report("obs1", 12, (4, 4), True, [])})
+    assert outcome.rejoined == [] and "obs2" in judge.lost
