@@ -386,15 +386,18 @@ class Supervisor:
     def over(self) -> bool:
         return bool(self.last) and self.last[0].status != "running"
 
-    def revive(self, dead: Process, what: str, output: Path | None = None) -> Process:
-        """`dead` started again; writing `output` instead of its own, when given."""
+    def revive(
+        self, dead: Process, what: str, output: Path | None = None, *, warm: bool = True
+    ) -> Process:
+        """`dead` started again, from the standby if `warm` and one is ready; writing `output`
+        instead of its own, when given."""
         self.restarts += 1
         dead.pump.join(timeout=1.0)
         argv = dead.argv
         if output is not None:
             argv = [str(output) if a == str(dead.output) else a for a in argv]
         spare, self.standby = self.standby, None
-        if spare is not None and spare.become(dead.name, argv, output or dead.output):
+        if warm and spare is not None and spare.become(dead.name, argv, output or dead.output):
             self.procs.remove(spare)
             again, how = spare, ", from the standby"
             self.spare_due = time.monotonic() + SPARE_AFTER
@@ -430,7 +433,13 @@ class Supervisor:
                 assert process.output is not None
                 part = next_part(process.output)
                 self.revive(process, f", recording into {part}", part)
-            elif service(process.name) in ("camera", "router"):
+            elif process.name == "camera":
+                # not from the standby: a camera back within the step (0.5 s) let the robots
+                # drive on mid-step, and obs2 hit something in 3 of 5 runs of the kill test; a new
+                # process is back after the step, which the coordinator holds (the cause is not
+                # found: see docs/faults.md)
+                self.revive(process, "", warm=False)
+            elif service(process.name) == "router":
                 self.revive(process, "")
         self.spare()
         coordinator = self.coordinator
