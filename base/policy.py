@@ -6,10 +6,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-#: C (cost–utility with the utility discount), NC (without it), EB (potentials)
-ALGORITHMS = ("C", "NC", "EB")
-#: the actor's policies: MA (heads for the explored cell nearest the goal), NMA (waits)
-POLICIES = ("MA", "NMA")
+#: C (cost–utility with the utility discount), NC (without it), EB (potentials); beyond the
+#: paper, CP (path costs, an optimal assignment to frontier clusters, commitment)
+ALGORITHMS = ("C", "NC", "EB", "CP")
+#: the actor's policies: MA (heads for the explored cell nearest the goal), NMA (waits);
+#: beyond the paper, OA (follows an optimistic route, unknown cells taken as free)
+POLICIES = ("MA", "NMA", "OA")
 #: the planners of coordinator/planning.py, and "auto" (a cost model picks one)
 METHODS = ("scan", "heap", "bidir-scan", "bidir-heap", "astar", "csgraph", "auto")
 

@@ -22,8 +22,8 @@ import math
 import cv2
 import numpy as np
 
+from base.assignment import assign
 from base.camera import LED_HEIGHT, LED_RING, Camera, led_spacing
-from camera_gps.assignment import assign
 
 Pose2 = tuple[float, float, float]  # x, y, θ
 

@@ -1,16 +1,18 @@
-"""The blind actor's policies of SPEC §4.6: NMA waits for a route, MA heads for the goal's cloud."""
+"""The blind actor's policies: NMA waits for a route, MA heads for the goal's cloud (SPEC §4.6);
+beyond the paper, OA follows an optimistic route, unknown cells taken as free."""
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import label
 
-from base.grid import ADJACENT, Cell
+from base.grid import ADJACENT, FREE, OBSTACLE, Cell, inside
 from base.policy import POLICIES
-from coordinator.planning import Graph, Path, search
+from coordinator.planning import INTERIOR_ARC, Graph, Path, search
 
 _FOUR_CONNECTED = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
 
@@ -79,3 +81,97 @@ def actor_move(
         destination = divmod(int(rank.argmin()), passable.shape[1])
     path = search(graph, actor, destination, method=method)
     return destination, path
+
+
+def optimistic_graph(known: np.ndarray, blocked: list[Cell]) -> Graph:
+    """The actor's graph with unknown cells taken as free (D* Lite's optimism): every cell
+    not known to be an obstacle costs one cell to enter; `blocked` cells are removed."""
+    graph = Graph(np.where(known != OBSTACLE, INTERIOR_ARC, 0))
+    for cell in blocked:
+        graph.block(cell)
+    return graph
+
+
+def optimistic_move(
+    known: np.ndarray,
+    actor: Cell,
+    goal: Cell,
+    observers: list[Cell],
+    moves: list[Cell],
+    *,
+    method: str,
+    avoid: np.ndarray | None = None,
+) -> tuple[Cell | None, Path | None, Cell]:
+    """OA: the actor's destination, its optimistic route and its next cell this step.
+
+    The route runs over every cell not known to be an obstacle, around the observers'
+    current and next cells. The actor is blind: it takes the route's first cell only when
+    that cell is explored and free. Nor does it cork the way to what it needs seen next:
+    it does not step onto a cell that would cut every observer off from the cells that see
+    its route's first unknown cell, and it steps back off one. Otherwise it waits, unless it
+    stands on a cell to `avoid` (an observer's path): then it steps onto an explored free
+    adjacent cell off those paths, as MA and NMA do."""
+    graph = optimistic_graph(known, [*observers, *moves])
+    if not graph.costs[actor]:
+        return None, None, actor
+    route = search(graph, actor, goal, method=method)
+    if route is None:
+        return None, None, _aside(known, graph, actor, avoid) or actor
+    unseen = next((c for c in route.cells if known[c] != FREE), None)
+    lookout = None
+    if unseen is not None:
+        lookout = np.zeros(known.shape, dtype=bool)
+        r, c = unseen
+        lookout[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = True
+        lookout &= known == FREE
+        lookout[goal] = False
+    corks = _corks(known, observers, lookout)
+    step = route.next_cell
+    if known[step] == FREE and not corks(step):
+        return goal, route, step
+    if corks(actor):
+        for n in _adjacent_free(known, graph, actor):
+            if not corks(n):
+                return goal, route, n
+    return goal, route, _aside(known, graph, actor, avoid) or actor
+
+
+def _adjacent_free(known: np.ndarray, graph: Graph, cell: Cell) -> list[Cell]:
+    """The explored free cells next to `cell` that no robot holds or takes this step."""
+    out = []
+    for dr, dc in ADJACENT:
+        n = (cell[0] + dr, cell[1] + dc)
+        if inside(known.shape, n) and known[n] == FREE and graph.costs[n]:
+            out.append(n)
+    return out
+
+
+def _aside(known: np.ndarray, graph: Graph, actor: Cell, avoid: np.ndarray | None) -> Cell | None:
+    """Where an actor standing on an observer's path steps to (None: it is not in the way,
+    or has nowhere to go)."""
+    if avoid is None or not avoid[actor]:
+        return None
+    return next((n for n in _adjacent_free(known, graph, actor) if not avoid[n]), None)
+
+
+def _corks(
+    known: np.ndarray, observers: list[Cell], lookout: np.ndarray | None
+) -> Callable[[Cell], bool]:
+    """Whether the actor standing on a cell would cut every observer off from the `lookout`
+    cells (those that see the route's first unknown cell), when they are not cut off
+    already with the actor out of the way."""
+    if lookout is None or not observers or not lookout.any():
+        return lambda _cell: False
+    free = known == FREE
+
+    def reach(blocked: Cell | None) -> bool:
+        passable = free.copy()
+        if blocked is not None:
+            passable[blocked] = False
+        labels, _ = label(passable, structure=_FOUR_CONNECTED)
+        mine = {int(labels[o]) for o in observers} - {0}
+        return bool(np.isin(labels[lookout], list(mine)).any())
+
+    if not reach(None):
+        return lambda _cell: False
+    return lambda cell: not reach(cell)

@@ -18,6 +18,7 @@ import numpy as np
 from base.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_percent
 from base.mapfile import format_map
 from base.policy import Policy
+from coordinator.cp import Commitment
 from coordinator.planning import shortest_path
 from coordinator.step import StepPlan, Team, plan_step
 
@@ -101,8 +102,16 @@ class Progress:
     potential: np.ndarray | None = None
     actor_moves: int = 0
     step: int = 0
-    recent: set[tuple[tuple[Cell, ...], Cell | None]] = field(default_factory=set)
+    recent: set[tuple] = field(default_factory=set)
     escaping: bool = False  # a cycle was caught: EB moves the observers until a new cell
+    targets: dict[str, Cell | None] = field(default_factory=dict)  # CP's, of the last step
+    unknown_then: int = -1  # the unknown cells CP's targets were chosen on
+
+    def commitment(self) -> Commitment | None:
+        """CP's targets of the last step for the team as it is now."""
+        if not self.targets:
+            return None
+        return Commitment(tuple(self.targets.get(o) for o in self.team_ids), self.unknown_then)
 
     @staticmethod
     def first(shape: tuple[int, int], start: Outcome, observers: list[str]) -> Progress:
@@ -123,12 +132,13 @@ class Progress:
 
     def stalled(
         self,
-        state: tuple[tuple[Cell, ...], Cell | None],
+        state: tuple,
         policy: Policy,
         may_return: Callable[[], bool] | None,
     ) -> bool:
         """Whether the robots' cells come back with nothing revealed in between (C, NC, MA and
-        NMA are functions of the known map and those cells: the run would cycle for ever).
+        NMA are functions of the known map and those cells: the run would cycle for ever;
+        CP's state holds its targets too).
         Not while a lost robot may return; with `policy.escape`, EB's potentials take the
         observers out of the cycle instead."""
         if policy.algorithm != "EB" and not self.escaping and state in self.recent:
@@ -182,10 +192,10 @@ class Progress:
             "potential": None if self.potential is None else self.potential.tolist(),
             "actor_moves": self.actor_moves,
             "step": self.step,
-            "recent": [
-                [[list(c) for c in here], list(a) if a else None] for here, a in self.recent
-            ],
+            "recent": [_state_json(state) for state in self.recent],
             "escaping": self.escaping,
+            "targets": {r: list(c) if c else None for r, c in self.targets.items()},
+            "unknown_then": self.unknown_then,
         }
 
     @staticmethod
@@ -205,12 +215,29 @@ class Progress:
             None if data["potential"] is None else np.asarray(data["potential"], dtype=float),
             int(data["actor_moves"]),
             int(data["step"]),
-            {
-                (tuple(cell(c) for c in here), cell(a) if a is not None else None)
-                for here, a in data["recent"]
-            },
+            {_state_of(state) for state in data["recent"]},
             bool(data.get("escaping", False)),
+            {r: cell(c) if c else None for r, c in data.get("targets", {}).items()},
+            int(data.get("unknown_then", -1)),
         )
+
+
+def _state_json(state: tuple) -> list:
+    here, actor, *targets = state
+    out = [[list(c) for c in here], list(actor) if actor else None]
+    if targets:
+        out.append([list(t) if t else None for t in targets[0]])
+    return out
+
+
+def _state_of(data: list) -> tuple:
+    def cell(value: list[int] | None) -> Cell | None:
+        return None if value is None else (int(value[0]), int(value[1]))
+
+    here = tuple(cell(c) for c in data[0])
+    if len(data) > 2:
+        return here, cell(data[1]), tuple(cell(t) for t in data[2])
+    return here, cell(data[1])
 
 
 def take_back(
@@ -279,10 +306,14 @@ def run_mission(
             for cell in wrecks:
                 seen[cell] = OBSTACLE
         here = [cells[o] for o in p.team_ids]
-        if p.stalled((tuple(here), actor_cell), policy, may_return):
+        commitment = p.commitment() if policy.algorithm == "CP" else None
+        state: tuple = (tuple(here), actor_cell)
+        if commitment is not None:
+            state += (commitment.targets,)
+        if p.stalled(state, policy, may_return):
             status = STALLED
             break
-        team = Team(seen, here, actor_cell, goal, p.potential)
+        team = Team(seen, here, actor_cell, goal, p.potential, commitment)
         active = replace(policy, algorithm="EB") if p.escaping else policy
         if planner is None:
             plan = plan_step(team, active)
@@ -301,6 +332,9 @@ def run_mission(
         if p.step >= max_steps:
             break
         p.potential = plan.potential
+        if policy.algorithm == "CP":
+            p.targets = dict(zip(p.team_ids, plan.targets, strict=True))
+            p.unknown_then = int(np.count_nonzero(seen == UNKNOWN))
         commands = dict(zip(p.team_ids, plan.observers_next, strict=True))
         if actor is not None and plan.actor_next is not None:
             commands[actor] = plan.actor_next

@@ -112,7 +112,7 @@ def peer_plan_step(
 ) -> tuple[StepPlan, list[Cell | None]]:
     """The step's plan as robot `me` (an observer's index; None: the actor) learns and makes its
     part of it, and every observer's target as far as it knows."""
-    known, observers, actor, _goal, potential = team
+    known, observers, actor, potential = team.known, team.observers, team.actor, team.potential
     frontier = frontier_of(team, policy)
     n = len(observers)
     targets: list[Cell | None] = [None] * n

@@ -9,7 +9,8 @@ import numpy as np
 
 from base.grid import FREE, OBSTACLE, Cell, unknown_neighbours
 from base.policy import Policy
-from coordinator.actor import actor_move
+from coordinator.actor import actor_move, optimistic_graph, optimistic_move
+from coordinator.cp import Commitment, cp_moves, cp_targets, reachable, route_weights
 from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
 from coordinator.planning import Graph, Path, arc_costs, search
 
@@ -22,6 +23,7 @@ class Team(NamedTuple):
     actor: Cell | None = None
     goal: Cell | None = None
     potential: np.ndarray | None = None  # EB's potential map P
+    commitment: Commitment | None = None  # CP's targets of the step before
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,7 @@ class Frontier:
 
 def frontier_of(team: Team, policy: Policy) -> Frontier:
     """SPEC §4.2 steps 1–2: the observer map's frontier."""
-    known, observers, actor, goal, _ = team
+    known, observers, actor, goal = team.known, team.observers, team.actor, team.goal
     forbidden = [c for c in (actor, goal) if c is not None]
     # with give-way the actor's cell is only occupied, not closed
     closed = [goal] if policy.give_way and goal is not None else forbidden
@@ -83,12 +85,13 @@ def observer_graph(team: Team, frontier: Frontier) -> Graph:
 
 
 def plan_step(team: Team, policy: Policy) -> StepPlan:
-    """Plan one step: observers first (C / NC / EB), the actor last (MA / NMA)."""
-    known, observers, actor, _, potential = team
+    """Plan one step: observers first (C / NC / EB / CP), the actor last (MA / NMA / OA)."""
+    known, observers, actor, potential = team.known, team.observers, team.actor, team.potential
     frontier = frontier_of(team, policy)
     targets: list[Cell | None] = [None] * len(observers)
     paths: list[Path | None] = [None] * len(observers)
     moves = list(observers)
+    count = frontier.count
     if policy.algorithm == "EB":
         if potential is None:
             potential = np.zeros(known.shape)
@@ -96,6 +99,8 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
             moves, potential = brute_moves(
                 potential, known, observers, frontier.forbidden, penalty=policy.penalty
             )
+    elif policy.algorithm == "CP" and frontier.count:
+        targets, moves, paths, count = cp_phase(team, frontier, policy)
     elif frontier.count:
         targets = frontier_targets(
             frontier.cells,
@@ -110,9 +115,37 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
             observer_graph(team, frontier), observers, targets, others, method=policy.method
         )
     moves, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths)
-    return StepPlan(
-        moves, targets, paths, actor_next, destination, actor_path, frontier.count, potential
+    return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)
+
+
+def cp_phase(
+    team: Team, frontier: Frontier, policy: Policy
+) -> tuple[list[Cell | None], list[Cell], list[Path | None], int]:
+    """CP's targets, moves and paths, and how many frontier cells an observer can reach: a
+    frontier cell seen across a wall is no frontier CP waits on (exploration is complete when
+    no observer can reach one). The actor's cell is blocked (no target, no way, though it
+    counts as reachable: the actor moves on), and with OA the targets weigh the actor's
+    optimistic route (scouting)."""
+    graph = observer_graph(team, frontier)
+    candidates = np.zeros(team.known.shape, dtype=bool)
+    candidates[tuple(frontier.cells.T)] = True
+    candidates &= reachable(graph.costs > 0, team.observers)
+    count = int(np.count_nonzero(candidates))
+    others = []
+    scout = None
+    if team.actor is not None:
+        graph.block(team.actor)
+        candidates[team.actor] = False
+        others = [team.actor]
+        if policy.actor == "OA" and team.goal is not None:
+            route = search(
+                optimistic_graph(team.known, []), team.actor, team.goal, method=policy.method
+            )
+            scout = route_weights(team.known, route)
+    chosen, costs = cp_targets(
+        graph, team.known, candidates, team.observers, team.commitment, scout
     )
+    return (*cp_moves(graph, team.observers, chosen, costs, others, method=policy.method), count)
 
 
 def actor_phase(
@@ -121,12 +154,15 @@ def actor_phase(
     """After the observers: idle observers on the actor's route step aside (give-way), then the
     actor plans last with every observer's current and next cell blocked. The observers'
     moves (after give-way), the actor's next cell, destination and path."""
-    known, observers, actor, goal, _ = team
+    known, observers, actor, goal = team.known, team.observers, team.actor, team.goal
     if actor is None or goal is None:
         return moves, None, None, None
     actor_costs = arc_costs(known, "actor")
     if policy.give_way and any(m == o for m, o in zip(moves, observers, strict=True)):
-        route = search(actor_costs, actor, goal, method=policy.method)
+        if policy.actor == "OA":
+            route = search(optimistic_graph(known, []), actor, goal, method=policy.method)
+        else:
+            route = search(actor_costs, actor, goal, method=policy.method)
         if route is not None:
             moves = give_way(known, observers, moves, route.cells, [actor, goal])
     graph = Graph(actor_costs)
@@ -138,6 +174,11 @@ def actor_phase(
         for path in paths:
             if path is not None:
                 avoid[tuple(np.transpose(path.cells))] = True
+    if policy.actor == "OA":
+        destination, actor_path, actor_next = optimistic_move(
+            known, actor, goal, observers, moves, method=policy.method, avoid=avoid
+        )
+        return moves, actor_next, destination, actor_path
     destination, actor_path = actor_move(
         graph, actor, goal, policy=policy.actor, method=policy.method, avoid=avoid
     )

@@ -230,7 +230,16 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
     be = sub.add_parser("bench", help="benchmarks, printed beside their peers")
     be.add_argument(
         "which",
-        choices=("planning", "mission", "motion", "camera", "auction", "tls", "recording"),
+        choices=(
+            "planning",
+            "mission",
+            "motion",
+            "camera",
+            "auction",
+            "tls",
+            "recording",
+            "arenas",
+        ),
     )
     be.add_argument(
         "--against", metavar="REV", help="recording: also measure this git revision, side by side"
@@ -246,8 +255,35 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--steps", type=_COUNT, default=15, help="motion: steps of the 7-agent run (15)"
     )
     be.add_argument(
-        "--trials", type=_COUNT, default=4, help="auction: exploration trials per team (4)"
+        "--trials",
+        type=_number(int, 1, 20),
+        help="auction: exploration trials per team (4); arenas: trials per row, 1–20 (10)",
     )
+    be.add_argument(
+        "--arenas", type=_COUNT, default=3, help="arenas: generated arenas per family (3)"
+    )
+    be.add_argument(
+        "--seed", type=_number(int, 0), default=1000, help="arenas: the first seed (1000)"
+    )
+    be.add_argument(
+        "--max-observers", type=_number(int, 1, 7), default=4, help="arenas: 1..N observers (4)"
+    )
+    be.add_argument("--max-steps", type=_COUNT, default=3000, help="arenas: per-run guard (3000)")
+    be.add_argument(
+        "--jobs", type=_number(int, 0), default=0, help="arenas: worker processes (0: per core)"
+    )
+
+
+def _maps_parser(sub: argparse._SubParsersAction) -> None:
+    from sim.arenas import FAMILIES
+
+    ma = sub.add_parser("maps", help="arenas we did not draw: a random map of a family")
+    ma.add_argument("which", choices=("generate",))
+    ma.add_argument("--family", required=True, choices=FAMILIES)
+    ma.add_argument("--seed", required=True, type=_number(int, 0), help="draws the map")
+    ma.add_argument("--rows", type=_COUNT, default=20, help="the map's rows (20)")
+    ma.add_argument("--cols", type=_COUNT, default=27, help="the map's columns (27)")
+    ma.add_argument("--out", metavar="FILE", help="write the map here (else print it)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -268,6 +304,7 @@ def _parser() -> argparse.ArgumentParser:
         _sim_parser,
         _soak_parser,
         _bench_parser,
+        _maps_parser,
     ):
         add(sub)
     return top
@@ -285,6 +322,7 @@ _RUNS = {
     "router": "seeingeye.router:command",
     "soak": "seeingeye.commands.soak:soak",
     "sim": "seeingeye.commands.epuck:sim_epuck",
+    "maps": "seeingeye.commands.maps:maps",
     ("record", "info"): "seeingeye.commands.record:info",
     ("record", "recover"): "seeingeye.commands.record:recover",
     ("record", "layout"): "seeingeye.commands.record:layout",
@@ -299,6 +337,7 @@ _RUNS = {
     ("bench", "auction"): "seeingeye.commands.bench_auction:bench_auction",
     ("bench", "tls"): "seeingeye.commands.bench_tls:bench_tls",
     ("bench", "recording"): "seeingeye.commands.bench_recording:bench_recording",
+    ("bench", "arenas"): "seeingeye.commands.bench_arenas:bench_arenas",
 }
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from base.grid import Cell
 from base.policy import Policy
 from base.scenario import Scenario
+from sim.bounds import actor_bound, exploration_bound, move_distances
 from sim.stepsim import REACHED, Run, run
 
 GOAL: Cell = (8, 14)  # ⟨9, 15⟩
@@ -84,7 +85,7 @@ class Row:
         it keeps the tables independent of `auto`'s calibration (planners tie differently)."""
         if self.actor is not None:
             return Policy(
-                algorithm="C",
+                algorithm=self.algorithm,
                 alpha=ACTOR_ALPHA,
                 actor=self.actor,
                 method=PAPER_METHOD,
@@ -99,7 +100,7 @@ class Row:
 
     def label(self) -> str:
         if self.actor is not None:
-            return f"{self.observers} obs, {self.actor}"
+            return f"{self.observers} obs, {self.algorithm} + {self.actor}"
         alpha = "" if self.alpha is None else f" α={self.alpha:g}"
         return f"{self.observers} obs, {self.algorithm}{alpha}"
 
@@ -123,15 +124,15 @@ def exploration_rows(max_observers: int = 4, give_way: bool = True) -> list[Row]
     rows = []
     for n in range(1, max_observers + 1):
         rows += [Row(n, "C", float(a), give_way=give_way) for a in ALPHAS]
-        rows += [Row(n, "NC", give_way=give_way), Row(n, "EB", give_way=give_way)]
+        rows += [Row(n, alg, give_way=give_way) for alg in ("NC", "EB", "CP")]
     return rows
 
 
 def actor_rows(max_observers: int = 4, give_way: bool = True) -> list[Row]:
     return [
-        Row(n, "C", actor=a, give_way=give_way)
+        Row(n, alg, actor=a, give_way=give_way)
         for n in range(1, max_observers + 1)
-        for a in ("NMA", "MA")
+        for alg, a in (("C", "NMA"), ("C", "MA"), ("CP", "OA"))
     ]
 
 
@@ -145,11 +146,37 @@ class Trial:
     actor_moves: int
     eta: tuple[float, ...]
     gamma: tuple[float, ...]
+    bound: int | None = None  # the lower bound on N for this map and start (sim/bounds.py)
+    distance: tuple[int, ...] = ()  # the actor's path length to the goal, step by step
+
+
+def lower_bound(scenario: Scenario) -> int | None:
+    """No algorithm finishes this scenario in fewer steps (None: it cannot be finished)."""
+    if scenario.actor is None or scenario.goal is None:
+        return exploration_bound(scenario.truth, scenario.observers).value
+    try:
+        return actor_bound(scenario.truth, scenario.observers, scenario.actor, scenario.goal).value
+    except ValueError:
+        return None
 
 
 def run_trial(scenario: Scenario, policy: Policy, max_steps: int) -> Trial:
     r: Run = run(scenario, policy, max_steps=max_steps)
-    return Trial(r.status, r.steps, r.eta_at(ETA_STEP), r.actor_moves, tuple(r.eta), tuple(r.gamma))
+    distance: tuple[int, ...] = ()
+    if scenario.actor is not None and scenario.goal is not None:
+        to_goal = move_distances(scenario.truth, [scenario.goal])[0]
+        to_goal[~np.isfinite(to_goal)] = -1
+        distance = tuple(int(to_goal[p["actor"]]) for p in r.positions)
+    return Trial(
+        r.status,
+        r.steps,
+        r.eta_at(ETA_STEP),
+        r.actor_moves,
+        tuple(r.eta),
+        tuple(r.gamma),
+        lower_bound(scenario),
+        distance,
+    )
 
 
 def _mean_std(values: list[float]) -> tuple[float | None, float | None]:
@@ -160,6 +187,60 @@ def _mean_std(values: list[float]) -> tuple[float | None, float | None]:
     return statistics.fmean(values), std
 
 
+def over_bound(done: list[Trial]) -> float | None:
+    """The mean of N / LB over the finished trials (1: no algorithm could do better)."""
+    ratios = [t.steps / t.bound for t in done if t.bound]
+    return statistics.fmean(ratios) if ratios else None
+
+
+def paired_ratio(
+    ours: list[Trial], theirs: list[Trial], finished: str, draws: int = 2000, seed: int = 0
+) -> dict[str, object] | None:
+    """µN(ours) / µN(theirs) over the starts both finished (the rows are paired start by
+    start), with a 95 % bootstrap interval: the starts drawn again with replacement."""
+    pairs = [
+        (a.steps, b.steps)
+        for a, b in zip(ours, theirs, strict=True)
+        if a.status == finished and b.status == finished
+    ]
+    if not pairs:
+        return None
+    table = np.asarray(pairs, dtype=float)
+    picks = np.random.default_rng(seed).integers(0, len(table), size=(draws, len(table)))
+    sums = table[picks].sum(axis=1)
+    ratios = sums[:, 0] / sums[:, 1]
+    lo, hi = np.percentile(ratios, [2.5, 97.5])
+    ratio = table[:, 0].sum() / table[:, 1].sum()
+    return {"ratio": float(ratio), "ci95": [float(lo), float(hi)], "pairs": len(pairs)}
+
+
+def paired(rows: list[Row], results: list[list[Trial]], summaries: list[dict]) -> None:
+    """Into every CP (exploration) or OA (actor) row's summary, its paired ratios against the
+    paper's rows of the same team: the best C over α and NC, or MA and NMA."""
+    for row, trials, summary in zip(rows, results, summaries, strict=True):
+        if row.algorithm != "CP":
+            continue
+        same = [
+            (r, t, s)
+            for r, t, s in zip(rows, results, summaries, strict=True)
+            if r.observers == row.observers and r.algorithm != "CP"
+        ]
+        against: dict[str, list[Trial]] = {}
+        if row.actor is None:
+            cs = [(s["mean_N"], r, t) for r, t, s in same if r.algorithm == "C" and s["mean_N"]]
+            if cs:
+                _, best, best_trials = min(cs, key=lambda c: c[0])
+                against[f"C α={best.alpha:g}"] = best_trials
+            against.update({r.algorithm: t for r, t, _ in same if r.algorithm == "NC"})
+            finished = "explored"
+        else:
+            against.update({str(r.actor): t for r, t, _ in same if r.actor in ("MA", "NMA")})
+            finished = REACHED
+        summary["paired"] = {
+            name: paired_ratio(trials, theirs, finished) for name, theirs in against.items()
+        }
+
+
 def summarise_exploration(row: Row, trials: list[Trial]) -> dict[str, object]:
     """The JSON row of §5.1; trials that did not finish are counted, not averaged in."""
     done = [t for t in trials if t.status == "explored"]
@@ -168,9 +249,11 @@ def summarise_exploration(row: Row, trials: list[Trial]) -> dict[str, object]:
         "observers": row.observers,
         "algorithm": row.algorithm,
         "alpha": row.alpha,
+        "actor": None,
         "mean_N": mean_n,
         "std_N": std_n,
         "mean_eta50": statistics.fmean(t.eta50 for t in trials),
+        "N_over_LB": over_bound(done),
         "trials": len(trials),
         "unfinished": len(trials) - len(done),
     }
@@ -183,11 +266,13 @@ def summarise_actor(row: Row, trials: list[Trial]) -> dict[str, object]:
     mean_pa, std_pa = _mean_std([t.actor_moves for t in done])
     return {
         "observers": row.observers,
-        "algorithm": row.actor,
+        "algorithm": row.algorithm,
+        "actor": row.actor,
         "mean_NA": mean_na,
         "std_NA": std_na,
         "mean_PA": mean_pa,
         "std_PA": std_pa,
+        "NA_over_LB": over_bound(done),
         "trials": len(trials),
         "unfinished": len(trials) - len(done),
     }

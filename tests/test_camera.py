@@ -489,7 +489,7 @@ def test_the_assignment_costs_what_scipys_costs_on_any_matrix(cost):
     """Ties (repeated values) and the tracker's gate (1e6) included; any shape, empty too."""
     from scipy.optimize import linear_sum_assignment
 
-    from camera_gps.assignment import assign
+    from base.assignment import assign
 
     rows, cols = assign(cost)
     want_rows, want_cols = linear_sum_assignment(cost)
@@ -500,7 +500,7 @@ def test_the_assignment_costs_what_scipys_costs_on_any_matrix(cost):
 
 
 def test_the_assignment_refuses_what_is_no_cost_matrix():
-    from camera_gps.assignment import assign
+    from base.assignment import assign
 
     for bad in (np.zeros(3), np.array([[1.0, np.inf]]), np.array([[np.nan]])):
         with pytest.raises(ValueError, match="finite costs"):

@@ -109,7 +109,7 @@ def test_experiment_rows_as_json(tmp_path, capsys):
     rows = json.loads(out.read_text())
     assert [(r["observers"], r["algorithm"], r["alpha"]) for r in rows] == [
         (1, "C", a) for a in (1.0, 10.0, 20.0, 30.0, 40.0, 50.0)
-    ] + [(1, "NC", None), (1, "EB", None)]
+    ] + [(1, "NC", None), (1, "EB", None), (1, "CP", None)]
     for row in rows:
         assert {"mean_N", "std_N", "mean_eta50"} <= row.keys()
         assert row["trials"] == 2
@@ -136,11 +136,8 @@ def test_actor_experiment_as_json(tmp_path):
         == 0
     )
     rows = json.loads(out.read_text())
-    assert [(r["observers"], r["algorithm"]) for r in rows] == [
-        (1, "NMA"),
-        (1, "MA"),
-        (2, "NMA"),
-        (2, "MA"),
+    assert [(r["observers"], r["algorithm"], r["actor"]) for r in rows] == [
+        (n, alg, actor) for n in (1, 2) for alg, actor in (("C", "NMA"), ("C", "MA"), ("CP", "OA"))
     ]
     assert all(r["mean_NA"] > 0 and r["unfinished"] == 0 for r in rows)
 
@@ -302,3 +299,39 @@ def test_every_command_and_verb_the_parser_takes_has_something_that_runs_it():
     for target in _RUNS.values():
         module, function = target.split(":")
         assert callable(getattr(importlib.import_module(module), function)), target
+
+
+def test_bench_arenas_sets_cp_and_oa_beside_the_papers_best_on_generated_arenas(tmp_path):
+    out = tmp_path / "arenas.json"
+    args = ["bench", "arenas", "--arenas", "1", "--trials", "1", "--max-observers", "1"]
+    assert main([*args, "--seed", "1000", "--jobs", "2", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    assert sorted(figures["per_map"]) == ["navlab", "rooms 1000", "scatter 1000", "strips 1000"]
+    one = figures["summary"]["1"]
+    assert one["cp_unfinished"] == 0  # CP never stalls
+    for name, by_team in figures["per_map"].items():
+        ratio = by_team["1"]["exploration"]
+        assert ratio is not None and 0.3 < ratio < 3, name
+
+
+def test_experiments_run_on_any_arena_whose_protocol_cells_are_free(tmp_path, capsys):
+    from base.mapfile import format_map
+    from sim.arenas import generate
+
+    truth = generate("rooms", 5)
+    fine = tmp_path / "rooms-5.txt"
+    fine.write_text("\n".join(format_map(truth)) + "\n")
+    out = tmp_path / "rows.json"
+    args = ["--trials", "1", "--max-observers", "1", "--jobs", "1", "--json", str(out)]
+    assert main(["experiment", "actor", "--map", str(fine), *args]) == 0
+    rows = json.loads(out.read_text())
+    assert [(r["algorithm"], r["actor"]) for r in rows] == [("C", "NMA"), ("C", "MA"), ("CP", "OA")]
+    assert all(r["NA_over_LB"] >= 1 for r in rows)  # the bound is a bound
+    assert set(rows[2]["paired"]) == {"MA", "NMA"}
+    truth[3, 1] = 1  # ⟨4, 2⟩: the first observer's start in both protocols
+    bad = tmp_path / "blocked.txt"
+    bad.write_text("\n".join(format_map(truth)) + "\n")
+    capsys.readouterr()
+    assert main(["experiment", "exploration", "--map", str(bad), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "observer 1's start ⟨4, 2⟩ is an obstacle" in err

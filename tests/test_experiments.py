@@ -34,7 +34,11 @@ def test_the_papers_tables_are_all_there():
     assert len(PAPER_EXPLORATION) == 32 and len(PAPER_ACTOR) == 8
     assert PAPER_EXPLORATION[(3, "C", 30.0)] == (110, 11, 73)
     assert PAPER_EXPLORATION[(2, "EB", None)] == (349, 85, 39)
-    assert all(row.paper() is not None for row in exploration_rows() + actor_rows())
+    ours = [r for r in exploration_rows() + actor_rows() if r.algorithm == "CP"]
+    assert all(
+        row.paper() is not None for row in exploration_rows() + actor_rows() if row not in ours
+    )
+    assert ours and all(row.paper() is None for row in ours)  # beyond the paper
 
 
 def trial(status, steps, eta50=50.0, moves=0):

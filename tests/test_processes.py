@@ -63,15 +63,20 @@ def assert_all_gone(pids: list[int]) -> None:
             os.kill(pid, 0)
 
 
-@pytest.mark.parametrize("world", ["grid", "physics"])
-def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
+@pytest.mark.parametrize("world, ours", [("grid", False), ("physics", False), ("grid", True)])
+def test_the_processes_follow_the_step_simulator_step_by_step(world, ours, tmp_path):
     """With physics too: every robot reaches every commanded cell, so the plan is the same
     (the whole mission in the grid world, its first 40 steps with physics: the lab loop's
-    test runs a whole physics mission)."""
+    test runs a whole physics mission). Ours: CP and OA, whose targets the coordinator
+    carries from step to step."""
     out = tmp_path / "run.json"
     steps = 400 if world == "grid" else 40
     path = tmp_path / "navlab.toml"
-    path.write_text(shipped("navlab.toml").replace("max_steps = 400", f"max_steps = {steps}"))
+    text = shipped("navlab.toml").replace("max_steps = 400", f"max_steps = {steps}")
+    if ours:
+        text = text.replace('algorithm = "C"', 'algorithm = "CP"')
+        text = text.replace('actor = "MA"', 'actor = "OA"')
+    path.write_text(text)
     clock = FAST if world == "grid" else PHYSICS
     done = launch(str(path), *clock, "--json", str(out))
     assert done.returncode == (0 if world == "grid" else 1), done.stdout[-2000:]
@@ -80,6 +85,7 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, tmp_path):
         assert re.search(rf"started {name} pid \d+", done.stdout)
     processes = json.loads(out.read_text())
     config = load(path)
+    assert (config.policy.algorithm, config.policy.actor) == (("CP", "OA") if ours else ("C", "MA"))
     scenario = Scenario(
         config.truth(),
         tuple(r.start for r in config.observers),
@@ -214,6 +220,11 @@ BAD = [
     ("Tc too long", "control_period = 1.0\n", "Tc) must be at most 0.5 s"),
     ("bad noise", "pose_noise = -1\n", "pose_noise must be a number in [0, 0.02]"),
     ("camera key", "[camera_gps]\nzoom = 2\n", "'zoom' is not one of them"),
+    (
+        "CP in auction mode",
+        "algorithm = 'CP'\ncoordination = 'auction'\n",
+        "CP's assignment runs only in the coordinator",
+    ),
     ("real camera, sim robots", "camera = 'real'\n", 'camera = "real" sees only real e-pucks'),
     (
         "points in a line",

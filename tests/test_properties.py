@@ -1,10 +1,11 @@
-"""Invariants of every run, over random worlds, robot counts 1–7 and every algorithm."""
+"""Invariants of every run, over random worlds, robot counts 1–7 and every algorithm (CP and
+OA too: CP must never stall, OA must never step onto a cell nobody has seen)."""
 
 import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from base.grid import FREE
+from base.grid import FREE, frontier_mask
 from base.policy import Policy
 from base.scenario import Scenario
 from coordinator.planning import shortest_path
@@ -31,9 +32,9 @@ def worlds(draw):
     if with_actor:
         actor, goal = free[picks[count]], free[picks[count + 1]]
     policy = Policy(
-        algorithm=draw(st.sampled_from(["C", "NC", "EB"])),
+        algorithm=draw(st.sampled_from(["C", "NC", "EB", "CP"])),
         alpha=draw(st.sampled_from([1.0, 30.0])),
-        actor=draw(st.sampled_from(["MA", "NMA"])),
+        actor=draw(st.sampled_from(["MA", "NMA", "OA"])),
         give_way=draw(st.booleans()),
         method=draw(st.sampled_from(["auto", "heap", "bidir-scan", "astar", "csgraph"])),
     )
@@ -67,12 +68,30 @@ def test_robots_never_collide_jump_or_enter_unexplored_or_blocked_cells(world):
     result = run(scenario, policy, max_steps=600, on_step=check)
     assert result.status in {EXPLORED, REACHED, UNREACHABLE, STALLED, MAX_STEPS}
     if policy.algorithm != "EB":
-        assert result.status != MAX_STEPS, "C and NC runs end by themselves"
+        assert result.status != MAX_STEPS, "C, NC and CP runs end by themselves"
+    if policy.algorithm == "CP" and scenario.actor is None:
+        # with an actor, bodies may corner each other for good (an observer in the actor's
+        # dead end, the blind actor in the only way to the unseen cells): no rule helps there
+        assert result.status != STALLED, "CP has no livelock"
     if result.status == REACHED:
         assert result.positions[-1]["actor"] == scenario.goal
     if result.status == UNREACHABLE and policy.give_way:
         route = shortest_path(truth, scenario.actor, scenario.goal, role="actor")
-        assert route is None, "a goal the actor could reach was declared unreachable"
+        if policy.algorithm == "CP" and route is not None:
+            # CP ends when no observer can reach a frontier cell: then nobody will ever see
+            # the way, and the blind actor cannot take it
+            walls = truth.copy()
+            walls[scenario.goal] = 1
+            frontier = frontier_mask(result.known)
+            for robot, cell in result.positions[-1].items():
+                if robot != "actor":
+                    assert not any(
+                        shortest_path(walls, cell, tuple(f), role="actor")
+                        for f in np.argwhere(frontier)
+                        if tuple(f) != scenario.goal
+                    ), "CP gave up on a frontier cell an observer could reach"
+        else:
+            assert route is None, "a goal the actor could reach was declared unreachable"
     assert len(result.eta) == result.steps + 1 == len(result.positions)
     final = result.positions[-1]
     assert len(set(final.values())) == len(final)

@@ -140,8 +140,10 @@ def test_a_failed_move_is_not_taken_for_a_cycle_of_the_plan():
     assert result.positions[2]["obs1"] == result.positions[1]["obs1"] == (0, 1)
 
 
-@pytest.mark.parametrize("algorithm", ["C", "EB"])
-def test_a_mission_stopped_at_any_step_goes_on_from_its_checkpoint_to_the_same_end(algorithm):
+@pytest.mark.parametrize("algorithm, actor", [("C", "MA"), ("EB", "MA"), ("CP", "OA")])
+def test_a_mission_stopped_at_any_step_goes_on_from_its_checkpoint_to_the_same_end(
+    algorithm, actor
+):
     """A restarted coordinator's way back: the loop's state written as JSON before a step,
     read back into a new loop, and the run ends exactly as it would have."""
     import json
@@ -152,7 +154,7 @@ def test_a_mission_stopped_at_any_step_goes_on_from_its_checkpoint_to_the_same_e
 
     truth = read_map(ROOT / "maps" / "navlab.txt")
     starts = {"obs1": (3, 2), "obs2": (5, 2), "obs3": (7, 2), "actor": (1, 1)}
-    policy = Policy(algorithm, 30.0)
+    policy = Policy(algorithm, 30.0, actor=actor)
 
     def execute(_step, commands, _plan):
         seen = [s for r, c in commands.items() if r != "actor" for s in sv_states(truth, c)]

@@ -141,7 +141,7 @@ def bench_auction(args: argparse.Namespace) -> int:
     from sim.stepsim import run
 
     teams = [1, 3] if args.quick else list(TEAMS)
-    trials = 1 if args.quick else args.trials
+    trials = 1 if args.quick else args.trials or 4
     figures: dict[str, object] = {"teams": {}, "exploration": {}}
     with tempfile.TemporaryDirectory(prefix="bench-auction-") as tmp:
         folder = Path(tmp)

@@ -19,48 +19,48 @@ from sim.experiments import (
     Trial,
     actor_rows,
     exploration_rows,
+    paired,
     run_trial,
     summarise_actor,
     summarise_exploration,
 )
 
 
-def _work(job: tuple[int, Scenario, object, int]) -> tuple[int, Trial]:
-    index, scenario, policy, max_steps = job
-    return index, run_trial(scenario, policy, max_steps)  # type: ignore[arg-type]
+def _work(job: tuple[int, int, Scenario, object, int]) -> tuple[int, int, Trial]:
+    index, number, scenario, policy, max_steps = job
+    return index, number, run_trial(scenario, policy, max_steps)  # type: ignore[arg-type]
 
 
 def run_rows(
     rows: list[Row], truth, name: str, trials: int, max_steps: int, jobs: int, console: Console
 ) -> list[list[Trial]]:
-    """Every trial of every row, over `jobs` processes, with a progress bar."""
+    """Every trial of every row, over `jobs` processes, with a progress bar; each row's trials
+    in the order of their starts, so rows are paired trial by trial."""
     for row in rows:  # a start that does not fit the map is one clear line, before any work
         for scenario in row.scenarios(truth, name, trials):
             scenario.check()
     work = [
-        (i, scenario, row.policy(), max_steps)
+        (i, k, scenario, row.policy(), max_steps)
         for i, row in enumerate(rows)
-        for scenario in row.scenarios(truth, name, trials)
+        for k, scenario in enumerate(row.scenarios(truth, name, trials))
     ]
-    results: list[list[Trial]] = [[] for _ in rows]
+    done: list[dict[int, Trial]] = [{} for _ in rows]
     columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=True) as progress:
         task = progress.add_task("trials", total=len(work))
         if jobs == 1:
             for job in work:
-                i, trial = _work(job)
-                results[i].append(trial)
+                i, k, trial = _work(job)
+                done[i][k] = trial
                 progress.advance(task)
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futures = [pool.submit(_work, job) for job in work]
                 for future in as_completed(futures):
-                    i, trial = future.result()
-                    results[i].append(trial)
+                    i, k, trial = future.result()
+                    done[i][k] = trial
                     progress.advance(task)
-    for trials_of_row in results:  # completion order is arbitrary; keep runs comparable
-        trials_of_row.sort(key=lambda t: (t.steps, t.eta))
-    return results
+    return [[by_start[k] for k in sorted(by_start)] for by_start in done]
 
 
 def _fmt(value: object, digits: int = 0) -> str:
@@ -69,6 +69,29 @@ def _fmt(value: object, digits: int = 0) -> str:
     if isinstance(value, float):
         return "–" if value != value else f"{value:.{digits}f}"
     return str(value)
+
+
+def comparisons(rows: list[Row], summaries: list[dict]) -> Table:
+    """Our rows against the paper's, start by start: the ratio of means and its 95 % interval."""
+    table = Table(title="Paired by start: ours / the paper's (95 % bootstrap interval)")
+    for head in ("obs", "ours", "against", "ratio", "95 % interval", "starts"):
+        table.add_column(head, justify="right")
+    for row, s in zip(rows, summaries, strict=True):
+        for name, got in (s.get("paired") or {}).items():
+            ours = row.algorithm if row.actor is None else f"{row.algorithm} + {row.actor}"
+            if got is None:
+                table.add_row(str(row.observers), ours, name, "–", "–", "0")
+                continue
+            lo, hi = got["ci95"]
+            table.add_row(
+                str(row.observers),
+                ours,
+                name,
+                f"{got['ratio']:.2f}",
+                f"{lo:.2f} – {hi:.2f}",
+                str(got["pairs"]),
+            )
+    return table
 
 
 def experiment(args: argparse.Namespace) -> int:
@@ -85,25 +108,30 @@ def experiment(args: argparse.Namespace) -> int:
     if args.which == "exploration":
         summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]
         title = f"Exploration on {args.map} ({args.trials} trials per row)"
-        heads = ["obs", "alg", "α", "µN", "σN", "Eη(50)", "stalled"]
-        ours = ["mean_N", "std_N", "mean_eta50", "unfinished"]
+        heads = ["obs", "alg", "α", "µN", "σN", "Eη(50)", "N/LB", "stalled"]
+        ours = ["mean_N", "std_N", "mean_eta50", "N_over_LB", "unfinished"]
         paper_heads = ["µN", "σN", "Eη(50)"]
     else:
         summaries = [summarise_actor(r, t) for r, t in zip(rows, results, strict=True)]
         title = f"Actor on {args.map}, goal ⟨9, 15⟩ ({args.trials} trials per row)"
-        heads = ["obs", "actor", "µNA", "σNA", "µPA", "σPA", "unfinished"]
-        ours = ["mean_NA", "std_NA", "mean_PA", "std_PA", "unfinished"]
+        heads = ["obs", "alg", "actor", "µNA", "σNA", "µPA", "σPA", "NA/LB", "unfinished"]
+        ours = ["mean_NA", "std_NA", "mean_PA", "std_PA", "NA_over_LB", "unfinished"]
         paper_heads = ["µNA", "σNA", "µPA", "σPA"]
+    paired(rows, results, summaries)
     table = Table(title=title)
     for head in heads + [f"paper {h}" for h in paper_heads]:
         table.add_column(head, justify="right")
     for row, s in zip(rows, summaries, strict=True):
-        setting = [str(row.observers), str(row.actor)]
+        setting = [str(row.observers), row.algorithm, str(row.actor)]
         if row.actor is None:
             setting = [str(row.observers), row.algorithm, _fmt(row.alpha)]
         paper = row.paper() or (None,) * len(paper_heads)
-        table.add_row(*setting, *(_fmt(s[k]) for k in ours), *(_fmt(p) for p in paper))
+        digits = {"N_over_LB": 2, "NA_over_LB": 2}
+        table.add_row(
+            *setting, *(_fmt(s[k], digits.get(k, 0)) for k in ours), *(_fmt(p) for p in paper)
+        )
     console.print(table)
+    console.print(comparisons(rows, summaries))
     if args.json:
         write_json(args.json, summaries)
     if args.plot:

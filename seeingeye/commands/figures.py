@@ -1,4 +1,5 @@
-"""The paper's Figures 4 and 5: mean η(n) and γ(n) of three observers for C (α = 30), NC, EB."""
+"""The paper's Figures 4 and 5: mean η(n) and γ(n) of three observers for C (α = 30), NC, EB,
+and CP beside them."""
 
 from __future__ import annotations
 
@@ -10,7 +11,12 @@ import numpy as np
 from base.errors import InputError
 from sim.experiments import Row, Trial
 
-FIGURE_ROWS = {(3, "C", 30.0): "C (α = 30)", (3, "NC", None): "NC", (3, "EB", None): "EB"}
+FIGURE_ROWS = {
+    (3, "C", 30.0): "C (α = 30)",
+    (3, "NC", None): "NC",
+    (3, "EB", None): "EB",
+    (3, "CP", None): "CP",
+}
 
 
 def _mean_curve(curves: list[tuple[float, ...]], length: int, hold: bool) -> np.ndarray:

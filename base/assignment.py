@@ -4,6 +4,7 @@
 rows ascending), by the Hungarian method with potentials, O(n² m) for n ≤ m. It is here, not
 imported, because `scipy.optimize` takes 0.9 s to import, most of a restarted camera's way back
 into the mission (issue 15: back within 2 s of the kill); the tracks are a few dozen at most.
+The camera (tracks to detections) and CP (observers to frontier clusters) use it;
 `tests/test_camera.py` holds it to scipy's answer on random matrices.
 """
 

@@ -1,0 +1,267 @@
+"""CP, beyond the paper: observers go to frontier clusters by true path costs, assigned
+optimally for the step, and keep their targets until something new is seen.
+
+Targets, chosen again whenever the known map changed since the last choice (else the last
+ones stand: the commitment):
+1. One Dijkstra per observer over the observers' graph (scipy's csgraph from every
+   observer's cell at once): the path cost from each observer to every cell, in cells.
+   The paper's V is the squared straight-line distance, blind to walls.
+2. F in clusters: its 8-connected pieces, each cut into chunks of at most `CHUNK` cells.
+   With OA, a cluster is worth, in cells of path, SCOUT times the weights of the actor's
+   optimistic route's unknown cells that its cells' SVs cover (the first unknown cell
+   weighs most): scouting. Without an actor every cluster is worth nothing more than its
+   nearness: a worth per unknown cell measured worse (docs/experiments.md).
+3. Every cluster is offered once per observer. Observer o in the j-th place of cluster c
+   costs d(o, c) + CROWD · j − worth(c) · SHARE^j: a cluster gets crowded (the utility
+   discount, in path costs). The minimum-cost assignment of observers to places
+   (`base.assignment.assign`, scipy's `linear_sum_assignment` answer) is the step's.
+   Each observer's target is its nearest cell of its cluster, away from the cells that
+   the observers before it took there.
+
+Moves: observers plan in the order of their path cost to their target, cheapest (the
+leader) first, with reservations (`exploration.observer_move`). Before that, while the
+leader's next cell holds another observer, the two swap targets.
+
+No livelock, by construction (exploration without an actor). Let Φ be the pair (unknown
+cells, the least path cost of an observer to its own target), compared in that order.
+- In a step that reveals nothing, the known map and the graph stay as they were. So the
+  targets stand. They are still frontier cells: an observer on a frontier cell senses the
+  unknown cell of its SV, which would be a revelation.
+- If the leader L's next cell holds observer p, then p lies on a shortest path from L to
+  L's target, one arc (≥ 0.3) nearer it. After the swap, p's cost to its new target is
+  below L's old one: the least cost falls. So the swaps end.
+- The leader then plans first. Its next cell holds no robot (the actor's cell is blocked
+  in the graph), and nobody reserved it. So it moves one arc nearer its target: the least
+  cost falls again, by at least 0.3.
+- Reaching a target means standing on a frontier cell, which reveals a cell.
+- Hence Φ falls in every step. Unknown cells are finite, and costs are bounded, so F
+  empties in a finite number of steps.
+With an actor, the blind actor may stand in the leader's way or on a target. The argument
+then rests on the actor's own progress (give-way takes it off the observers' paths).
+Lost robots change the map, but only a finite number of times.
+`tests/test_cp.py` runs CP on maps it generates and never finds a stall.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.ndimage import label
+from scipy.sparse.csgraph import dijkstra
+
+from base.assignment import assign
+from base.grid import UNKNOWN, Cell
+from coordinator.exploration import observer_move
+from coordinator.planning import TENTHS, Graph, Path, search
+
+#: A cluster has at most this many frontier cells.
+CHUNK = 8
+#: Each further observer in a cluster pays this many cells more than the one before.
+CROWD = 8.0
+#: With OA: an unknown cell of the actor's route is worth this many cells of path ...
+SCOUT = 50.0
+#: ... times this, per unknown route cell before it (the first one matters most) ...
+SCOUT_DECAY = 0.8
+#: ... and to each further observer in the cluster, this share of what it was to the one before.
+SHARE = 0.25
+#: The cost of a place nobody can reach: large, finite (the assignment wants finite costs).
+_UNREACHABLE = 1e9
+
+_SV = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)]
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+class Commitment(NamedTuple):
+    """The targets of the last step, in the team's order, and the unknown cells of the known
+    map they were chosen on: while that count stays, nothing was seen and they stand."""
+
+    targets: tuple[Cell | None, ...]
+    unknown: int
+
+
+def path_costs(graph: Graph, observers: list[Cell]) -> np.ndarray:
+    """(observers, rows, cols): each observer's path cost in cells to every cell (inf: none)."""
+    rows, cols = graph.costs.shape
+    starts = [r * cols + c for r, c in observers]
+    costs = dijkstra(graph.matrix, directed=True, indices=starts) / TENTHS
+    return np.asarray(costs).reshape(len(observers), rows, cols)
+
+
+def reachable(passable: np.ndarray, observers: list[Cell]) -> np.ndarray:
+    """The passable cells 4-connected to some observer's cell."""
+    labels, _ = label(passable)
+    mine = {int(labels[cell]) for cell in observers} - {0}
+    return np.isin(labels, list(mine))
+
+
+def clusters(candidates: np.ndarray) -> list[np.ndarray]:
+    """The candidate cells' 8-connected pieces, each cut into chunks of at most CHUNK cells
+    around seeds spread by farthest-point sampling; each an (k, 2) array in row order."""
+    labels, count = label(candidates, structure=_EIGHT)
+    cells = np.argwhere(candidates)
+    of = labels[candidates]
+    out: list[np.ndarray] = []
+    for piece in range(1, count + 1):
+        group = cells[of == piece]
+        parts = math.ceil(len(group) / CHUNK)
+        if parts == 1:
+            out.append(group)
+            continue
+        points = group.astype(float)
+        seeds = [0]
+        nearest = ((points - points[0]) ** 2).sum(axis=1)
+        for _ in range(parts - 1):
+            seeds.append(int(nearest.argmax()))
+            nearest = np.minimum(nearest, ((points - points[seeds[-1]]) ** 2).sum(axis=1))
+        to_seed = ((points[:, None, :] - points[seeds][None, :, :]) ** 2).sum(axis=2)
+        owner = to_seed.argmin(axis=1)
+        out.extend(group[owner == s] for s in range(parts) if np.any(owner == s))
+    return out
+
+
+def covered(cells: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The flat indices of the cells the SVs of `cells` cover, each once."""
+    rows, cols = shape
+    around = (cells[:, None, :] + np.asarray(_SV)[None, :, :]).reshape(-1, 2)
+    inside = (around[:, 0] >= 0) & (around[:, 0] < rows) & (around[:, 1] >= 0)
+    inside &= around[:, 1] < cols
+    around = around[inside]
+    return np.unique(around[:, 0] * cols + around[:, 1])
+
+
+def worths(
+    groups: list[np.ndarray], shape: tuple[int, int], scout: np.ndarray | None
+) -> np.ndarray:
+    """Each cluster's scouting worth, in cells of path (zeros without a route to scout)."""
+    if scout is None:
+        return np.zeros(len(groups))
+    weight = SCOUT * scout.ravel()
+    return np.array([weight[covered(g, shape)].sum() for g in groups])
+
+
+def route_weights(known: np.ndarray, route: Path | None) -> np.ndarray | None:
+    """The scouting weights of the actor's optimistic route: its unknown cells, the first 1,
+    each later one SCOUT_DECAY times the one before."""
+    if route is None:
+        return None
+    weights = np.zeros(known.shape)
+    k = 0
+    for cell in route.cells:
+        if known[cell] == UNKNOWN:
+            weights[cell] = SCOUT_DECAY**k
+            k += 1
+    return weights if k else None
+
+
+def choose(costs: np.ndarray, groups: list[np.ndarray], worth: np.ndarray) -> list[Cell | None]:
+    """Step 3: the optimal assignment of observers to the clusters' places; the targets."""
+    n = len(costs)
+    near = np.array([[costs[o][tuple(g.T)].min() for g in groups] for o in range(n)])
+    columns: list[tuple[int, int]] = [
+        (c, j) for c, g in enumerate(groups) for j in range(min(n, len(g)))
+    ]
+    matrix = np.empty((n, len(columns)))
+    for k, (c, j) in enumerate(columns):
+        matrix[:, k] = near[:, c] - worth[c] * SHARE**j + CROWD * j
+    matrix[~np.isfinite(matrix)] = _UNREACHABLE
+    rows, picked = assign(matrix)
+    targets: list[Cell | None] = [None] * n
+    taken: dict[int, list[np.ndarray]] = {}
+    for o, k in sorted(
+        zip(rows.tolist(), picked.tolist(), strict=True), key=lambda p: columns[p[1]][1]
+    ):
+        c, _ = columns[k]
+        if not np.isfinite(near[o, c]):
+            continue
+        group = groups[c]
+        cost = costs[o][tuple(group.T)]
+        others = taken.setdefault(c, [])
+        if others:
+            apart = np.ones(len(group), dtype=bool)
+            for t in others:
+                apart &= np.abs(group - t).max(axis=1) >= 3
+            if apart.any():
+                cost = np.where(apart, cost, np.inf)
+        cell = group[int(np.argmin(cost))]
+        others.append(cell)
+        targets[o] = (int(cell[0]), int(cell[1]))
+    return targets
+
+
+def cp_targets(
+    graph: Graph,
+    known: np.ndarray,
+    candidates: np.ndarray,
+    observers: list[Cell],
+    commitment: Commitment | None,
+    scout: np.ndarray | None = None,
+) -> tuple[list[Cell | None], np.ndarray]:
+    """The step's targets (kept, or chosen again) and the observers' path costs.
+
+    `graph` is the observers' graph with the closed cells and the actor's cell blocked;
+    `candidates` the cells that may be targets (F without the actor's cell)."""
+    costs = path_costs(graph, observers)
+    unknown = int(np.count_nonzero(known == UNKNOWN))
+    if commitment is not None and commitment.unknown == unknown:
+        kept = list(commitment.targets)
+        if len(kept) == len(observers) and all(
+            t is None or (candidates[t] and np.isfinite(costs[o][t])) for o, t in enumerate(kept)
+        ):
+            return kept, costs  # nothing seen since: they stand (an idle observer stays idle)
+    groups = clusters(candidates)
+    if not groups:
+        return [None] * len(observers), costs
+    return choose(costs, groups, worths(groups, known.shape, scout)), costs
+
+
+def lead(
+    graph: Graph,
+    observers: list[Cell],
+    targets: list[Cell | None],
+    costs: np.ndarray,
+    *,
+    method: str,
+) -> tuple[list[Cell | None], list[int]]:
+    """The leader rule: while the cheapest observer's next cell holds another observer, the
+    two swap targets. The targets after the swaps and the planning order, leader first."""
+    targets = list(targets)
+    at = {cell: o for o, cell in enumerate(observers)}
+
+    def cost(o: int) -> float:
+        t = targets[o]
+        return math.inf if t is None else float(costs[o][t])
+
+    for _ in range(len(observers) ** 2):  # each swap lowers the least cost: they end
+        leader = min(range(len(observers)), key=lambda o: (cost(o), o))
+        target = targets[leader]
+        if target is None or not math.isfinite(cost(leader)):
+            break
+        path = search(graph, observers[leader], target, method=method)
+        other = None if path is None else at.get(path.next_cell)
+        if other is None or other == leader:
+            break
+        targets[leader], targets[other] = targets[other], targets[leader]
+    order = sorted(range(len(observers)), key=lambda o: (cost(o), o))
+    return targets, order
+
+
+def cp_moves(
+    graph: Graph,
+    observers: list[Cell],
+    targets: list[Cell | None],
+    costs: np.ndarray,
+    others: list[Cell],
+    *,
+    method: str,
+) -> tuple[list[Cell | None], list[Cell], list[Path | None]]:
+    """The targets after the leader rule, and every observer's next cell and path, planned
+    leader first with reservations; `others` are robots planned elsewhere (the actor)."""
+    targets, order = lead(graph, observers, targets, costs, method=method)
+    occupied = {*observers, *others}
+    moves = list(observers)
+    paths: list[Path | None] = [None] * len(observers)
+    for o in order:
+        moves[o], paths[o] = observer_move(graph, observers[o], targets[o], occupied, method=method)
+    return targets, moves, paths
