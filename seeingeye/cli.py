@@ -50,7 +50,7 @@ class _Version(argparse.Action):
 
 
 def _explore_parser(sub: argparse._SubParsersAction) -> None:
-    from base.policy import ALGORITHMS, METHODS
+    from base.policy import ALGORITHMS, METHODS, POLICIES
 
     ex = sub.add_parser("explore", help="one run of the step simulator")
     ex.add_argument("--map", required=True, type=map_file, help="map file (# obstacle, . free)")
@@ -58,7 +58,7 @@ def _explore_parser(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--algorithm", choices=ALGORITHMS, default="C")
     ex.add_argument("--alpha", type=_NON_NEGATIVE, default=30.0, help="C's distance weight (30)")
     ex.add_argument("--penalty", type=_NON_NEGATIVE, default=1.0, help="EB's visit penalty (1)")
-    ex.add_argument("--actor", choices=("MA", "NMA"), help="add the blind actor with this policy")
+    ex.add_argument("--actor", choices=POLICIES, help="add the blind actor with this policy")
     ex.add_argument("--goal", help="the actor's goal K,J (1-based)")
     ex.add_argument("--actor-start", help="the actor's start K,J")
     ex.add_argument(

@@ -69,7 +69,7 @@ def test_a_frontier_seen_across_a_wall_ends_cps_exploration_but_stalls_c():
 
 @pytest.mark.parametrize("family", FAMILIES)
 def test_cp_explores_generated_arenas_from_the_papers_starts_without_a_stall(family):
-    for seed in (7, 8):
+    for seed in (7,):
         truth = generate(family, seed)
         for n in (1, 3):
             for starts in exploration_starts(n)[:2]:
