@@ -488,6 +488,14 @@ class Talk:
             )
         peer._publish()
 
+    def offer(self, cells: list[Cell], values: list[float]) -> None:
+        peer = self.peer
+        with peer.lock:
+            peer.mine = replace(
+                peer.mine, rounds=list(range(len(cells))), cells=list(cells), values=list(values)
+            )
+        peer._publish()
+
     def _bid_of(self, robot: str, round_: int) -> tuple[float, Cell] | None:
         state = self.peer.ledger.state(robot, self.step)
         if state is None or round_ not in state.rounds:

@@ -482,11 +482,6 @@ def check_clock(config: LaunchConfig, where: str) -> None:
         raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
     if config.auction_faults and config.coordination != "auction":
         raise InputError(f'{where}: auction_faults are faults of coordination = "auction"')
-    if config.coordination == "auction" and config.policy.algorithm == "CP":
-        raise InputError(
-            f'{where}: coordination = "auction" runs C, NC or EB; CP\'s assignment runs only '
-            f'in the coordinator (coordination = "coordinator")'
-        )
     if config.camera == "real":
         simulated = [r.id for r in config.robots if not r.port]
         if simulated:

@@ -15,8 +15,9 @@ ones stand: the commitment):
    costs d(o, c) + CROWD · j − worth(c) · SHARE^j: a cluster gets crowded (the utility
    discount, in path costs). The minimum-cost assignment of observers to places
    (`base.assignment.assign`, scipy's `linear_sum_assignment` answer) is the step's.
-   Each observer's target is its nearest cell of its cluster, away from the cells that
-   the observers before it took there.
+   Each observer's target is its nearest cell of its cluster. Every observer's costs to
+   the clusters are its own bid (`Row`): in auction mode each peer computes and sends its
+   own, and every peer solves the same assignment from the same bids.
 
 Moves: observers plan in the order of their path cost to their target, cheapest (the
 leader) first, with reservations (`exploration.observer_move`). Before that, while the
@@ -29,7 +30,8 @@ cells, the least path cost of an observer to its own target), compared in that o
   unknown cell of its SV, which would be a revelation.
 - If the leader L's next cell holds observer p, then p lies on a shortest path from L to
   L's target, one arc (≥ 0.3) nearer it. After the swap, p's cost to its new target is
-  below L's old one: the least cost falls. So the swaps end.
+  below L's old one: the least cost falls. So the swaps end. (`lead` orders by keys that
+  are exact or upper bounds, so the least key falls the same way.)
 - The leader then plans first. Its next cell holds no robot (the actor's cell is blocked
   in the graph), and nobody reserved it. So it moves one arc nearer its target: the least
   cost falls again, by at least 0.3.
@@ -155,39 +157,65 @@ def route_weights(known: np.ndarray, route: Path | None) -> np.ndarray | None:
     return weights if k else None
 
 
-def choose(costs: np.ndarray, groups: list[np.ndarray], worth: np.ndarray) -> list[Cell | None]:
-    """Step 3: the optimal assignment of observers to the clusters' places; the targets."""
-    n = len(costs)
-    near = np.array([[costs[o][tuple(g.T)].min() for g in groups] for o in range(n)])
-    columns: list[tuple[int, int]] = [
-        (c, j) for c, g in enumerate(groups) for j in range(min(n, len(g)))
-    ]
+class Row(NamedTuple):
+    """One observer's bid: its path cost to each cluster (its nearest cell of it) and that
+    cell; and its path cost to its kept target (inf: none). Each observer's own Dijkstra
+    makes it: in auction mode each peer sends its own."""
+
+    near: np.ndarray  # (clusters,)
+    cells: list[Cell]
+    kept: float
+
+
+def row(costs: np.ndarray, groups: list[np.ndarray], kept: Cell | None) -> Row:
+    """An observer's bid from its path costs to every cell."""
+    near, cells = [], []
+    for group in groups:
+        own = costs[tuple(group.T)]
+        best = int(np.argmin(own))
+        near.append(float(own[best]))
+        cells.append((int(group[best, 0]), int(group[best, 1])))
+    return Row(np.asarray(near), cells, math.inf if kept is None else float(costs[kept]))
+
+
+def committed(
+    commitment: Commitment | None,
+    known: np.ndarray,
+    candidates: np.ndarray,
+    graph: Graph,
+    observers: list[Cell],
+) -> list[Cell | None] | None:
+    """The last step's targets, if they stand: nothing was seen since, each is still a
+    target cell and in its observer's part of the graph (an idle observer stays idle)."""
+    if commitment is None or len(commitment.targets) != len(observers):
+        return None
+    if commitment.unknown != int(np.count_nonzero(known == UNKNOWN)):
+        return None
+    parts, _ = label(graph.costs > 0)
+    for o, t in enumerate(commitment.targets):
+        if t is not None and not (candidates[t] and parts[t] == parts[observers[o]] > 0):
+            return None
+    return list(commitment.targets)
+
+
+def choose(rows: list[Row], worth: np.ndarray) -> tuple[list[Cell | None], list[float]]:
+    """Step 3: the optimal assignment of observers to the clusters' places; every observer's
+    target (its nearest cell of its cluster) and its path cost to it."""
+    n = len(rows)
+    near = np.array([r.near for r in rows])
+    columns: list[tuple[int, int]] = [(c, j) for c in range(len(worth)) for j in range(n)]
     matrix = np.empty((n, len(columns)))
     for k, (c, j) in enumerate(columns):
         matrix[:, k] = near[:, c] - worth[c] * SHARE**j + CROWD * j
     matrix[~np.isfinite(matrix)] = _UNREACHABLE
-    rows, picked = assign(matrix)
+    chosen, picked = assign(matrix)
     targets: list[Cell | None] = [None] * n
-    taken: dict[int, list[np.ndarray]] = {}
-    for o, k in sorted(
-        zip(rows.tolist(), picked.tolist(), strict=True), key=lambda p: columns[p[1]][1]
-    ):
+    keys = [math.inf] * n
+    for o, k in zip(chosen.tolist(), picked.tolist(), strict=True):
         c, _ = columns[k]
-        if not np.isfinite(near[o, c]):
-            continue
-        group = groups[c]
-        cost = costs[o][tuple(group.T)]
-        others = taken.setdefault(c, [])
-        if others:
-            apart = np.ones(len(group), dtype=bool)
-            for t in others:
-                apart &= np.abs(group - t).max(axis=1) >= 3
-            if apart.any():
-                cost = np.where(apart, cost, np.inf)
-        cell = group[int(np.argmin(cost))]
-        others.append(cell)
-        targets[o] = (int(cell[0]), int(cell[1]))
-    return targets
+        if np.isfinite(near[o, c]):
+            targets[o], keys[o] = rows[o].cells[c], float(near[o, c])
+    return targets, keys
 
 
 def cp_targets(
@@ -197,53 +225,52 @@ def cp_targets(
     observers: list[Cell],
     commitment: Commitment | None,
     scout: np.ndarray | None = None,
-) -> tuple[list[Cell | None], np.ndarray]:
-    """The step's targets (kept, or chosen again) and the observers' path costs.
+) -> tuple[list[Cell | None], list[float]]:
+    """The step's targets (kept, or chosen again) and each observer's path cost to its own.
 
     `graph` is the observers' graph with the closed cells and the actor's cell blocked;
     `candidates` the cells that may be targets (F without the actor's cell)."""
     costs = path_costs(graph, observers)
-    unknown = int(np.count_nonzero(known == UNKNOWN))
-    if commitment is not None and commitment.unknown == unknown:
-        kept = list(commitment.targets)
-        if len(kept) == len(observers) and all(
-            t is None or (candidates[t] and np.isfinite(costs[o][t])) for o, t in enumerate(kept)
-        ):
-            return kept, costs  # nothing seen since: they stand (an idle observer stays idle)
+    kept = committed(commitment, known, candidates, graph, observers)
+    if kept is not None:
+        return kept, [row(costs[o], [], t).kept for o, t in enumerate(kept)]
     groups = clusters(candidates)
     if not groups:
-        return [None] * len(observers), costs
-    return choose(costs, groups, worths(groups, known.shape, scout)), costs
+        return [None] * len(observers), [math.inf] * len(observers)
+    rows = [row(costs[o], groups, None) for o in range(len(observers))]
+    return choose(rows, worths(groups, known.shape, scout))
 
 
 def lead(
     graph: Graph,
     observers: list[Cell],
     targets: list[Cell | None],
-    costs: np.ndarray,
+    keys: list[float],
     *,
     method: str,
 ) -> tuple[list[Cell | None], list[int]]:
     """The leader rule: while the cheapest observer's next cell holds another observer, the
-    two swap targets. The targets after the swaps and the planning order, leader first."""
-    targets = list(targets)
+    two swap targets. The targets after the swaps and the planning order, leader first.
+
+    `keys` are the observers' path costs to their own targets. After a swap, the other's key
+    is exact (it stands on the leader's shortest path: the leader's key less the arc into its
+    cell), the leader's an upper bound (one arc, then the other's old path); every peer can
+    work both out, and the least key still falls with every swap."""
+    targets, keys = list(targets), list(keys)
     at = {cell: o for o, cell in enumerate(observers)}
-
-    def cost(o: int) -> float:
-        t = targets[o]
-        return math.inf if t is None else float(costs[o][t])
-
-    for _ in range(len(observers) ** 2):  # each swap lowers the least cost: they end
-        leader = min(range(len(observers)), key=lambda o: (cost(o), o))
+    for _ in range(len(observers) ** 2):  # each swap lowers the least key: they end
+        leader = min(range(len(observers)), key=lambda o: (keys[o], o))
         target = targets[leader]
-        if target is None or not math.isfinite(cost(leader)):
+        if target is None or not math.isfinite(keys[leader]):
             break
         path = search(graph, observers[leader], target, method=method)
         other = None if path is None else at.get(path.next_cell)
         if other is None or other == leader:
             break
+        arc = float(graph.costs[observers[other]]) / TENTHS
         targets[leader], targets[other] = targets[other], targets[leader]
-    order = sorted(range(len(observers)), key=lambda o: (cost(o), o))
+        keys[leader], keys[other] = arc + keys[other], keys[leader] - arc
+    order = sorted(range(len(observers)), key=lambda o: (keys[o], o))
     return targets, order
 
 
@@ -251,14 +278,14 @@ def cp_moves(
     graph: Graph,
     observers: list[Cell],
     targets: list[Cell | None],
-    costs: np.ndarray,
+    keys: list[float],
     others: list[Cell],
     *,
     method: str,
 ) -> tuple[list[Cell | None], list[Cell], list[Path | None]]:
     """The targets after the leader rule, and every observer's next cell and path, planned
     leader first with reservations; `others` are robots planned elsewhere (the actor)."""
-    targets, order = lead(graph, observers, targets, costs, method=method)
+    targets, order = lead(graph, observers, targets, keys, method=method)
     occupied = {*observers, *others}
     moves = list(observers)
     paths: list[Path | None] = [None] * len(observers)

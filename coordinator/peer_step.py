@@ -12,6 +12,9 @@ The same pure functions `plan_step` composes, in the order the peers can agree o
    never collides, since every robot's current cell is closed to the others. A reservation
    claiming a round an earlier one already won (two peers that saw different bids) loses its
    target: no round is won twice.
+   CP: every observer offers its own row, its path costs to every frontier cluster (or, while
+   the last targets stand, to its own); every peer solves the same assignment and the same
+   leader rule from the same rows, and reservations go in the leader rule's order.
 3. Once every reservation is in, `actor_phase` (give-way, the actor last). A peer missing a
    reservation neither gives way nor, as the actor, moves.
 
@@ -27,6 +30,7 @@ import numpy as np
 
 from base.grid import Cell
 from base.policy import Policy
+from coordinator.cp import Row, choose, clusters, committed, lead, path_costs, row, worths
 from coordinator.exploration import (
     Auction,
     brute_choice,
@@ -36,7 +40,19 @@ from coordinator.exploration import (
     winner,
 )
 from coordinator.planning import Graph, Path
-from coordinator.step import Frontier, StepPlan, Team, actor_phase, frontier_of, observer_graph
+from coordinator.step import (
+    CpGround,
+    Frontier,
+    StepPlan,
+    Team,
+    actor_phase,
+    cp_ground,
+    frontier_of,
+    observer_graph,
+)
+
+#: A CP row's "no way there", on the wire (a message's numbers are finite).
+_NO_WAY = 1e9
 
 
 @dataclass(frozen=True)
@@ -54,6 +70,9 @@ class Exchange(Protocol):
 
     def bid(self, round_: int, cell: Cell, value: float) -> None:
         """Offer our bid of a round."""
+
+    def offer(self, cells: list[Cell], values: list[float]) -> None:
+        """Offer all our bids at once, rounds 0, 1, … (CP's row)."""
 
     def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
         """The others' bids of a round (value, frontier cell), once in or given up on: a robot
@@ -107,6 +126,47 @@ def auction_target(
     return None, -1
 
 
+def cp_rows(
+    exchange: Exchange, team: Team, ground: CpGround, me: int | None
+) -> tuple[list[Cell | None], list[float]]:
+    """CP's targets and their path costs as the bids tell them: our own row offered (the
+    actor offers none), every observer's read; a robot whose row is missing gets no target."""
+    n = len(team.observers)
+    kept = committed(team.commitment, team.known, ground.candidates, ground.graph, team.observers)
+    groups = [] if kept is not None else clusters(ground.candidates)
+    width = 1 if kept is not None else len(groups)
+    if width == 0:
+        return [None] * n, [float("inf")] * n
+    rows: dict[int, Row] = {}
+    if me is not None:
+        costs = path_costs(ground.graph, [team.observers[me]])[0]
+        mine = rows[me] = row(costs, groups, kept[me] if kept is not None else None)
+        if kept is not None:
+            exchange.offer([kept[me] or team.observers[me]], [_wire(mine.kept)])
+        else:
+            exchange.offer(mine.cells, [_wire(v) for v in mine.near])
+    others = [o for o in range(n) if o != me]
+    heard: dict[int, list[tuple[float, Cell]]] = {o: [] for o in others}
+    for round_ in range(width):
+        got = exchange.bids(round_, [o for o in others if len(heard[o]) == round_])
+        for o, bid in got.items():
+            heard[o].append(bid)
+    for o in others:
+        values = [v if v < _NO_WAY else float("inf") for v, _ in heard[o]]
+        if len(values) < width:
+            values = [float("inf")] * width
+        cells = [c for _, c in heard[o]] or [team.observers[o]] * width
+        rows[o] = Row(np.asarray(values), cells, values[0])
+    if kept is not None:
+        return kept, [rows[o].kept if kept[o] is not None else float("inf") for o in range(n)]
+    ordered = [rows[o] for o in range(n)]
+    return choose(ordered, worths(groups, team.known.shape, ground.scout))
+
+
+def _wire(value: float) -> float:
+    return value if value < _NO_WAY else _NO_WAY
+
+
 def peer_plan_step(
     exchange: Exchange, team: Team, policy: Policy, me: int | None
 ) -> tuple[StepPlan, list[Cell | None]]:
@@ -125,7 +185,14 @@ def peer_plan_step(
     choice: np.ndarray | None = None
     graph: Graph | None = None
     lasting = potential  # EB's potential after the step; the others keep theirs
-    if planning and policy.algorithm == "EB":
+    order = list(range(n))
+    count = frontier.count
+    if planning and policy.algorithm == "CP":
+        ground = cp_ground(team, frontier, policy)
+        graph, count = ground.graph, ground.count
+        chosen, keys = cp_rows(exchange, team, ground, me)
+        targets, order = lead(graph, observers, chosen, keys, method=policy.method)
+    elif planning and policy.algorithm == "EB":
         assert potential is not None
         choice, lasting = brute_choice(
             potential, known, observers, frontier.forbidden, penalty=policy.penalty
@@ -137,7 +204,7 @@ def peer_plan_step(
     occupied = {*observers, *([actor] if actor is not None else [])}
     complete = True  # every reservation so far is in
     reserved = False
-    for j in range(n) if planning else []:
+    for j in order if planning else []:
         if j == me:
             if not complete:
                 targets[j], won[j] = None, -1  # an earlier robot's move is unknown: stay
@@ -182,7 +249,5 @@ def peer_plan_step(
             exchange.reserve(Claim(actor_next, path=cells))
         else:
             exchange.reserve(Claim(final[me]))
-    plan = StepPlan(
-        final, targets, paths, actor_next, destination, actor_path, frontier.count, lasting
-    )
+    plan = StepPlan(final, targets, paths, actor_next, destination, actor_path, count, lasting)
     return plan, targets

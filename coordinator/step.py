@@ -118,14 +118,21 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
     return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)
 
 
-def cp_phase(
-    team: Team, frontier: Frontier, policy: Policy
-) -> tuple[list[Cell | None], list[Cell], list[Path | None], int]:
-    """CP's targets, moves and paths, and how many frontier cells an observer can reach: a
-    frontier cell seen across a wall is no frontier CP waits on (exploration is complete when
-    no observer can reach one). The actor's cell is blocked (no target, no way, though it
-    counts as reachable: the actor moves on), and with OA the targets weigh the actor's
-    optimistic route (scouting)."""
+class CpGround(NamedTuple):
+    """What CP plans a step on, the same for the coordinator and every auction peer."""
+
+    graph: Graph  # the observers' graph, the closed cells and the actor's cell blocked
+    candidates: np.ndarray  # the cells that may be targets
+    count: int  # |F| as far as CP goes: the frontier cells some observer can reach
+    others: list[Cell]  # robots planned elsewhere (the actor)
+    scout: np.ndarray | None  # with OA: the weights of the actor's route's unknown cells
+
+
+def cp_ground(team: Team, frontier: Frontier, policy: Policy) -> CpGround:
+    """A frontier cell seen across a wall is no frontier CP waits on (exploration is
+    complete when no observer can reach one). The actor's cell is blocked (no target, no
+    way, though it counts as reachable: the actor moves on); with OA the targets weigh the
+    actor's optimistic route (scouting)."""
     graph = observer_graph(team, frontier)
     candidates = np.zeros(team.known.shape, dtype=bool)
     candidates[tuple(frontier.cells.T)] = True
@@ -142,10 +149,21 @@ def cp_phase(
                 optimistic_graph(team.known, []), team.actor, team.goal, method=policy.method
             )
             scout = route_weights(team.known, route)
-    chosen, costs = cp_targets(
-        graph, team.known, candidates, team.observers, team.commitment, scout
+    return CpGround(graph, candidates, count, others, scout)
+
+
+def cp_phase(
+    team: Team, frontier: Frontier, policy: Policy
+) -> tuple[list[Cell | None], list[Cell], list[Path | None], int]:
+    """CP's targets, moves and paths, and |F| as far as CP goes."""
+    g = cp_ground(team, frontier, policy)
+    chosen, keys = cp_targets(
+        g.graph, team.known, g.candidates, team.observers, team.commitment, g.scout
     )
-    return (*cp_moves(graph, team.observers, chosen, costs, others, method=policy.method), count)
+    targets, moves, paths = cp_moves(
+        g.graph, team.observers, chosen, keys, g.others, method=policy.method
+    )
+    return targets, moves, paths, g.count
 
 
 def actor_phase(

@@ -168,3 +168,21 @@ def test_the_auction_drives_real_motion_too():
     assert "mission max-steps: 25 steps" in done.stdout, done.stdout[-2000:]
     assert "robots lost: none" in done.stdout
     assert "at the end, every robot stopped" in done.stdout
+
+
+def test_cp_and_oa_in_auction_mode_give_the_coordinators_commands_step_by_step(tmp_path):
+    """CP's bids are each observer's own row of path costs; every peer solves the same
+    assignment and leader rule from them, and reserves in that order."""
+    runs = {}
+    for mode in ("coordinator", "auction"):
+        out = tmp_path / f"{mode}.mcap"
+        done = launch(
+            str(LAUNCH / "navlab-cp.toml"), *FAST, "--coordination", mode, "--record", str(out)
+        )
+        assert done.returncode == 0, done.stdout[-2000:]
+        assert ("started coordinator" in done.stdout) == (mode == "coordinator")
+        runs[mode] = recorded(out), re.search(r"mission reached: .*", done.stdout).group(0)
+    (commands, cells), line = runs["auction"]
+    assert commands == runs["coordinator"][0][0]  # every target and next cell, every step
+    assert cells == runs["coordinator"][0][1] and line == runs["coordinator"][1]
+    assert "robots lost: none" in line

@@ -22,13 +22,18 @@ def corridor() -> np.ndarray:
     return known
 
 
+def own_costs(graph, observers, targets):
+    costs = path_costs(graph, observers)
+    return [np.inf if t is None else costs[o][t] for o, t in enumerate(targets)]
+
+
 def test_observers_head_on_in_a_corridor_swap_targets_and_both_move():
     known = corridor()
     graph = Graph(arc_costs(known, "observer"))
     observers = [(1, 2), (1, 3)]
     head_on = [(1, 5), (1, 1)]  # each must pass the other: without the rule both would stay
-    costs = path_costs(graph, observers)
-    targets, moves, _ = cp_moves(graph, observers, head_on, costs, [], method="heap")
+    keys = own_costs(graph, observers, head_on)
+    targets, moves, _ = cp_moves(graph, observers, head_on, keys, [], method="heap")
     assert targets == [(1, 1), (1, 5)]
     assert moves == [(1, 1), (1, 4)]
 
@@ -38,8 +43,8 @@ def test_the_leader_moves_even_when_its_only_way_holds_another_observer():
     graph = Graph(arc_costs(known, "observer"))
     observers = [(1, 3), (1, 2)]  # obs1 targets the far left, obs2 sits in its way and idles
     targets = [(1, 1), None]
-    costs = path_costs(graph, observers)
-    got, moves, _ = cp_moves(graph, observers, targets, costs, [], method="heap")
+    keys = own_costs(graph, observers, targets)
+    got, moves, _ = cp_moves(graph, observers, targets, keys, [], method="heap")
     assert got == [None, (1, 1)] and moves == [(1, 3), (1, 1)]
 
 

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from base.grid import UNKNOWN, Cell
 from base.policy import Policy
+from coordinator.cp import Commitment
 from coordinator.peer_step import Claim, peer_plan_step
 from coordinator.step import StepPlan, Team, plan_step
 
@@ -36,6 +37,12 @@ class Said:
     def bid(self, round_: int, cell: Cell, value: float) -> None:
         with self.table.changed:
             self.table.bids[(self.me, round_)] = (value, cell)
+            self.table.changed.notify_all()
+
+    def offer(self, cells: list[Cell], values: list[float]) -> None:
+        with self.table.changed:
+            for round_, (cell, value) in enumerate(zip(cells, values, strict=True)):
+                self.table.bids[(self.me, round_)] = (value, cell)
             self.table.changed.notify_all()
 
     def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
@@ -98,12 +105,16 @@ def teams(draw):
         (free[picks[count]], free[picks[count + 1]]) if draw(st.booleans()) else (None, None)
     )
     policy = Policy(
-        algorithm=draw(st.sampled_from(["C", "NC", "EB"])),
+        algorithm=draw(st.sampled_from(["C", "NC", "EB", "CP"])),
         alpha=draw(st.sampled_from([1.0, 30.0])),
-        actor=draw(st.sampled_from(["MA", "NMA"])),
+        actor=draw(st.sampled_from(["MA", "NMA", "OA"])),
         give_way=draw(st.booleans()),
     )
-    return Team(known, observers, actor, goal), policy
+    team = Team(known, observers, actor, goal)
+    if policy.algorithm == "CP" and draw(st.booleans()):  # last step's targets stand
+        unknown = int(np.count_nonzero(known == UNKNOWN))
+        team = team._replace(commitment=Commitment(tuple(plan_step(team, policy).targets), unknown))
+    return team, policy
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -111,9 +122,12 @@ def teams(draw):
 def test_peers_that_only_talk_make_the_coordinators_plan(case):
     team, policy = case
     whole = plan_step(team, policy)
-    moves, actor_next, _plans = spread(team, policy)
+    moves, actor_next, plans = spread(team, policy)
     assert moves == list(whole.observers_next)
     assert actor_next == whole.actor_next
+    if policy.algorithm == "CP":  # every peer solves the same assignment from the same rows
+        assert all(p.targets == whole.targets for p in plans)
+        assert all(p.frontier == whole.frontier for p in plans)
 
 
 def test_a_peer_missing_an_earlier_reservation_stays_and_the_actor_waits():

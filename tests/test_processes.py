@@ -220,11 +220,6 @@ BAD = [
     ("Tc too long", "control_period = 1.0\n", "Tc) must be at most 0.5 s"),
     ("bad noise", "pose_noise = -1\n", "pose_noise must be a number in [0, 0.02]"),
     ("camera key", "[camera_gps]\nzoom = 2\n", "'zoom' is not one of them"),
-    (
-        "CP in auction mode",
-        "algorithm = 'CP'\ncoordination = 'auction'\n",
-        "CP's assignment runs only in the coordinator",
-    ),
     ("real camera, sim robots", "camera = 'real'\n", 'camera = "real" sees only real e-pucks'),
     (
         "points in a line",
