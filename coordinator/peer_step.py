@@ -189,7 +189,7 @@ def peer_plan_step(
     count = frontier.count
     if planning and policy.algorithm == "CP":
         ground = cp_ground(team, frontier, policy)
-        graph, count = ground.graph, ground.count
+        graph, count = ground.graph, ground.frontier
         chosen, keys = cp_rows(exchange, team, ground, me)
         targets, order = lead(graph, observers, chosen, keys, method=policy.method)
     elif planning and policy.algorithm == "EB":

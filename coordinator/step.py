@@ -123,7 +123,7 @@ class CpGround(NamedTuple):
 
     graph: Graph  # the observers' graph, the closed cells and the actor's cell blocked
     candidates: np.ndarray  # the cells that may be targets
-    count: int  # |F| as far as CP goes: the frontier cells some observer can reach
+    frontier: int  # |F| as far as CP goes: the frontier cells some observer can reach
     others: list[Cell]  # robots planned elsewhere (the actor)
     scout: np.ndarray | None  # with OA: the weights of the actor's route's unknown cells
 
@@ -163,7 +163,7 @@ def cp_phase(
     targets, moves, paths = cp_moves(
         g.graph, team.observers, chosen, keys, g.others, method=policy.method
     )
-    return targets, moves, paths, g.count
+    return targets, moves, paths, g.frontier
 
 
 def actor_phase(
