@@ -92,29 +92,41 @@ def optimistic_graph(known: np.ndarray, blocked: list[Cell]) -> Graph:
     return graph
 
 
+def optimistic_route(known: np.ndarray, actor: Cell, goal: Cell, *, method: str) -> Path | None:
+    """OA's route: over every cell not known to be an obstacle, unknown cells taken as free,
+    planned afresh every step (keeping last step's route, or making its cells cheaper,
+    measured worse: docs/experiments.md)."""
+    return search(optimistic_graph(known, []), actor, goal, method=method)
+
+
 def optimistic_move(
     known: np.ndarray,
     actor: Cell,
     goal: Cell,
     observers: list[Cell],
     moves: list[Cell],
+    route: Path | None,
     *,
     method: str,
     avoid: np.ndarray | None = None,
+    ahead: np.ndarray | None = None,
 ) -> tuple[Cell | None, Path | None, Cell]:
     """OA: the actor's destination, its optimistic route and its next cell this step.
 
-    The route runs over every cell not known to be an obstacle, around the observers'
-    current and next cells. The actor is blind: it takes the route's first cell only when
-    that cell is explored and free. Nor does it cork the way to what it needs seen next:
-    it does not step onto a cell that would cut every observer off from the cells that see
-    its route's first unknown cell, and it steps back off one. Otherwise it waits, unless it
-    stands on a cell to `avoid` (an observer's path): then it steps onto an explored free
-    adjacent cell off those paths, as MA and NMA do."""
+    `route` is `optimistic_route`'s; when a robot holds its next cell, the actor plans
+    around the observers' current and next cells. The actor is blind: it takes the route's
+    first cell only when that cell is explored and free, and not one an observer is about
+    to walk through (`ahead`: one backing out of a dead end passes first). Nor does it cork
+    the way to what it needs seen next: it does not step onto a cell that would cut every
+    observer off from the cells that see its route's first unknown cell, and it steps back
+    off one (or, with no such cell beside it, walks on along its route, out of the
+    corridor). Otherwise it waits, unless it stands on a cell to `avoid` (an observer's
+    path): then it steps onto an explored free adjacent cell off those paths, as MA and NMA do."""
     graph = optimistic_graph(known, [*observers, *moves])
     if not graph.costs[actor]:
         return None, None, actor
-    route = search(graph, actor, goal, method=method)
+    if route is not None and len(route.cells) > 1 and not graph.costs[route.next_cell]:
+        route = search(graph, actor, goal, method=method)  # a robot in the way: around it
     if route is None:
         return None, None, _aside(known, graph, actor, avoid) or actor
     unseen = next((c for c in route.cells if known[c] != FREE), None)
@@ -127,8 +139,9 @@ def optimistic_move(
         lookout[goal] = False
     corks = _corks(known, observers, lookout)
     step = route.next_cell
-    if known[step] == FREE and not corks(step):
-        return goal, route, step
+    in_their_way = ahead is not None and bool(ahead[step])
+    if known[step] == FREE and not in_their_way and (not corks(step) or corks(actor)):
+        return goal, route, step  # (corking already: walk on, out of the corridor)
     if corks(actor):
         for n in _adjacent_free(known, graph, actor):
             if not corks(n):

@@ -66,6 +66,8 @@ CROWD = 8.0
 SCOUT = 50.0
 #: ... times this, per unknown route cell before it (the first one matters most) ...
 SCOUT_DECAY = 0.8
+#: ... in full to a cluster that sees the cell, fading to nothing this many cells further ...
+SCOUT_REACH = 4.0
 #: ... and to each further observer in the cluster, this share of what it was to the one before.
 SHARE = 0.25
 #: The cost of a place nobody can reach: large, finite (the assignment wants finite costs).
@@ -136,11 +138,24 @@ def covered(cells: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 def worths(
     groups: list[np.ndarray], shape: tuple[int, int], scout: np.ndarray | None
 ) -> np.ndarray:
-    """Each cluster's scouting worth, in cells of path (zeros without a route to scout)."""
+    """Each cluster's scouting worth, in cells of path (zeros without a route to scout):
+    SCOUT times the weights of the actor's route's unknown cells its cells' SVs cover. When
+    no cluster sees any of them yet, a route cell draws the clusters near it instead, in
+    full within its SV, fading to nothing SCOUT_REACH cells further (else a lone observer
+    wanders off while the actor waits, and back when the route swings)."""
     if scout is None:
         return np.zeros(len(groups))
     weight = SCOUT * scout.ravel()
-    return np.array([weight[covered(g, shape)].sum() for g in groups])
+    seen = np.array([weight[covered(g, shape)].sum() for g in groups])
+    if seen.any():
+        return seen
+    wanted = np.argwhere(scout > 0)
+    wanted_weight = SCOUT * scout[tuple(wanted.T)]
+    near = []
+    for group in groups:
+        gap = np.sqrt(((group[:, None, :] - wanted[None, :, :]) ** 2).sum(axis=2)).min(axis=0)
+        near.append(float((wanted_weight * np.clip(1 - (gap - 1.5) / SCOUT_REACH, 0, 1)).sum()))
+    return np.array(near)
 
 
 def route_weights(known: np.ndarray, route: Path | None) -> np.ndarray | None:
@@ -186,14 +201,18 @@ def committed(
     observers: list[Cell],
 ) -> list[Cell | None] | None:
     """The last step's targets, if they stand: nothing was seen since, each is still a
-    target cell and in its observer's part of the graph (an idle observer stays idle)."""
+    target cell in its observer's part of the graph, and no idle observer can now reach a
+    target cell (without an actor, parts change only with what is seen)."""
     if commitment is None or len(commitment.targets) != len(observers):
         return None
     if commitment.unknown != int(np.count_nonzero(known == UNKNOWN)):
         return None
     parts, _ = label(graph.costs > 0)
     for o, t in enumerate(commitment.targets):
-        if t is not None and not (candidates[t] and parts[t] == parts[observers[o]] > 0):
+        mine = parts[observers[o]]
+        if t is None and mine and np.any(candidates & (parts == mine)):
+            return None  # the actor let an idle observer out: choose again
+        if t is not None and not (candidates[t] and parts[t] == mine > 0):
             return None
     return list(commitment.targets)
 

@@ -223,10 +223,11 @@ class Progress:
 
 
 def _state_json(state: tuple) -> list:
-    here, actor, *targets = state
+    """A stall detector's state as JSON: the observers' cells, the actor's, then CP's
+    targets (a list of cells or nulls)."""
+    here, actor, *extras = state
     out = [[list(c) for c in here], list(actor) if actor else None]
-    if targets:
-        out.append([list(t) if t else None for t in targets[0]])
+    out += [[list(c) if c else None for c in extra] for extra in extras]
     return out
 
 
@@ -235,9 +236,7 @@ def _state_of(data: list) -> tuple:
         return None if value is None else (int(value[0]), int(value[1]))
 
     here = tuple(cell(c) for c in data[0])
-    if len(data) > 2:
-        return here, cell(data[1]), tuple(cell(t) for t in data[2])
-    return here, cell(data[1])
+    return (here, cell(data[1]), *(tuple(cell(c) for c in extra) for extra in data[2:]))
 
 
 def take_back(

@@ -9,7 +9,7 @@ import numpy as np
 
 from base.grid import FREE, OBSTACLE, Cell, unknown_neighbours
 from base.policy import Policy
-from coordinator.actor import actor_move, optimistic_graph, optimistic_move
+from coordinator.actor import actor_move, optimistic_move, optimistic_route
 from coordinator.cp import Commitment, cp_moves, cp_targets, reachable, route_weights
 from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
 from coordinator.planning import Graph, Path, arc_costs, search
@@ -145,10 +145,7 @@ def cp_ground(team: Team, frontier: Frontier, policy: Policy) -> CpGround:
         candidates[team.actor] = False
         others = [team.actor]
         if policy.actor == "OA" and team.goal is not None:
-            route = search(
-                optimistic_graph(team.known, []), team.actor, team.goal, method=policy.method
-            )
-            scout = route_weights(team.known, route)
+            scout = route_weights(team.known, oa_route(team, policy))
     return CpGround(graph, candidates, count, others, scout)
 
 
@@ -166,6 +163,25 @@ def cp_phase(
     return targets, moves, paths, g.frontier
 
 
+#: OA does not step onto the next cells of an observer's path, this many of them.
+AHEAD = 3
+
+
+def _ahead(shape: tuple[int, int], paths: list[Path | None]) -> np.ndarray:
+    """The cells the observers are about to walk through (their paths' next AHEAD cells)."""
+    ahead = np.zeros(shape, dtype=bool)
+    for path in paths:
+        if path is not None and len(path.cells) > 1:
+            ahead[tuple(np.transpose(path.cells[1 : 1 + AHEAD]))] = True
+    return ahead
+
+
+def oa_route(team: Team, policy: Policy) -> Path | None:
+    """The OA actor's route this step (the one the observers scout)."""
+    assert team.actor is not None and team.goal is not None
+    return optimistic_route(team.known, team.actor, team.goal, method=policy.method)
+
+
 def actor_phase(
     team: Team, policy: Policy, moves: list[Cell], paths: list[Path | None]
 ) -> tuple[list[Cell], Cell | None, Cell | None, Path | None]:
@@ -178,7 +194,7 @@ def actor_phase(
     actor_costs = arc_costs(known, "actor")
     if policy.give_way and any(m == o for m, o in zip(moves, observers, strict=True)):
         if policy.actor == "OA":
-            route = search(optimistic_graph(known, []), actor, goal, method=policy.method)
+            route = oa_route(team, policy)
         else:
             route = search(actor_costs, actor, goal, method=policy.method)
         if route is not None:
@@ -194,7 +210,15 @@ def actor_phase(
                 avoid[tuple(np.transpose(path.cells))] = True
     if policy.actor == "OA":
         destination, actor_path, actor_next = optimistic_move(
-            known, actor, goal, observers, moves, method=policy.method, avoid=avoid
+            known,
+            actor,
+            goal,
+            observers,
+            moves,
+            oa_route(team, policy),
+            method=policy.method,
+            avoid=avoid,
+            ahead=_ahead(known.shape, paths) if policy.give_way else None,
         )
         return moves, actor_next, destination, actor_path
     destination, actor_path = actor_move(
