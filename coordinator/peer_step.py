@@ -46,6 +46,7 @@ from coordinator.step import (
     StepPlan,
     Team,
     actor_phase,
+    actor_route,
     cp_ground,
     frontier_of,
     observer_graph,
@@ -187,8 +188,9 @@ def peer_plan_step(
     lasting = potential  # EB's potential after the step; the others keep theirs
     order = list(range(n))
     count = frontier.count
+    route = actor_route(team, policy)
     if planning and policy.algorithm == "CP":
-        ground = cp_ground(team, frontier, policy)
+        ground = cp_ground(team, frontier, route)
         graph, count = ground.graph, ground.frontier
         chosen, keys = cp_rows(exchange, team, ground, me)
         targets, order = lead(graph, observers, chosen, keys, method=policy.method)
@@ -238,7 +240,7 @@ def peer_plan_step(
     final = list(moves)
     actor_next = destination = actor_path = None
     if complete:
-        final, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths)
+        final, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths, route)
     elif actor is not None:
         actor_next = actor  # a reservation is missing: the actor waits, nobody gives way
     if me is not None and not complete:

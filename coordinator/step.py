@@ -92,6 +92,7 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
     paths: list[Path | None] = [None] * len(observers)
     moves = list(observers)
     count = frontier.count
+    route = actor_route(team, policy)
     if policy.algorithm == "EB":
         if potential is None:
             potential = np.zeros(known.shape)
@@ -100,7 +101,7 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
                 potential, known, observers, frontier.forbidden, penalty=policy.penalty
             )
     elif policy.algorithm == "CP" and frontier.count:
-        targets, moves, paths, count = cp_phase(team, frontier, policy)
+        targets, moves, paths, count = cp_phase(team, frontier, policy, route)
     elif frontier.count:
         targets = frontier_targets(
             frontier.cells,
@@ -114,7 +115,7 @@ def plan_step(team: Team, policy: Policy) -> StepPlan:
         moves, paths = observer_moves(
             observer_graph(team, frontier), observers, targets, others, method=policy.method
         )
-    moves, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths)
+    moves, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths, route)
     return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)
 
 
@@ -128,11 +129,11 @@ class CpGround(NamedTuple):
     scout: np.ndarray | None  # with OA: the weights of the actor's route's unknown cells
 
 
-def cp_ground(team: Team, frontier: Frontier, policy: Policy) -> CpGround:
+def cp_ground(team: Team, frontier: Frontier, route: Path | None) -> CpGround:
     """A frontier cell seen across a wall is no frontier CP waits on (exploration is
     complete when no observer can reach one). The actor's cell is blocked (no target, no
     way, though it counts as reachable: the actor moves on); with OA the targets weigh the
-    actor's optimistic route (scouting)."""
+    actor's optimistic `route` (scouting)."""
     graph = observer_graph(team, frontier)
     candidates = np.zeros(team.known.shape, dtype=bool)
     candidates[tuple(frontier.cells.T)] = True
@@ -144,16 +145,15 @@ def cp_ground(team: Team, frontier: Frontier, policy: Policy) -> CpGround:
         graph.block(team.actor)
         candidates[team.actor] = False
         others = [team.actor]
-        if policy.actor == "OA" and team.goal is not None:
-            scout = route_weights(team.known, oa_route(team, policy))
+        scout = route_weights(team.known, route)
     return CpGround(graph, candidates, count, others, scout)
 
 
 def cp_phase(
-    team: Team, frontier: Frontier, policy: Policy
+    team: Team, frontier: Frontier, policy: Policy, route: Path | None
 ) -> tuple[list[Cell | None], list[Cell], list[Path | None], int]:
     """CP's targets, moves and paths, and |F| as far as CP goes."""
-    g = cp_ground(team, frontier, policy)
+    g = cp_ground(team, frontier, route)
     chosen, keys = cp_targets(
         g.graph, team.known, g.candidates, team.observers, team.commitment, g.scout
     )
@@ -176,51 +176,56 @@ def _ahead(shape: tuple[int, int], paths: list[Path | None]) -> np.ndarray:
     return ahead
 
 
-def oa_route(team: Team, policy: Policy) -> Path | None:
-    """The OA actor's route this step (the one the observers scout)."""
-    assert team.actor is not None and team.goal is not None
+def actor_route(team: Team, policy: Policy) -> Path | None:
+    """The OA actor's route this step, planned once: the one the observers scout, give way
+    on, and the actor follows (None: no OA actor, or no route)."""
+    if policy.actor != "OA" or team.actor is None or team.goal is None:
+        return None
     return optimistic_route(team.known, team.actor, team.goal, method=policy.method)
 
 
 def actor_phase(
-    team: Team, policy: Policy, moves: list[Cell], paths: list[Path | None]
+    team: Team,
+    policy: Policy,
+    moves: list[Cell],
+    paths: list[Path | None],
+    route: Path | None = None,
 ) -> tuple[list[Cell], Cell | None, Cell | None, Path | None]:
     """After the observers: idle observers on the actor's route step aside (give-way), then the
     actor plans last with every observer's current and next cell blocked. The observers'
-    moves (after give-way), the actor's next cell, destination and path."""
+    moves (after give-way), the actor's next cell, destination and path. `route` is OA's
+    (`actor_route`)."""
     known, observers, actor, goal = team.known, team.observers, team.actor, team.goal
     if actor is None or goal is None:
         return moves, None, None, None
+    oa = policy.actor == "OA"
     actor_costs = arc_costs(known, "actor")
     if policy.give_way and any(m == o for m, o in zip(moves, observers, strict=True)):
-        if policy.actor == "OA":
-            route = oa_route(team, policy)
-        else:
-            route = search(actor_costs, actor, goal, method=policy.method)
-        if route is not None:
-            moves = give_way(known, observers, moves, route.cells, [actor, goal])
-    graph = Graph(actor_costs)
-    for cell in (*observers, *moves):
-        graph.block(cell)
+        way = route if oa else search(actor_costs, actor, goal, method=policy.method)
+        if way is not None:
+            moves = give_way(known, observers, moves, way.cells, [actor, goal])
     avoid = None
     if policy.give_way:
         avoid = np.zeros(known.shape, dtype=bool)
         for path in paths:
             if path is not None:
                 avoid[tuple(np.transpose(path.cells))] = True
-    if policy.actor == "OA":
+    if oa:
         destination, actor_path, actor_next = optimistic_move(
             known,
             actor,
             goal,
             observers,
             moves,
-            oa_route(team, policy),
+            route,
             method=policy.method,
             avoid=avoid,
             ahead=_ahead(known.shape, paths) if policy.give_way else None,
         )
         return moves, actor_next, destination, actor_path
+    graph = Graph(actor_costs)
+    for cell in (*observers, *moves):
+        graph.block(cell)
     destination, actor_path = actor_move(
         graph, actor, goal, policy=policy.actor, method=policy.method, avoid=avoid
     )
