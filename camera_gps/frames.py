@@ -5,6 +5,8 @@ A source gives the empty-floor frame once (`empty`) and then a grayscale frame p
 
     device:N            a camera, OpenCV's VideoCapture index N
     video:PATH          a video file
+    image:PATH          a still image (.png, .jpg, … or a .npy array), every frame the same;
+                        a bare PATH ending .png, .jpg, .jpeg, .bmp, .tif, .tiff or .npy too
     MODULE:FACTORY      `FACTORY(config, camera, bus)` from an importable module: how the
                         simulation's rendered camera (`sim.frames:rendered`) is plugged in
 
@@ -50,18 +52,10 @@ class Captured:
             raise SystemExit(f"camera: cannot open {source!r}")
 
     def frame(self) -> np.ndarray | None:
-        import cv2
-
         ok, image = self.capture.read()
         if not ok or image is None:
             return None
-        if image.ndim == 3 and image.shape[2] == 1:
-            image = image[:, :, 0]
-        elif image.ndim == 3:
-            image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-        if image.dtype != np.uint8:  # 16-bit sensors: to 8 bits, as the pipeline expects
-            image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
-        return image
+        return grayscale(image)
 
     def empty(self) -> np.ndarray:
         image = self.frame()
@@ -70,15 +64,64 @@ class Captured:
         return image
 
 
+def grayscale(image: np.ndarray) -> np.ndarray:
+    """A frame as the pipeline takes it: one channel, 8 bits."""
+    import cv2
+
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    elif image.ndim == 3:
+        image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    if image.dtype != np.uint8:  # 16-bit sensors: to 8 bits, as the pipeline expects
+        image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
+    return image
+
+
+IMAGES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".npy")
+
+
+class Still:
+    """One image file as the camera's every frame: an empty floor photographed or rendered."""
+
+    def __init__(self, path: str) -> None:
+        import os
+
+        import cv2
+
+        if not os.path.isfile(path):
+            raise SystemExit(f"camera: cannot read the image {path!r}: no such file")
+        try:
+            if path.lower().endswith(".npy"):
+                image = np.load(path)
+            else:  # in gray, 16-bit kept as such
+                image = cv2.imread(path, cv2.IMREAD_GRAYSCALE | cv2.IMREAD_ANYDEPTH)
+        except (OSError, ValueError) as error:
+            raise SystemExit(f"camera: cannot read the image {path!r}: {error}") from None
+        if not isinstance(image, np.ndarray) or image.ndim not in (2, 3) or image.size == 0:
+            raise SystemExit(f"camera: cannot read the image {path!r}")
+        if image.dtype.kind not in "ui":  # floats, booleans
+            image = np.clip(image.astype(np.float64), 0, 255).astype(np.uint8)
+        self.image = grayscale(image)
+
+    def frame(self) -> np.ndarray | None:
+        return self.image.copy()
+
+    def empty(self) -> np.ndarray:
+        return self.image.copy()
+
+
 Factory = Callable[["LaunchConfig", "Camera", "Bus"], FrameSource]
 
 
 def open_source(spec: str, config: LaunchConfig, camera: Camera, bus: Bus) -> FrameSource:
     """The source `spec` names (see the module's text); a bad name is a one-line exit."""
+    if spec.lower().endswith(IMAGES) and not spec.startswith(("image:", "video:")):
+        return Still(spec)
     kind, sep, rest = spec.partition(":")
     if not sep or not rest:
         raise SystemExit(
             f"camera: --frames {spec!r}: expected device:N, video:PATH or MODULE:FACTORY"
+            " (or image:PATH)"
         )
     if kind == "device":
         if not rest.isdigit():
@@ -86,6 +129,8 @@ def open_source(spec: str, config: LaunchConfig, camera: Camera, bus: Bus) -> Fr
         return Captured(int(rest))
     if kind == "video":
         return Captured(rest)
+    if kind == "image":
+        return Still(rest)
     try:
         factory: Factory = getattr(importlib.import_module(kind), rest)
     except (ImportError, AttributeError) as error:

@@ -214,6 +214,45 @@ def _epuck_parser(sub: argparse._SubParsersAction) -> None:
         le.add_argument(f"--{name}", choices=("on", "off", "toggle"))
 
 
+def _lab_parser(sub: argparse._SubParsersAction) -> None:
+    lb = sub.add_parser("lab", help="a real lab: check it before a run")
+    lb.add_argument(
+        "which", choices=("check",), help="check: FILE's robots, camera and floor, a preflight"
+    )
+    lb.add_argument("file", type=launch_file, help="the lab's launch file (TOML)")
+
+
+def _camera_parser(sub: argparse._SubParsersAction) -> None:
+    ca = sub.add_parser("camera", help="the ceiling camera: calibrate it on the empty floor")
+    ca.add_argument(
+        "which",
+        choices=("calibrate",),
+        help="calibrate: the [camera_gps] table (floor points) from a frame of the empty floor",
+    )
+    ca.add_argument(
+        "--source",
+        help="calibrate: the frame: device:N, video:PATH, image:PATH (or a .png, .jpg, .npy "
+        "path), MODULE:FACTORY (default: --launch's [camera_gps] source)",
+    )
+    floor = ca.add_mutually_exclusive_group()
+    floor.add_argument("--map", type=map_file, help="calibrate: the floor's map file")
+    floor.add_argument(
+        "--launch", type=launch_file, help="calibrate: a launch file (its map and camera)"
+    )
+    ca.add_argument(
+        "--height", type=_number(float, 0.3, 20), help="the lens above the floor, m (2.5)"
+    )
+    ca.add_argument("--nadir", metavar="X,Y", help="the floor point under the lens, m (centre)")
+    ca.add_argument(
+        "--out", default="calibration", metavar="PREFIX", help="PREFIX.toml, PREFIX-check.png"
+    )
+    ca.add_argument("--clicks", metavar="FILE", help="calibrate: points marked by hand")
+    ca.add_argument("--grid", metavar="OUT.png", help="calibrate: the frame with a pixel grid")
+    ca.add_argument(
+        "--write", action="store_true", help="calibrate: put the table into --launch's file"
+    )
+
+
 def _sim_parser(sub: argparse._SubParsersAction) -> None:
     si = sub.add_parser("sim", help="simulated parts on their own")
     si.add_argument("which", choices=("epuck",), help="epuck: serve one virtual e-puck")
@@ -301,6 +340,8 @@ def _parser() -> argparse.ArgumentParser:
         _router_parser,
         _record_parser,
         _epuck_parser,
+        _lab_parser,
+        _camera_parser,
         _sim_parser,
         _soak_parser,
         _bench_parser,
@@ -318,6 +359,7 @@ _RUNS = {
     "experiment": "seeingeye.commands.experiment:experiment",
     "launch": "seeingeye.commands.launch:launch",
     "epuck": "seeingeye.commands.epuck:epuck",
+    "lab": "seeingeye.commands.lab:check",
     "certs": "seeingeye.commands.certs:certs",
     "router": "seeingeye.router:command",
     "soak": "seeingeye.commands.soak:soak",
@@ -330,6 +372,7 @@ _RUNS = {
     ("record", "play"): "seeingeye.commands.play:play",
     ("record", "plot"): "seeingeye.commands.picture:plot",
     ("record", "video"): "seeingeye.commands.picture:video",
+    ("camera", "calibrate"): "seeingeye.commands.camera:calibrate",
     ("bench", "planning"): "seeingeye.commands.bench:bench",
     ("bench", "mission"): "seeingeye.commands.bench_mission:bench_mission",
     ("bench", "motion"): "seeingeye.commands.bench_motion:bench_motion",
@@ -342,7 +385,8 @@ _RUNS = {
 
 
 def _runner(args: argparse.Namespace) -> Callable[[argparse.Namespace], int]:
-    key = (args.command, args.which) if args.command in ("record", "bench") else args.command
+    verbs = ("record", "bench", "camera")
+    key = (args.command, args.which) if args.command in verbs else args.command
     module, name = _RUNS[key].split(":")
     return getattr(importlib.import_module(module), name)
 
