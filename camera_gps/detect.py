@@ -1,16 +1,21 @@
 """The camera GPS pipeline of SPEC §7, made robust: frames in, robot poses out. Pure, no I/O.
 
-1. `find_leds`: subtract the empty-floor frame, smooth with a 3 × 3 Gaussian, keep the bright
-   blobs (connected pixels above a threshold) and take each one's intensity-weighted centroid:
-   sub-pixel peaks, one per LED, where a raw maximum picks a wrong or ambiguous pixel.
+1. `spots` (`find_leds`): LEDs as small bright blobs by their shape — the Hessian's
+   determinant at an LED's scale, both curvatures down — less the empty frame's own (strip
+   corners), so an LED counts against its own surroundings, the white floor or the dark body,
+   however dim or saturated; only the tiles that changed from the empty frame are looked at
+   (bodies, LEDs, reflections), and the threshold rises with the frame's noise. Each spot's
+   response-weighted centroid is its sub-pixel centre, and its response over the threshold its
+   margin (a thin one says the exposure is too low).
 2. `to_floor`: pixels to floor metres through the camera model, then the paper's perspective
    correction r′ = r (H − h) / H for points h above the floor.
 3. `triplets`: group the points three by three by the e-puck's fixed LED distances (A–B and
-   A–C 45° apart on the ring, B–C 90° apart); a point in no such triple (a reflection) is no
-   robot, and each point serves at most one robot (best-fitting triples first).
+   A–C 45° apart on the ring, B–C 90° apart) up to a common scale; a point in no such triple
+   (a reflection) is no robot, and each point serves at most one robot (best-fitting triples
+   first).
 4. `pose_of`: the centre from the real LED layout — on the line from A through M, the midpoint
-   of BC, at the ring's radius from A (SPEC §7's note: the paper's AM = MD is off by ~14 mm) —
-   and the heading from the centre to A.
+   of BC, at the ring's radius (at the triangle's scale) from A (SPEC §7's note: the paper's
+   AM = MD is off by ~14 mm) — and the heading from the centre to A.
 5. `associate`: new poses to the previous ones by an optimal assignment (the Hungarian method,
    `assignment.assign`), with a gate: a detection too far from every track is nobody's.
 """
@@ -18,6 +23,7 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -28,17 +34,66 @@ from base.camera import LED_HEIGHT, LED_RING, Camera, led_spacing
 Pose2 = tuple[float, float, float]  # x, y, θ
 
 
-def find_leds(frame: np.ndarray, empty: np.ndarray, threshold: float = 60.0) -> np.ndarray:
-    """Sub-pixel (u, v) of every bright blob in `frame` that is not in `empty`."""
-    diff = cv2.subtract(frame, empty)  # saturating: what got darker is 0
-    smooth = cv2.GaussianBlur(diff, (3, 3), 0)
-    # an LED on a bright floor cannot rise more than 255 − floor: the threshold is capped at
-    # half of that headroom, pixel by pixel
-    level, bright = _levels(empty, threshold)
-    # and an LED outshines the floor itself: a grey body over a black strip rises above the
-    # empty frame too, but never above the bright floor
-    lit = cv2.compare(cv2.GaussianBlur(frame, (3, 3), 0), bright, cv2.CMP_GT)
-    mask = cv2.bitwise_and(cv2.compare(smooth, level, cv2.CMP_GT), lit)
+#: LEDs are blobs of the Hessian's determinant at this scale (pixels): about an LED's blur
+SCALE = 1.0
+#: a blob's response must pass this, or NOISE_GAIN × the frame's noise variance if more
+RESPONSE = 1200.0
+NOISE_GAIN = 80.0
+#: pixels are looked at only in tiles of this size where the frame moved from the empty one ...
+TILE = 16
+#: ... by this many grey levels, in frames SHRINK times smaller (averaged: the noise fades)
+CHANGE = 12
+SHRINK = 4
+WEIGH = 0.5
+_PAD = 8  # pixels of context around a window, so its borders make no blobs
+
+
+class Spots(NamedTuple):
+    """The LEDs found in a frame: sub-pixel (u, v) and each one's margin, its response over
+    the threshold (1 is the least a spot can have; below 2 the exposure is thin)."""
+
+    points: np.ndarray
+    margins: np.ndarray
+
+
+def find_leds(frame: np.ndarray, empty: np.ndarray) -> np.ndarray:
+    """Sub-pixel (u, v) of every LED-like spot in `frame` that is not in `empty`."""
+    return spots(frame, empty).points
+
+
+def spots(frame: np.ndarray, empty: np.ndarray) -> Spots:
+    """The LED-like spots of `frame`: small bright blobs, found by their shape against their
+    own surroundings (the Hessian's determinant, both curvatures down), less what the empty
+    frame has there (strip corners) — so an LED shows on the white floor and on the dark
+    body alike, saturated or barely above the floor. Only tiles that changed from the empty
+    frame are looked at; each spot's centre is its response-weighted centroid."""
+    steady, still = _empty_of(empty)
+    h, w = frame.shape
+    rows, cols = h // TILE, w // TILE
+    small = _shrunk(frame[: rows * TILE, : cols * TILE], still.shape[::-1])
+    _, moved = cv2.threshold(cv2.absdiff(small, still), CHANGE, 255, cv2.THRESH_BINARY)
+    tiles = _shrunk(moved, (cols, rows))
+    hot = cv2.dilate((tiles > 0).astype(np.uint8), np.ones((3, 3), np.uint8))
+    cut = max(RESPONSE, NOISE_GAIN * _noise(frame, empty) ** 2)
+    count, _, boxes, _ = cv2.connectedComponentsWithStats(hot, connectivity=8)
+    points: list[tuple[float, float]] = []
+    margins: list[float] = []
+    for k in range(1, count):
+        left, top, width, height, _ = boxes[k]
+        v0, v1 = top * TILE, min(h, (top + height) * TILE)
+        u0, u1 = left * TILE, min(w, (left + width) * TILE)
+        pv, pu = max(0, v0 - _PAD), max(0, u0 - _PAD)
+        wide = _blobness(frame[pv : min(h, v1 + _PAD), pu : min(w, u1 + _PAD)])
+        response = wide[v0 - pv : v1 - pv, u0 - pu : u1 - pu] - steady[v0:v1, u0:u1]
+        for u, v, peak in _centroids(response, cut):
+            points.append((u0 + u, v0 + v))
+            margins.append(peak / cut)
+    return Spots(np.array(points, dtype=np.float64).reshape(-1, 2), np.array(margins))
+
+
+def _centroids(response: np.ndarray, cut: float) -> list[tuple[float, float, float]]:
+    """(u, v, peak) of each blob of `response` above `cut`, weighted by what rises above it."""
+    mask = (response > cut).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     found = []
     for label in range(1, count):
@@ -46,32 +101,56 @@ def find_leds(frame: np.ndarray, empty: np.ndarray, threshold: float = 60.0) -> 
         if size > 200:  # an LED is a few pixels; bigger is a lamp or the sun
             continue
         box = labels[top : top + h, left : left + w] == label
-        # only what rises above the threshold weighs: a blob half on the dark body, half on
-        # the floor, is cut unevenly below it and would be pulled towards the floor
-        cut = level[top : top + h, left : left + w]
-        weight = (smooth[top : top + h, left : left + w].astype(np.float64) - cut) * box
+        rise = response[top : top + h, left : left + w]
+        weight = (rise.astype(np.float64) - WEIGH * cut) * box
         v, u = np.indices(weight.shape)
         total = weight.sum()
-        found.append((left + (weight * u).sum() / total, top + (weight * v).sum() / total))
-    return np.array(found, dtype=np.float64).reshape(-1, 2)
+        found.append(
+            (left + (weight * u).sum() / total, top + (weight * v).sum() / total, rise[box].max())
+        )
+    return found
 
 
-_LEVELS: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, float]] = {}
+def _blobness(image: np.ndarray) -> np.ndarray:
+    """The determinant of the Hessian at SCALE where both curvatures point down (a bright
+    peak), else 0: large on a spot, small along an edge, whatever the levels around it."""
+    g = cv2.GaussianBlur(image.astype(np.float32), (0, 0), SCALE)
+    xx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3)
+    yy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
+    xy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3)
+    det = xx * yy - xy * xy
+    det[(xx + yy) > 0] = 0.0
+    return det
 
 
-def _levels(empty: np.ndarray, threshold: float) -> tuple[np.ndarray, float]:
-    """For one empty frame (computed once: a process keeps one for its whole life): each
-    pixel's rise threshold, min(threshold, half its headroom), and the brightness an LED must
-    pass, half-way from the bright floor (its 95th percentile) to white."""
-    key = (id(empty), threshold)
-    held = _LEVELS.get(key)
+def _shrunk(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """`image` made (width, height) by averaging its pixels."""
+    return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+
+
+def _noise(frame: np.ndarray, empty: np.ndarray) -> float:
+    """The sensor noise's σ, grey levels: from the frame's difference with the empty one
+    (robust: the median absolute deviation of every 16th pixel; two frames' noise add)."""
+    diff = frame[::16, ::16].astype(np.float32) - empty[::16, ::16]
+    mad = float(np.median(np.abs(diff - np.median(diff))))
+    return 1.4826 * mad / math.sqrt(2.0)
+
+
+_EMPTIES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _empty_of(empty: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For one empty frame (computed once: a process keeps one for its whole life): its own
+    blobs (strip corners, a screw) and its SHRINK-times smaller copy, what frames are compared
+    with."""
+    held = _EMPTIES.get(id(empty))
     if held is None or held[0] is not empty:
-        smooth = cv2.GaussianBlur(empty, (3, 3), 0)
-        headroom = 255.0 - smooth.astype(np.float32)
-        level = np.minimum(threshold, 0.5 * headroom).astype(np.uint8)
-        floor = float(np.percentile(smooth, 95))
-        _LEVELS.clear()
-        _LEVELS[key] = held = (empty, level, floor + 0.5 * (255.0 - floor))
+        steady = np.maximum(_blobness(empty), 0.0)
+        _EMPTIES.clear()
+        rows, cols = empty.shape[0] // TILE, empty.shape[1] // TILE
+        small = (cols * TILE // SHRINK, rows * TILE // SHRINK)
+        still = _shrunk(empty[: rows * TILE, : cols * TILE], small)
+        _EMPTIES[id(empty)] = held = (empty, steady, still)
     return held[1], held[2]
 
 
@@ -84,20 +163,30 @@ def to_floor(points: np.ndarray, camera: Camera, h: float = LED_HEIGHT) -> np.nd
     return np.column_stack([x, y])
 
 
+#: the LEDs' triangle may look this much smaller or larger than the ring's: a spot's centre
+#: sits off its LED by the same amount on every LED, towards the body or the floor
+SCALES = (0.85, 1.2)
+
+
 def triplets(points: np.ndarray, tolerance: float = 0.006) -> list[tuple[int, int, int]]:
-    """(A, B, C) index triples whose distances fit one e-puck's front LEDs."""
+    """(A, B, C) index triples whose distances fit one e-puck's front LEDs, up to a common
+    scale within SCALES (each distance within `tolerance`, scaled, of the ring's)."""
     side, base = led_spacing()
     if len(points) < 3:
         return []
+    low, high = SCALES
     d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
-    near = np.abs(d - side) <= tolerance  # pairs a 45° step apart on some ring
+    near = (d >= low * side - tolerance) & (d <= high * side + tolerance)
+    ring = np.array([side, side, base])
     found = []
     for a in range(len(points)):
         mates = np.flatnonzero(near[a])
         for i, b in enumerate(mates):
             for c in mates[i + 1 :]:
-                error = max(abs(d[a, b] - side), abs(d[a, c] - side), abs(d[b, c] - base))
-                if error <= tolerance:
+                seen = np.array([d[a, b], d[a, c], d[b, c]])
+                scale = float(np.clip(seen @ ring / (ring @ ring), low, high))
+                error = float(np.max(np.abs(seen - scale * ring)))
+                if error <= tolerance * scale:
                     found.append((error, a, int(b), int(c)))
     found.sort()
     return _most_triples(found[:MAX_CANDIDATES])
@@ -131,18 +220,32 @@ def _most_triples(found: list[tuple[float, int, int, int]]) -> list[tuple[int, i
 
 
 def pose_of(a: np.ndarray, b: np.ndarray, c: np.ndarray, ring: float = LED_RING) -> Pose2:
-    """The robot's centre and heading from its front LEDs A (ahead), B and C."""
+    """The robot's centre and heading from its front LEDs A (ahead), B and C. The LEDs sit
+    on the body's rim, half over the floor: each spot is pulled the same way along its
+    radius, so the triangle is the ring's scaled about the centre. The centre is A less the
+    ring's radius at the triangle's own scale along the heading."""
+    side, base = led_spacing(ring)
+    scale = (math.dist(a, b) + math.dist(a, c) + math.dist(b, c)) / (2 * side + base)
     m = (b + c) / 2
     ahead = a - m
     ahead = ahead / np.linalg.norm(ahead)
-    centre = a - ring * ahead
+    centre = a - ring * scale * ahead
     return float(centre[0]), float(centre[1]), math.atan2(ahead[1], ahead[0])
 
 
 def poses(frame: np.ndarray, empty: np.ndarray, camera: Camera) -> list[Pose2]:
     """Every robot seen in `frame`."""
-    points = to_floor(find_leds(frame, empty), camera)
-    return [pose_of(points[a], points[b], points[c]) for a, b, c in triplets(points)]
+    return [pose for pose, _ in sightings(frame, empty, camera)]
+
+
+def sightings(frame: np.ndarray, empty: np.ndarray, camera: Camera) -> list[tuple[Pose2, float]]:
+    """Every robot seen in `frame`, and the margin of its weakest LED (see `Spots`)."""
+    found = spots(frame, empty)
+    points = to_floor(found.points, camera)
+    return [
+        (pose_of(points[a], points[b], points[c]), float(found.margins[[a, b, c]].min()))
+        for a, b, c in triplets(points)
+    ]
 
 
 def associate(

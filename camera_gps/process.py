@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import statistics
 import threading
 import time
@@ -34,7 +35,7 @@ from base.mapfile import format_map
 from base.messages import Frame, Leds, Pose, WorldMap, encode
 from base.stopping import leave_on
 from camera_gps.checkpoint import Checkpoint, Saved
-from camera_gps.detect import Pose2, find_leds, obstacle_grid, poses
+from camera_gps.detect import Pose2, find_leds, obstacle_grid, sightings
 from camera_gps.frames import FrameSource, Truthful, configured, open_source
 from camera_gps.tracks import Tracker
 
@@ -42,6 +43,7 @@ log = logger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
 FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
 SAVE_EVERY = 0.05  # wall seconds between the tracks written for a camera started again
+THIN_MARGIN = 2.0  # an LED margin below this says the exposure is too low
 TAKE_UP = 1.0  # wall seconds a camera started again looks for the robots where they were
 
 
@@ -143,6 +145,7 @@ class Seeing:
     empty: np.ndarray
     lost: int = 0  # frames missed in a row
     bad: int = 0  # frames of the wrong size
+    margins: list[float] = field(default_factory=list)  # the last frame's sightings'
 
     def checked(self, frame: np.ndarray | None) -> np.ndarray | None:
         """The frame, or None (said once) when it is missing or not the empty floor's size."""
@@ -165,9 +168,20 @@ class Seeing:
         return frame
 
     def poses(self, frame: np.ndarray | None) -> list[Pose2]:
+        """The robots seen in `frame`; their weakest LEDs' margins are kept in `margins`."""
         if frame is None or frame.shape != self.empty.shape:
+            self.margins = []
             return []
-        return poses(frame, self.empty, self.camera)
+        seen = sightings(frame, self.empty, self.camera)
+        self.margins = [margin for _, margin in seen]
+        return [pose for pose, _ in seen]
+
+    def margin_of(self, seen: list[Pose2], x: float, y: float) -> float | None:
+        """The margin of the sighting among `seen` (the last frame's) at a track's pose."""
+        if not seen:
+            return None
+        near = min(range(len(seen)), key=lambda i: math.dist(seen[i][:2], (x, y)))
+        return self.margins[near]
 
 
 def track(
@@ -188,7 +202,8 @@ def track(
         started = time.monotonic()
         stamp = time.time()  # the grab's time: the agents carry poses forward from it
         frame = seeing.checked(source.frame())
-        seen = tracker.update(seeing.poses(frame), speed, started - last)
+        found = seeing.poses(frame)
+        seen = tracker.update(found, speed, started - last)
         last = started
         if frame is not None and started >= next_frame:  # for the record, once a second
             next_frame = started + FRAME_EVERY
@@ -197,8 +212,10 @@ def track(
         for robot, (x, y, theta) in tracker.tracks.items():
             pose = Pose(robot, x, y, theta, stamp, stale=not seen[robot])
             bus.publish(f"robot/{robot}/pose", pose, block=False)
-            if seen[robot] and isinstance(source, Truthful):
-                figures.identity(robot, source.nearest(x, y))
+            if seen[robot]:
+                figures.margin(robot, seeing.margin_of(found, x, y))
+                if isinstance(source, Truthful):
+                    figures.identity(robot, source.nearest(x, y))
         if checkpoint is not None and started >= next_save:
             next_save = started + SAVE_EVERY
             checkpoint.save({r: p for r, p in tracker.tracks.items() if seen[r]})
@@ -278,6 +295,7 @@ class Figures:
     missed: int = 0
     overran: int = 0
     seen: Counter[str] = field(default_factory=Counter)
+    margins: dict[str, list[float]] = field(default_factory=dict)  # each frame's weakest LED
     checked: int = 0  # rendered frames: poses compared with the truth
     mistaken: int = 0  # of which nearer another robot than their own
 
@@ -285,6 +303,10 @@ class Figures:
         if nearest is not None:
             self.checked += 1
             self.mistaken += nearest != robot
+
+    def margin(self, robot: str, margin: float | None) -> None:
+        if margin is not None:
+            self.margins.setdefault(robot, []).append(margin)
 
     def add(self, took: float, period: float, grabbed: bool, seen: dict[str, bool]) -> None:
         if not grabbed:
@@ -305,6 +327,7 @@ class Figures:
             f"{frames} frames ({self.missed} missed, {self.overran} over Tc), grab → poses "
             f"published median {statistics.median(ms):.1f} ms, p99 {p99:.1f} ms; "
             f"seen in: {share or 'none'}"
+            + (f"; {self.said_margins()}" if self.margins else "")
             + (
                 f"; identity: {self.checked} poses checked against the truth, "
                 f"{self.mistaken} nearer another robot"
@@ -312,3 +335,18 @@ class Figures:
                 else ""
             )
         )
+
+    def said_margins(self) -> str:
+        """Each robot's LED margin, the median and least of its weakest LED's over the frames
+        it was seen in, and a word when the median is thin."""
+        said = ", ".join(
+            f"{r} ×{statistics.median(m):.1f} (least ×{min(m):.1f})"
+            for r, m in sorted(self.margins.items())
+        )
+        thin = sorted(r for r, m in self.margins.items() if statistics.median(m) < THIN_MARGIN)
+        advice = (
+            f" — thin for {', '.join(thin)}: raise the exposure or the LEDs' brightness"
+            if thin
+            else ""
+        )
+        return f"LED margin (response over threshold): {said}{advice}"

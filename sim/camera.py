@@ -110,8 +110,10 @@ class Renderer:
         window = self._window(u, v, radius)
         if window is None:
             return
-        inside = (self.u[window] - u) ** 2 + (self.v[window] - v) ** 2 <= radius * radius
-        image[window][inside] = level
+        # the edge antialiased: a pixel's share of the disc, a ramp one pixel wide
+        d = np.sqrt((self.u[window] - u) ** 2 + (self.v[window] - v) ** 2)
+        cover = np.clip(radius + 0.5 - d, 0.0, 1.0)
+        image[window] += cover * (level - image[window])
 
     def _blob(self, image: np.ndarray, u: float, v: float, peak: float) -> None:
         window = self._window(u, v, 4 * LED_SIGMA)

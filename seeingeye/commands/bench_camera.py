@@ -1,9 +1,14 @@
-"""`seeingeye bench camera`: the camera GPS on rendered frames, against the truth and the paper.
+"""`seeingeye bench camera`: the camera GPS on frames it did not draw, per condition.
 
-Seven robots at random free cells and headings on navlab, three reflections, uneven lighting;
-per frame the detection time and, per robot, the error of the pose found. The paper's centre
-rule (D on A→M with AM = MD) runs on the same LEDs beside ours, and the paper's ±2 mm is the
-figure to meet.
+Frames come from `sim/optics.py`, a renderer with its own 3-D lens model (not the detector's
+homography): one row per condition a real camera varies (LED brightness from barely above the
+floor to saturated, blur, tilt and yaw, the principal point, vignetting, noise, motion smear,
+reflections, and all of them at once), and a row for the simulation's own renderer
+(`sim/camera.py`), which the closed-loop missions use. The detector's camera is fitted the way
+a user fits it: `calibrated` on eight floor points clicked to ±0.3 px. Seven robots a frame at
+random free cells and headings, the floor's edge cells included. Per row: the centre error
+(RMS, worst), the heading error (RMS), robots missed and false robots, the weakest LED's margin
+and the detection time per 1280 × 960 frame; the issue's targets beside them.
 """
 
 from __future__ import annotations
@@ -12,22 +17,68 @@ import argparse
 import math
 import statistics
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from base.camera import Camera
+from base.camera import Camera, calibrated
 from base.epuck import CELL, centre
 from base.files import write_json
 from base.mapfile import read_map
-from camera_gps.detect import find_leds, pose_of, to_floor, triplets
+from camera_gps.detect import pose_of, spots, to_floor, triplets
 from seeingeye.paths import MAPS
 from sim.camera import Renderer, Seen
+from sim.optics import CONDITIONS, Optics
+
+ROBOTS = 7
+NEAR = 0.02  # metres: a pose this near a robot is that robot's
+ROWS = (
+    "nominal",
+    "dim",
+    "saturated",
+    "blurred",
+    "askew",
+    "principal",
+    "vignetting",
+    "noisy",
+    "smear",
+    "reflections",
+    "everything",
+)
+TARGETS = "targets: centre RMS ≤ 2 mm, worst ≤ 6 mm; heading RMS ≤ 2°; 0 missed, 0 false; ≤ 5 ms"
 
 
-def _paper_centre(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[float, float]:
-    m = (b + c) / 2
-    d = m + (m - a)  # AM = MD
-    return float(d[0]), float(d[1])
+@dataclass
+class Row:
+    """One condition's figures."""
+
+    name: str
+    errors: list[float] = field(default_factory=list)  # metres
+    headings: list[float] = field(default_factory=list)  # radians
+    margins: list[float] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)  # seconds per frame
+    robots: int = 0
+    missed: int = 0
+    false: int = 0
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "condition": self.name,
+            "robots": self.robots,
+            "missed": self.missed,
+            "false": self.false,
+            "centre_rms_mm": _rms(self.errors) * 1e3,
+            "centre_max_mm": max(self.errors, default=math.nan) * 1e3,
+            "heading_rms_deg": math.degrees(_rms(self.headings)),
+            "margin_median": statistics.median(self.margins) if self.margins else math.nan,
+            "margin_least": min(self.margins, default=math.nan),
+            "detect_median_ms": statistics.median(self.times) * 1e3,
+            "detect_p99_ms": _p(self.times, 0.99) * 1e3,
+        }
+
+
+def _rms(values: list[float]) -> float:
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else math.nan
 
 
 def _p(values: list[float], q: float) -> float:
@@ -35,66 +86,95 @@ def _p(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
 
 
+def measure(
+    name: str,
+    render,
+    empty: np.ndarray,
+    camera: Camera,
+    truth: np.ndarray,
+    frames: int,
+    rnd: np.random.Generator,
+) -> Row:
+    """`frames` frames of ROBOTS robots through `render`, detected through `camera`."""
+    row = Row(name)
+    free = np.argwhere(truth == 0)
+    spots(empty, empty)  # the empty frame's own blobs, once, as the camera process does
+    for _ in range(frames):
+        cells = free[rnd.choice(len(free), ROBOTS, replace=False)]
+        robots = [Seen(*centre(tuple(c)), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
+        frame = render(robots)
+        started = time.perf_counter()
+        found = spots(frame, empty)
+        points = to_floor(found.points, camera)
+        triples = triplets(points)
+        row.times.append(time.perf_counter() - started)
+        seen = [pose_of(points[a], points[b], points[c]) for a, b, c in triples]
+        weakest = [float(found.margins[list(t)].min()) for t in triples]
+        row.robots += len(robots)
+        taken: set[int] = set()
+        for robot in robots:
+            near = [i for i, p in enumerate(seen) if math.dist(p[:2], (robot.x, robot.y)) < NEAR]
+            if not near:
+                row.missed += 1
+                continue
+            i = min(near, key=lambda i: math.dist(seen[i][:2], (robot.x, robot.y)))
+            taken.add(i)
+            x, y, theta = seen[i]
+            row.errors.append(math.dist((x, y), (robot.x, robot.y)))
+            row.headings.append(abs(math.remainder(theta - robot.theta, math.tau)))
+            row.margins.append(weakest[i])
+        row.false += len(seen) - len(taken)
+    return row
+
+
 def bench_camera(args: argparse.Namespace) -> int:
     truth = read_map(MAPS / "navlab.txt")
-    camera = Camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
-    rnd = np.random.default_rng(args.seed if hasattr(args, "seed") else 0)
-    free = np.argwhere(truth == 0)
-    renderer = Renderer(
-        camera, truth, lighting=0.3, reflections=[(0.62, 0.81), (1.33, 2.2), (0.9, 1.4)], seed=1
-    )
-    empty = Renderer(camera, truth, lighting=0.3, seed=2).empty()
-    ours, paper, heading, detect, render = [], [], [], [], []
-    missed = false = 0
-    frames = 40 if args.quick else 200
-    for _ in range(frames):
-        cells = free[rnd.choice(len(free), 7, replace=False)]
-        robots = [Seen(*centre(tuple(c)), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
-        t0 = time.perf_counter()
-        frame = renderer.frame(robots)
-        t1 = time.perf_counter()
-        points = to_floor(find_leds(frame, empty), camera)
-        found = triplets(points)
-        t2 = time.perf_counter()
-        render.append(t1 - t0)
-        detect.append(t2 - t1)
-        missed += max(0, len(robots) - len(found))
-        false += max(0, len(found) - len(robots))
-        for a, b, c in found:
-            x, y, theta = pose_of(points[a], points[b], points[c])
-            robot = min(robots, key=lambda r: math.dist((r.x, r.y), (x, y)))
-            ours.append(math.dist((x, y), (robot.x, robot.y)))
-            paper.append(
-                math.dist(_paper_centre(points[a], points[b], points[c]), (robot.x, robot.y))
-            )
-            heading.append(abs(math.remainder(theta - robot.theta, math.tau)))
-    print(f"navlab, 7 robots, 3 reflections, uneven lighting, {frames} rendered 1280 × 960 frames")
-    print(f"{'':34}{'median':>10}{'p99':>10}{'worst':>10}")
-    rows = [
-        ("centre error, ours (mm)", [1e3 * e for e in ours]),
-        ("centre error, paper's AM = MD (mm)", [1e3 * e for e in paper]),
-        ("heading error (degrees)", [math.degrees(e) for e in heading]),
-        ("detection per frame (ms)", [1e3 * t for t in detect]),
-        ("rendering per frame (ms)", [1e3 * t for t in render]),
-    ]
-    for name, values in rows:
-        print(
-            f"{name:34}{statistics.median(values):10.2f}{_p(values, 0.99):10.2f}{max(values):10.2f}"
-        )
+    floor = (truth.shape[0] * CELL, truth.shape[1] * CELL)
+    frames = 6 if args.quick else 30
+    rnd = np.random.default_rng(args.seed if getattr(args, "seed", None) is not None else 0)
     print(
-        f"robots missed {missed}, false robots {false}, of {frames * 7} (the paper: ±2 mm a axis)"
+        f"navlab, {ROBOTS} robots a frame at random free cells, {frames} frames a row, "
+        "1280 × 960; the camera fitted to 8 floor points clicked to ±0.3 px"
     )
-    if args.json:
-        write_json(
-            args.json,
-            {
-                "ours_m": ours,
-                "paper_m": paper,
-                "heading_rad": heading,
-                "detect_s": detect,
-                "render_s": render,
-                "missed": missed,
-                "false": false,
-            },
+    rows = []
+    for name in ROWS:
+        setup = CONDITIONS[name].setup(truth)
+        optics = Optics(truth, setup, seed=1)
+        empty = Optics(truth, setup, seed=2).empty()
+        camera, _ = calibrated(
+            floor, optics.clicked(8, 0.3, rnd), height=optics.height, nadir=optics.nadir
         )
+        rows.append(measure(name, optics.frame, empty, camera, truth, frames, rnd))
+        _print(rows[-1], header=len(rows) == 1)
+    ours = Camera(floor)
+    renderer = Renderer(
+        ours, truth, lighting=0.3, reflections=[(0.62, 0.81), (1.33, 2.2), (0.9, 1.4)], seed=1
+    )
+    empty = Renderer(ours, truth, lighting=0.3, seed=2).empty()
+    rows.append(measure("sim.camera (ours)", renderer.frame, empty, ours, truth, frames, rnd))
+    _print(rows[-1], header=False)
+    every = [t for row in rows for t in row.times]
+    print(
+        f"detection per frame, all rows: median {statistics.median(every) * 1e3:.1f} ms, "
+        f"p99 {_p(every, 0.99) * 1e3:.1f} ms"
+    )
+    print(TARGETS)
+    if args.json:
+        write_json(args.json, {"frames": frames, "rows": [row.as_json() for row in rows]})
     return 0
+
+
+def _print(row: Row, header: bool) -> None:
+    if header:
+        print(
+            f"{'condition':20}{'RMS mm':>8}{'max mm':>8}{'head °':>8}{'missed':>8}{'false':>7}"
+            f"{'margin':>8}{'least':>7}{'ms':>7}"
+        )
+    figures = row.as_json()
+    print(
+        f"{row.name:20}{figures['centre_rms_mm']:8.2f}{figures['centre_max_mm']:8.2f}"
+        f"{figures['heading_rms_deg']:8.2f}{row.missed:>4}/{row.robots:<3}{row.false:>7}"
+        f"{figures['margin_median']:8.1f}{figures['margin_least']:7.1f}"
+        f"{figures['detect_median_ms']:7.1f}",
+        flush=True,
+    )
