@@ -1,6 +1,7 @@
 """The rendered ceiling camera: grayscale frames of the floor as the lab's camera saw it.
 
-The light floor, the black obstacle strips (the map's obstacle cells), a grey disc per robot
+The light floor, the black obstacle strips (the map's obstacle cells), the lab's grey floor
+beyond the arena, a grey disc per robot
 body, and each robot's three front LEDs (A ahead, B and C at ±45° on the ring) as Gaussian
 blobs h above the floor, so perspective pushes them outward. Sensor noise, uneven lighting
 (a brightness ramp across the frame), reflections (false bright spots) and a blocked LED are
@@ -19,6 +20,7 @@ from base.grid import FREE
 
 FLOOR = 170.0  # grey levels
 STRIP = 25.0
+SURROUND = 110.0  # the lab's floor beyond the arena: darker than the arena's, lighter than a strip
 BODY = 95.0
 LED_PEAK = 230.0
 LED_SIGMA = 1.6  # pixels
@@ -56,7 +58,8 @@ class Renderer:
         r = np.clip((x / CELL).astype(int), 0, rows - 1)
         c = np.clip((y / CELL).astype(int), 0, cols - 1)
         off = (x < 0) | (y < 0) | (x >= rows * CELL) | (y >= cols * CELL)
-        base = np.where((self.truth[r, c] != FREE) & ~off, STRIP, FLOOR).astype(np.float32)
+        base = np.where(self.truth[r, c] != FREE, STRIP, FLOOR)
+        base = np.where(off, SURROUND, base).astype(np.float32)
         if self.lighting:
             base *= 1.0 - self.lighting * (self.u / cam.width_px)
         self.base = base

@@ -13,7 +13,6 @@ import cv2
 import numpy as np
 import pytest
 from conftest import LAUNCH, MAPS, shipped
-from scipy.ndimage import binary_dilation
 
 from base.camera import Camera
 from base.epuck import CELL, centre
@@ -83,15 +82,10 @@ def fitted_camera(prefix: Path, truth: np.ndarray) -> Camera:
     return setup.camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
 
 
-def robots_found(
-    arena: Arena, cameras: list[Camera], rnd: np.random.Generator, clear: bool = False
-) -> np.ndarray:
-    """Each of 6 robots at random free cells (`clear`: with no strip in the 3 × 3 around),
-    found in one frame through each camera: how far from where it is (metres; cameras ×
-    robots), every robot found."""
+def robots_found(arena: Arena, cameras: list[Camera], rnd: np.random.Generator) -> np.ndarray:
+    """Each of 6 robots at random free cells, found in one frame through each camera: how far
+    from where it is (metres; cameras × robots), every robot found."""
     free = arena.truth == FREE
-    if clear:
-        free &= ~binary_dilation(arena.truth != FREE, np.ones((3, 3)))
     cells = np.argwhere(free)[rnd.choice(int(free.sum()), 6, replace=False)]
     robots = [Seen(*centre(tuple(c)), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
     frame = arena.frame(robots)
@@ -109,9 +103,8 @@ def robots_found(
         ("navlab", 2.0, 0.95, False, 0.003),  # as tests/test_camera.py mounts it
         ("navlab", 178.0, 0.9, True, 0.003),  # upside down, through a mirror
         # a quarter turn the other way, the corners reordered: the floor's 2.7 m across the
-        # frame's 960 px, 320 px a metre, where the LED pipeline itself, through the true
-        # camera, is up to 3.1 mm off
-        ("office", -93.0, 0.7, False, 0.004),
+        # frame's 960 px, 320 px a metre
+        ("office", -93.0, 0.7, False, 0.003),
     ],
 )
 def test_calibrate_proposes_points_that_find_every_robot_as_the_true_camera_does(
@@ -148,8 +141,8 @@ def test_calibrate_proposes_points_that_find_every_robot_as_the_true_camera_does
     # be a few mm off either way: the LED pipeline's, not the calibration's)
     fitted, ideal = robots_found(arena, [camera, true], np.random.default_rng(5))
     assert np.abs(fitted - ideal).max() < 0.0005
-    # robots clear of the strips: within 3 mm, as tests/test_camera.py's
-    (fitted,) = robots_found(arena, [camera], np.random.default_rng(6), clear=True)
+    # every robot, by a strip or not: within 3 mm (the issue's figure)
+    (fitted,) = robots_found(arena, [camera], np.random.default_rng(6))
     assert fitted.max() < within
 
 
