@@ -45,6 +45,8 @@ TILE = 16
 CHANGE = 12
 SHRINK = 4
 WEIGH = 0.5
+#: a margin below this says the exposure is too low (the camera's log and `lab check` say so)
+THIN_MARGIN = 2.0
 _PAD = 8  # pixels of context around a window, so its borders make no blobs
 
 

@@ -35,7 +35,7 @@ from base.mapfile import format_map
 from base.messages import Frame, Leds, Pose, WorldMap, encode
 from base.stopping import leave_on
 from camera_gps.checkpoint import Checkpoint, Saved
-from camera_gps.detect import Pose2, find_leds, obstacle_grid, sightings
+from camera_gps.detect import THIN_MARGIN, Pose2, find_leds, obstacle_grid, sightings
 from camera_gps.frames import FrameSource, Truthful, configured, open_source
 from camera_gps.tracks import Tracker
 
@@ -43,7 +43,6 @@ log = logger("camera")
 BIND_TIMEOUT = 5.0  # wall seconds to see a robot light up (agents wait 30 s for a pose)
 FRAME_EVERY = 1.0  # wall seconds between the frames kept for the record
 SAVE_EVERY = 0.05  # wall seconds between the tracks written for a camera started again
-THIN_MARGIN = 2.0  # an LED margin below this says the exposure is too low
 TAKE_UP = 1.0  # wall seconds a camera started again looks for the robots where they were
 
 

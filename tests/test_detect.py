@@ -123,3 +123,17 @@ def test_an_unchanged_frame_has_no_spots():
     optics = Optics(NAVLAB, setup, seed=1)
     empty = optics.empty()
     assert len(find_leds(optics.empty(), empty)) == 0
+
+
+def test_the_camera_says_which_robot_s_leds_are_too_dim():
+    from camera_gps.process import Figures
+
+    figures = Figures()
+    for margin in (6.0, 7.5, 5.2):
+        figures.margin("obs1", margin)
+    for margin in (1.4, 1.9, 2.6):
+        figures.margin("obs2", margin)
+    figures.margin("obs3", None)  # not seen: nothing to say
+    said = figures.said_margins()
+    assert "obs1 ×6.0 (least ×5.2)" in said and "obs2 ×1.9 (least ×1.4)" in said
+    assert "thin for obs2:" in said and "obs3" not in said

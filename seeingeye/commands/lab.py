@@ -42,7 +42,7 @@ import time
 import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +55,7 @@ from base.errors import InputError
 from base.grid import cell_label
 from base.launchfile import LaunchConfig, Robot, load
 from base.stopping import leave_on
-from camera_gps.detect import Pose2, obstacle_grid, poses
+from camera_gps.detect import THIN_MARGIN, Pose2, obstacle_grid, sightings
 from camera_gps.frames import Captured, FrameSource, configured, open_source
 from seeingeye.commands.launch import Commands, Process, free_port, shutdown
 
@@ -349,13 +349,16 @@ class Eye:
     camera: Camera
     empty: np.ndarray
     pace: float  # seconds between frames of a source that renders on demand; 0: a camera's own
+    margins: list[float] = field(default_factory=list)  # the last frame's robots' weakest LEDs
 
     def seen(self) -> list[Pose2] | None:
         """The robots in the next frame; None when there is no frame."""
         frame = self.source.frame()
         if frame is None or frame.shape != self.empty.shape:
             return None
-        return poses(frame, self.empty, self.camera)
+        found = sightings(frame, self.empty, self.camera)
+        self.margins = [margin for _, margin in found]
+        return [pose for pose, _ in found]
 
     def wait_for(
         self, wanted: Callable[[list[Pose2]], bool], within: float
@@ -512,6 +515,7 @@ def check_identity(eye: Eye, robot: Robot, link: EpuckLink | None, why: str) -> 
     try:
         light(link, True)
         one, seen = eye.wait_for(lambda s: len(s) == 1, SEE_WAIT)
+        margin = eye.margins[0] if one else 0.0
         light(link, False)
     except LinkError as err:
         return Result(name, False, f"its link failed: {err}", PORT_ADVICE)
@@ -524,7 +528,10 @@ def check_identity(eye: Eye, robot: Robot, link: EpuckLink | None, why: str) -> 
         )
     x, y, theta = seen[0]
     gone, after = eye.wait_for(lambda s: not s, SEE_WAIT)
-    at = f"lit alone at ({x:.3f}, {y:.3f}) m, heading {math.degrees(theta):.0f}°"
+    at = (
+        f"lit alone at ({x:.3f}, {y:.3f}) m, heading {math.degrees(theta):.0f}°, "
+        f"LED margin ×{margin:.1f}"
+    )
     if not gone:
         return Result(
             name,
@@ -539,5 +546,12 @@ def check_identity(eye: Eye, robot: Robot, link: EpuckLink | None, why: str) -> 
             False,
             f"{at}, in {cell_label(cell)}, not its start {cell_label(robot.start)}",
             "put it at the centre of its start cell (docs/lab.md, the checklist)",
+        )
+    if margin < THIN_MARGIN:
+        return Result(
+            name,
+            False,
+            f"{at}: its weakest LED barely passes the detector (×{THIN_MARGIN:g} needed)",
+            "raise the camera's exposure or gain, or dim the room (docs/camera.md)",
         )
     return Result(name, True, f"{at}, in its start cell {cell_label(cell)}, and dark again")
