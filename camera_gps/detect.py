@@ -41,13 +41,17 @@ RESPONSE = 1200.0
 NOISE_GAIN = 80.0
 #: pixels are looked at only in tiles of this size where the frame moved from the empty one ...
 TILE = 16
-#: ... by this many grey levels, in frames SHRINK times smaller (averaged: the noise fades)
+#: ... by this many grey levels, or CHANGE_GAIN × the noise's σ if more, in frames SHRINK
+#: times smaller
 CHANGE = 12
+CHANGE_GAIN = 5.0
 SHRINK = 4
-WEIGH = 0.5
+#: a blob reaches down to this share of the threshold: its skirt weighs in its centre too
+#: (a blurred or saturated LED's response is wide and flat-topped)
+SKIRT = 0.25
 #: a margin below this says the exposure is too low (the camera's log and `lab check` say so)
 THIN_MARGIN = 2.0
-_PAD = 8  # pixels of context around a window, so its borders make no blobs
+_PAD = 12  # pixels of context around a window, so its borders make no blobs
 
 
 class Spots(NamedTuple):
@@ -72,45 +76,55 @@ def spots(frame: np.ndarray, empty: np.ndarray) -> Spots:
     steady, still = _empty_of(empty)
     h, w = frame.shape
     rows, cols = h // TILE, w // TILE
+    noise = _noise(frame, empty)
     small = _shrunk(frame[: rows * TILE, : cols * TILE], still.shape[::-1])
-    _, moved = cv2.threshold(cv2.absdiff(small, still), CHANGE, 255, cv2.THRESH_BINARY)
-    tiles = _shrunk(moved, (cols, rows))
-    hot = cv2.dilate((tiles > 0).astype(np.uint8), np.ones((3, 3), np.uint8))
-    cut = max(RESPONSE, NOISE_GAIN * _noise(frame, empty) ** 2)
+    change = max(CHANGE, CHANGE_GAIN * noise)
+    _, moved = cv2.threshold(cv2.absdiff(small, still), change, 255, cv2.THRESH_BINARY)
+    tiles = cv2.resize(moved, (cols, rows), interpolation=cv2.INTER_AREA)
+    hot = (tiles > 0).astype(np.uint8)
+    cut = max(RESPONSE, NOISE_GAIN * noise**2)
     count, _, boxes, _ = cv2.connectedComponentsWithStats(hot, connectivity=8)
-    points: list[tuple[float, float]] = []
-    margins: list[float] = []
-    for k in range(1, count):
-        left, top, width, height, _ = boxes[k]
-        v0, v1 = top * TILE, min(h, (top + height) * TILE)
-        u0, u1 = left * TILE, min(w, (left + width) * TILE)
-        pv, pu = max(0, v0 - _PAD), max(0, u0 - _PAD)
-        wide = _blobness(frame[pv : min(h, v1 + _PAD), pu : min(w, u1 + _PAD)])
-        response = wide[v0 - pv : v1 - pv, u0 - pu : u1 - pu] - steady[v0:v1, u0:u1]
-        for u, v, peak in _centroids(response, cut):
-            points.append((u0 + u, v0 + v))
-            margins.append(peak / cut)
-    return Spots(np.array(points, dtype=np.float64).reshape(-1, 2), np.array(margins))
-
-
-def _centroids(response: np.ndarray, cut: float) -> list[tuple[float, float, float]]:
-    """(u, v, peak) of each blob of `response` above `cut`, weighted by what rises above it."""
-    mask = (response > cut).astype(np.uint8)
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    found = []
-    for label in range(1, count):
-        left, top, w, h, size = stats[label]
-        if size > 200:  # an LED is a few pixels; bigger is a lamp or the sun
-            continue
-        box = labels[top : top + h, left : left + w] == label
-        rise = response[top : top + h, left : left + w]
-        weight = (rise.astype(np.float64) - WEIGH * cut) * box
-        v, u = np.indices(weight.shape)
-        total = weight.sum()
-        found.append(
-            (left + (weight * u).sum() / total, top + (weight * v).sum() / total, rise[box].max())
-        )
-    return found
+    if count <= 1:
+        return Spots(np.zeros((0, 2)), np.zeros(0))
+    # every window, with _PAD pixels of context, side by side in one mosaic: one pass of the
+    # filters and one labelling for all of them
+    windows = []
+    for left, top, width, height, _ in boxes[1:]:
+        v0, u0 = max(0, top * TILE - _PAD), max(0, left * TILE - _PAD)
+        v1, u1 = min(h, (top + height) * TILE + _PAD), min(w, (left + width) * TILE + _PAD)
+        windows.append((v0, v1, u0, u1))
+    tall = max(v1 - v0 for v0, v1, _, _ in windows)
+    starts = np.cumsum([0] + [u1 - u0 for _, _, u0, u1 in windows])
+    mosaic = np.zeros((tall, int(starts[-1])), dtype=np.uint8)
+    held = np.zeros(mosaic.shape, dtype=np.float32)
+    inner = np.zeros(mosaic.shape, dtype=bool)
+    for (v0, v1, u0, u1), at in zip(windows, starts, strict=False):
+        mosaic[: v1 - v0, at : at + u1 - u0] = frame[v0:v1, u0:u1]
+        held[: v1 - v0, at : at + u1 - u0] = steady[v0:v1, u0:u1]
+        inner[_PAD : v1 - v0 - _PAD, at + _PAD : at + u1 - u0 - _PAD] = True
+    response = _blobness(mosaic) - held
+    # blobs down to SKIRT × the threshold (their faint skirts weigh too), kept when their peak
+    # passes the threshold itself
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        ((response > SKIRT * cut) & inner).astype(np.uint8), connectivity=8
+    )
+    # each blob's response-weighted centroid and peak, over its pixels only
+    at = np.flatnonzero(labels)
+    label = labels.ravel()[at]
+    rise = response.ravel()[at].astype(np.float64)
+    weight = rise - SKIRT * cut
+    row, col = np.divmod(at, labels.shape[1])
+    total = np.bincount(label, weight, count)
+    v = np.bincount(label, weight * row, count)[1:] / total[1:]
+    u = np.bincount(label, weight * col, count)[1:] / total[1:]
+    peaks = np.zeros(count)
+    np.maximum.at(peaks, label, rise)
+    # an LED is a few pixels, bigger is a lamp or the sun
+    kept = (stats[1:, cv2.CC_STAT_AREA] <= 200) & (peaks[1:] > cut)
+    u, v, peaks = u[kept], v[kept], peaks[1:][kept]
+    which = np.searchsorted(starts, u, side="right") - 1
+    corner = np.array([(v0, u0) for v0, _, u0, _ in windows], dtype=np.float64)[which]
+    return Spots(np.column_stack([u - starts[which] + corner[:, 1], v + corner[:, 0]]), peaks / cut)
 
 
 def _blobness(image: np.ndarray) -> np.ndarray:
@@ -121,13 +135,13 @@ def _blobness(image: np.ndarray) -> np.ndarray:
     yy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
     xy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3)
     det = xx * yy - xy * xy
-    det[(xx + yy) > 0] = 0.0
-    return det
+    return det * ((xx + yy) < 0)
 
 
 def _shrunk(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """`image` made (width, height) by averaging its pixels."""
-    return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    """`image` made (width, height) SHRINK times smaller, each pixel the mean of the 2 × 2
+    at its centre (bilinear: a quarter of INTER_AREA's cost)."""
+    return cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
 
 
 def _noise(frame: np.ndarray, empty: np.ndarray) -> float:
