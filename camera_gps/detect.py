@@ -105,7 +105,7 @@ def spots(frame: np.ndarray, empty: np.ndarray) -> Spots:
     response = _blobness(mosaic) - held
     # blobs down to SKIRT × the threshold (their faint skirts weigh too), kept when their peak
     # passes the threshold itself
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+    count, labels = cv2.connectedComponents(
         ((response > SKIRT * cut) & inner).astype(np.uint8), connectivity=8
     )
     # each blob's response-weighted centroid and peak, over its pixels only
@@ -120,7 +120,7 @@ def spots(frame: np.ndarray, empty: np.ndarray) -> Spots:
     peaks = np.zeros(count)
     np.maximum.at(peaks, label, rise)
     # an LED is a few pixels, bigger is a lamp or the sun
-    kept = (stats[1:, cv2.CC_STAT_AREA] <= 200) & (peaks[1:] > cut)
+    kept = (np.bincount(label, minlength=count)[1:] <= 200) & (peaks[1:] > cut)
     u, v, peaks = u[kept], v[kept], peaks[1:][kept]
     which = np.searchsorted(starts, u, side="right") - 1
     corner = np.array([(v0, u0) for v0, _, u0, _ in windows], dtype=np.float64)[which]
@@ -130,7 +130,7 @@ def spots(frame: np.ndarray, empty: np.ndarray) -> Spots:
 def _blobness(image: np.ndarray) -> np.ndarray:
     """The determinant of the Hessian at SCALE where both curvatures point down (a bright
     peak), else 0: large on a spot, small along an edge, whatever the levels around it."""
-    g = cv2.GaussianBlur(image.astype(np.float32), (0, 0), SCALE)
+    g = cv2.GaussianBlur(image.astype(np.float32), (7, 7), SCALE)  # to 3 σ
     xx = cv2.Sobel(g, cv2.CV_32F, 2, 0, ksize=3)
     yy = cv2.Sobel(g, cv2.CV_32F, 0, 2, ksize=3)
     xy = cv2.Sobel(g, cv2.CV_32F, 1, 1, ksize=3)
@@ -146,10 +146,10 @@ def _shrunk(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 
 def _noise(frame: np.ndarray, empty: np.ndarray) -> float:
     """The sensor noise's σ, grey levels: from the frame's difference with the empty one
-    (robust: the median absolute deviation of every 16th pixel; two frames' noise add)."""
-    diff = frame[::16, ::16].astype(np.float32) - empty[::16, ::16]
-    mad = float(np.median(np.abs(diff - np.median(diff))))
-    return 1.4826 * mad / math.sqrt(2.0)
+    (robust: the median absolute difference over every 16th pixel, robots and all, as the
+    two frames share their light; the two frames' noise add)."""
+    sample = (np.ascontiguousarray(frame[::16, ::16]), np.ascontiguousarray(empty[::16, ::16]))
+    return 1.4826 * float(np.median(cv2.absdiff(*sample))) / math.sqrt(2.0)
 
 
 _EMPTIES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -193,17 +193,18 @@ def triplets(points: np.ndarray, tolerance: float = 0.006) -> list[tuple[int, in
     low, high = SCALES
     d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
     near = (d >= low * side - tolerance) & (d <= high * side + tolerance)
-    ring = np.array([side, side, base])
+    norm = 2 * side * side + base * base
     found = []
     for a in range(len(points)):
-        mates = np.flatnonzero(near[a])
+        mates = np.flatnonzero(near[a]).tolist()
+        row = d[a].tolist()
         for i, b in enumerate(mates):
             for c in mates[i + 1 :]:
-                seen = np.array([d[a, b], d[a, c], d[b, c]])
-                scale = float(np.clip(seen @ ring / (ring @ ring), low, high))
-                error = float(np.max(np.abs(seen - scale * ring)))
+                ab, ac, bc = row[b], row[c], float(d[b, c])
+                scale = min(high, max(low, (side * (ab + ac) + base * bc) / norm))
+                error = max(abs(ab - scale * side), abs(ac - scale * side), abs(bc - scale * base))
                 if error <= tolerance * scale:
-                    found.append((error, a, int(b), int(c)))
+                    found.append((error, a, b, c))
     found.sort()
     return _most_triples(found[:MAX_CANDIDATES])
 
