@@ -41,6 +41,9 @@
     nadir = [1.0, 1.35]               # N, the floor point under the lens; default its centre
     points = [[u, v, x, y], ...]      # ≥ 4 marked floor points (pixels, metres): the
                                       # homography; default the ideal pinhole over N
+    lens_matrix = [fx, 0, cx, 0, fy, cy, 0, 0, 1]   # the lens (`seeingeye camera lens`): K,
+    distortion = [k1, k2, p1, p2, k3] # and OpenCV's 4, 5, 8 or 12 coefficients; both or
+                                      # neither; the points are then pixels as the lens shows them
     [[robot]]
     id = "obs1"
     role = "observer"                 # observer or actor
@@ -57,6 +60,7 @@ with `read_json`, so nothing is parsed twice in two ways.
 from __future__ import annotations
 
 import json
+import math
 import re
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -64,7 +68,7 @@ from pathlib import Path
 
 import numpy as np
 
-from base.camera import HEIGHT, WIDTH, Camera, calibrated
+from base.camera import DISTORTION_COUNTS, HEIGHT, WIDTH, Camera, calibrated
 from base.epuck import CELL
 from base.errors import InputError
 from base.grid import FREE, Cell, cell_label, inside
@@ -121,9 +125,12 @@ class CameraSetup:
     height: float = 2.5  # H, metres of the lens above the floor
     nadir: tuple[float, float] | None = None  # N, floor metres; None: the floor's centre
     points: list[tuple[float, float, float, float]] = field(default_factory=list)  # u, v, x, y
+    lens_matrix: tuple[float, ...] | None = None  # K, row-major 3 × 3; None: no distortion
+    distortion: tuple[float, ...] | None = None  # OpenCV's coefficients, with lens_matrix
 
     def camera(self, floor: tuple[float, float], size: tuple[int, int] | None = None) -> Camera:
-        """The camera model: fitted to the marked points, or the ideal pinhole."""
+        """The camera model: fitted to the marked points (pixels as the lens shows them,
+        undistorted first when there is a lens), or the ideal pinhole."""
         if self.points:
             return calibrated(
                 floor,
@@ -131,8 +138,16 @@ class CameraSetup:
                 height=self.height,
                 nadir=self.nadir,
                 size=size or (WIDTH, HEIGHT),
+                lens_matrix=self.lens_matrix,
+                distortion=self.distortion,
             )[0]
-        camera = Camera(floor, self.height, nadir=self.nadir)
+        camera = Camera(
+            floor,
+            self.height,
+            nadir=self.nadir,
+            lens_matrix=self.lens_matrix,
+            distortion=self.distortion,
+        )
         return camera if size is None else camera.sized(*size)
 
 
@@ -221,6 +236,10 @@ class LaunchConfig:
             setup["height"],
             None if setup["nadir"] is None else tuple(setup["nadir"]),
             [tuple(p) for p in setup["points"]],
+            *(
+                None if setup.get(key) is None else tuple(setup[key])
+                for key in ("lens_matrix", "distortion")
+            ),
         )
         return LaunchConfig(**data)
 
@@ -556,7 +575,7 @@ def _router(where: str, table: object) -> tuple[str, int]:
 def _camera_setup(where: str, folder: Path, table: object) -> CameraSetup:
     """The [camera_gps] table, checked; a video file's path is taken from the launch file's
     folder."""
-    known = {"source", "height", "nadir", "points"}
+    known = {"source", "height", "nadir", "points", "lens_matrix", "distortion"}
     if not isinstance(table, dict) or not set(table) <= known:
         extra = sorted(set(table) - known) if isinstance(table, dict) else []
         raise InputError(
@@ -587,12 +606,63 @@ def _camera_setup(where: str, folder: Path, table: object) -> CameraSetup:
             f"{where}: [camera_gps] points must be a list of [u, v, x, y]: a marked floor "
             f"point's pixel and its place on the floor in metres"
         )
+    lens_matrix, distortion = lens_keys(f"{where}: [camera_gps]", table)
     return CameraSetup(
         source,
         float(height),
         None if nadir is None else (float(nadir[0]), float(nadir[1])),
         [tuple(float(n) for n in p) for p in points],
+        lens_matrix,
+        distortion,
     )
+
+
+def lens_keys(where: str, table: dict) -> tuple[tuple[float, ...] | None, tuple[float, ...] | None]:
+    """A table's `lens_matrix` (K, 9 numbers: fx 0 cx / 0 fy cy / 0 0 1) and `distortion`
+    (OpenCV's 4, 5, 8 or 12 coefficients), checked, one line a mistake: both or neither."""
+    matrix, coefficients = table.get("lens_matrix"), table.get("distortion")
+    if (matrix is None) != (coefficients is None):
+        given, missing = "lens_matrix", "distortion"
+        if matrix is None:
+            given, missing = missing, given
+        raise InputError(
+            f"{where} {given} needs {missing} too: a lens is both (`seeingeye camera lens` "
+            "prints them)"
+        )
+    if matrix is None or coefficients is None:
+        return None, None
+    k = _finite(where, "lens_matrix", matrix, "K row by row, [fx, 0, cx, 0, fy, cy, 0, 0, 1]")
+    if len(k) != 9:
+        raise InputError(
+            f"{where} lens_matrix must be 9 numbers, K row by row [fx, 0, cx, 0, fy, cy, 0, 0, "
+            f"1], got {len(k)}"
+        )
+    if any(k[i] != 0 for i in (1, 3, 6, 7)) or k[8] != 1:
+        raise InputError(
+            f"{where} lens_matrix must be [fx, 0, cx, 0, fy, cy, 0, 0, 1] (OpenCV's camera "
+            "matrix: no skew)"
+        )
+    if k[0] <= 0 or k[4] <= 0:
+        raise InputError(
+            f"{where} lens_matrix's focal lengths fx, fy must be > 0 pixels, got {k[0]:g}, {k[4]:g}"
+        )
+    counts = ", ".join(map(str, DISTORTION_COUNTS[:-1])) + f" or {DISTORTION_COUNTS[-1]}"
+    named = "k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4]]]"
+    d = _finite(where, "distortion", coefficients, f"OpenCV's {counts} coefficients, {named}")
+    if len(d) not in DISTORTION_COUNTS:
+        raise InputError(
+            f"{where} distortion must be OpenCV's {counts} coefficients, {named}, got {len(d)}"
+        )
+    return k, d
+
+
+def _finite(where: str, key: str, value: object, what: str) -> tuple[float, ...]:
+    """A list of finite numbers, or one line saying what it must be."""
+    if not isinstance(value, list) or not _numbers(value, len(value)):
+        raise InputError(f"{where} {key} must be a list of numbers: {what}")
+    if not all(math.isfinite(n) for n in value):
+        raise InputError(f"{where} {key} holds a number that is not finite: {what}")
+    return tuple(float(n) for n in value)
 
 
 def _numbers(value: object, count: int) -> bool:

@@ -223,11 +223,14 @@ def _lab_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _camera_parser(sub: argparse._SubParsersAction) -> None:
-    ca = sub.add_parser("camera", help="the ceiling camera: calibrate it on the empty floor")
+    ca = sub.add_parser(
+        "camera", help="the ceiling camera: its lens from checkerboard shots, its floor points"
+    )
     ca.add_argument(
         "which",
-        choices=("calibrate",),
-        help="calibrate: the [camera_gps] table (floor points) from a frame of the empty floor",
+        choices=("calibrate", "lens"),
+        help="calibrate: the [camera_gps] table (floor points) from a frame of the empty floor; "
+        "lens: its lens_matrix and distortion from checkerboard shots",
     )
     ca.add_argument(
         "--source",
@@ -244,12 +247,31 @@ def _camera_parser(sub: argparse._SubParsersAction) -> None:
     )
     ca.add_argument("--nadir", metavar="X,Y", help="the floor point under the lens, m (centre)")
     ca.add_argument(
-        "--out", default="calibration", metavar="PREFIX", help="PREFIX.toml, PREFIX-check.png"
+        "--out",
+        metavar="PREFIX",
+        help="calibrate: PREFIX.toml, PREFIX-check.png (calibration); lens: this TOML file",
     )
     ca.add_argument("--clicks", metavar="FILE", help="calibrate: points marked by hand")
     ca.add_argument("--grid", metavar="OUT.png", help="calibrate: the frame with a pixel grid")
     ca.add_argument(
         "--write", action="store_true", help="calibrate: put the table into --launch's file"
+    )
+    shots = ca.add_mutually_exclusive_group()
+    shots.add_argument(
+        "--images", nargs="+", metavar="GLOB", help="lens: the checkerboard shots' files"
+    )
+    shots.add_argument("--video", metavar="PATH", help="lens: a video of the checkerboard")
+    ca.add_argument(
+        "--every", type=_COUNT, default=10, metavar="N", help="lens: every N-th frame (10)"
+    )
+    ca.add_argument(
+        "--pattern", default="9x6", help="lens: the board's inner corners, COLUMNSxROWS (9x6)"
+    )
+    ca.add_argument(
+        "--square",
+        type=_number(float, 0.001, 1),
+        default=0.025,
+        help="lens: the squares' side, m (0.025)",
     )
 
 
@@ -373,6 +395,7 @@ _RUNS = {
     ("record", "plot"): "seeingeye.commands.picture:plot",
     ("record", "video"): "seeingeye.commands.picture:video",
     ("camera", "calibrate"): "seeingeye.commands.camera:calibrate",
+    ("camera", "lens"): "seeingeye.commands.lens:lens",
     ("bench", "planning"): "seeingeye.commands.bench:bench",
     ("bench", "mission"): "seeingeye.commands.bench_mission:bench_mission",
     ("bench", "motion"): "seeingeye.commands.bench_motion:bench_motion",

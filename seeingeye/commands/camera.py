@@ -76,13 +76,13 @@ def calibrate(args: argparse.Namespace) -> int:
             "camera calibrate: --source is needed: device:N, video:PATH, image:PATH (or a "
             ".png, .jpg or .npy file) or MODULE:FACTORY"
         )
-    prefix = Path(args.out)
+    prefix = Path(args.out or "calibration")
     check = prefix.with_name(prefix.name + "-check.png")
     toml = prefix.with_name(prefix.name + ".toml")
     inputs = [args.launch, args.clicks, source.removeprefix("image:")]
     for out in (check, toml):
         if any(name and out.resolve() == Path(name).resolve() for name in inputs):
-            raise InputError(f"--out {args.out}: {out} is one of the inputs: another PREFIX")
+            raise InputError(f"--out {prefix}: {out} is one of the inputs: another PREFIX")
     frame = grab(source, map_path, args.launch)
     if args.grid:
         _write_png(Path(args.grid), grid_picture(frame))
@@ -159,6 +159,11 @@ def _launch_file(path: Path) -> dict[str, Any]:
     setup = data.get("camera_gps", {})
     if not isinstance(setup, dict):
         raise InputError(f"{path}: camera_gps must be a [camera_gps] table")
+    if "lens_matrix" in setup or "distortion" in setup:  # its points are distorted pixels
+        raise InputError(
+            f"{path}: its [camera_gps] has a lens (lens_matrix, distortion), and calibrate "
+            "does not undistort yet: mark the points by hand on the raw frames"
+        )
     height = setup.get("height", CAMERA_HEIGHT)
     if isinstance(height, bool) or not isinstance(height, int | float):
         raise InputError(f"{path}: [camera_gps] height must be metres")
