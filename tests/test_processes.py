@@ -458,6 +458,12 @@ def test_the_lab_loop_closed_rendered_camera_to_wheels_reaches_the_goal(camera_m
     assert figures, done.stdout[-2000:]
     frames, checked, mistaken = map(int, figures.groups())
     assert frames > 1000 and checked > 3 * frames and mistaken == 0
+    # each robot's weakest LED, over the frames it was seen in: clear of the threshold
+    margins = re.search(r"LED margin \(response over threshold\): ([^;\n]*)", done.stdout)
+    assert margins, done.stdout[-2000:]
+    said = dict(re.findall(r"(\w+) ×([\d.]+) \(least", margins.group(1)))
+    assert set(said) == {"obs1", "obs2", "obs3", "actor"} and min(map(float, said.values())) > 2
+    assert "thin for" not in margins.group(1)
 
 
 def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns(camera_mission):
