@@ -22,6 +22,16 @@ matched to the map's corners and measured. Pure: a frame and a map in, points an
    those, and points it misses by more than three times the median dropped.
 5. `fitted`: `base.camera.calibrated`'s camera of the points (the launch file's own fit), and
    `differing_cells`, the cells whose obstacles seen through it are not the map's.
+
+With a lens (`lens_matrix` K and `distortion`, `camera_gps.lens`'s fit) straight floor lines
+bow, by tens of pixels near the frame's corners, and the steps above, which match corners to
+a homography's prediction within a few pixels, would find few of them. So `propose` first
+takes the frame through the lens model back to the ideal pinhole's pixels (`undistorted_view`:
+every pixel of a canvas large enough to hold the whole frame, so the lens crops nothing, read
+from where the lens puts it), proposes there, and turns the points back into the frame's own
+pixels (`base.camera.distort`): the launch file's points are pixels as the lens shows them.
+`fitted` then undistorts them again before the homography, and measures its errors in
+undistorted pixels.
 """
 
 from __future__ import annotations
@@ -32,7 +42,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from base.camera import Camera, calibrated
+from base.camera import Camera, calibrated, distort, undistort
 from base.epuck import CELL
 from base.errors import InputError
 from base.grid import FREE
@@ -65,6 +75,48 @@ class Proposal:
     predicted: int  # map corners the first homography put in view
     differing: int  # cells the first homography's obstacle grid gets wrong
     tied: int  # corner orders that fit the map as well as the one taken (1: unambiguous)
+    view: tuple[int, int] | None = None  # with a lens: the undistorted canvas proposed on
+    # (width, height, pixels); the points and the outline are the frame's own pixels
+
+
+LensModel = tuple[tuple[float, ...], tuple[float, ...]]  # K (row-major 3 × 3) and the distortion
+MAX_VIEW = 2.0  # the undistorted canvas is at most this many times the frame's width and height
+
+
+def undistorted_view(frame: np.ndarray, lens: LensModel) -> tuple[np.ndarray, np.ndarray]:
+    """The frame as the ideal pinhole sees it (K again as the camera matrix, so pixels keep
+    their scale), and the canvas's offset: canvas pixel (u, v) is the ideal pixel (u, v) −
+    offset. The canvas holds the whole frame undistorted (a barrel lens's frame reaches
+    beyond its own corners once straightened; the same size would cut the floor there), at
+    most MAX_VIEW times the frame; where the frame shows nothing its edge is carried on (a
+    floor running off the frame still runs off the canvas, and is refused as such). Each
+    canvas pixel is read (bilinearly) from where `base.camera.distort` puts its ideal pixel."""
+    matrix, coefficients = lens
+    height, width = frame.shape[:2]
+    along = np.linspace(0.0, 1.0, 129)
+    ends = np.zeros_like(along), np.ones_like(along)
+    border_u = np.concatenate([along, along, *ends]) * (width - 1)
+    border_v = np.concatenate([*ends, along, along]) * (height - 1)
+    ideal_u, ideal_v = undistort(matrix, coefficients, border_u, border_v)
+    spare = (MAX_VIEW - 1) / 2
+    low = np.floor(np.maximum([ideal_u.min(), ideal_v.min()], [-spare * width, -spare * height]))
+    high = np.ceil(
+        np.minimum(
+            [ideal_u.max(), ideal_v.max()], [(1 + spare) * width - 1, (1 + spare) * height - 1]
+        )
+    )
+    offset = -low
+    size = (int(high[0] - low[0]) + 1, int(high[1] - low[1]) + 1)
+    v, u = np.mgrid[0 : size[1], 0 : size[0]].astype(np.float64)
+    raw_u, raw_v = distort(matrix, coefficients, u - offset[0], v - offset[1])
+    view = cv2.remap(
+        np.asarray(frame),
+        raw_u.astype(np.float32),
+        raw_v.astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    return view, offset
 
 
 def floor_outline(frame: np.ndarray, cells: int = 500) -> np.ndarray:
@@ -410,8 +462,34 @@ MIN_MATCHED = 0.5  # of the map's corners in view, at least this share must matc
 MIN_EDGES = 8  # corners measured by their edges enough to leave out the rest
 
 
-def propose(frame: np.ndarray, truth: np.ndarray) -> Proposal:
-    """The floor points of an empty-floor frame of the map `truth` (see the module's text)."""
+def propose(frame: np.ndarray, truth: np.ndarray, lens: LensModel | None = None) -> Proposal:
+    """The floor points of an empty-floor frame of the map `truth` (see the module's text);
+    with a lens, proposed on the undistorted frame and given back in the frame's own pixels,
+    as the lens shows them."""
+    if lens is None:
+        return _proposed(frame, truth)
+    view, offset = undistorted_view(frame, lens)
+    ideal = _proposed(view, truth)
+    marks = np.array(ideal.points, dtype=np.float64).reshape(-1, 4)
+    u, v = distort(*lens, marks[:, 0] - offset[0], marks[:, 1] - offset[1])
+    ou, ov = distort(*lens, ideal.outline[:, 0] - offset[0], ideal.outline[:, 1] - offset[1])
+    points = [
+        (float(a), float(b), float(x), float(y))
+        for a, b, x, y in zip(u, v, marks[:, 2], marks[:, 3], strict=True)
+    ]
+    return Proposal(
+        points=points,
+        vertices=ideal.vertices,
+        outline=np.column_stack([ou, ov]),
+        predicted=ideal.predicted,
+        differing=ideal.differing,
+        tied=ideal.tied,
+        view=(view.shape[1], view.shape[0]),
+    )
+
+
+def _proposed(frame: np.ndarray, truth: np.ndarray) -> Proposal:
+    """`propose` on a frame without distortion."""
     outline = floor_outline(frame, truth.size)
     order, matrix, differing, tied = oriented(frame, outline, truth)
     spacing = cell_pixels(matrix, truth.shape)
@@ -493,14 +571,33 @@ def fitted(
     *,
     height: float,
     nadir: tuple[float, float] | None,
+    lens: LensModel | None = None,
 ) -> tuple[Camera, np.ndarray]:
     """`base.camera.calibrated`'s camera of the points (its InputError for points that fix no
-    homography or miss by more than 3 px), and each point's reprojection error in pixels."""
+    homography or miss by more than 3 px), and each point's reprojection error in pixels
+    (`reprojection_errors`: with a lens, undistorted pixels)."""
     floor = (shape[0] * CELL, shape[1] * CELL)
-    camera, _ = calibrated(floor, points, height=height, nadir=nadir, size=size)
+    matrix, coefficients = lens if lens is not None else (None, None)
+    camera, _ = calibrated(
+        floor,
+        points,
+        height=height,
+        nadir=nadir,
+        size=size,
+        lens_matrix=matrix,
+        distortion=coefficients,
+    )
+    return camera, reprojection_errors(camera, points)
+
+
+def reprojection_errors(camera: Camera, points: list[Point]) -> np.ndarray:
+    """How far the camera's homography puts each point's floor position from its pixel:
+    with a lens, in undistorted pixels (the marked pixel undistorted, the floor point through
+    the homography alone), as `base.camera.calibrated` measures its 3 px limit."""
     marks = np.asarray(points, dtype=np.float64).reshape(-1, 4)
-    u, v = camera.project(marks[:, 2], marks[:, 3])
-    return camera, np.hypot(u - marks[:, 0], v - marks[:, 1])
+    u, v = camera.undistorted(marks[:, 0], marks[:, 1])
+    seen = apply(camera.matrix, marks[:, 2:4])
+    return np.hypot(seen[:, 0] - u, seen[:, 1] - v)
 
 
 def differing_cells(frame: np.ndarray, camera: Camera, truth: np.ndarray) -> list[Vertex]:

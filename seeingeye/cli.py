@@ -251,6 +251,12 @@ def _camera_parser(sub: argparse._SubParsersAction) -> None:
         metavar="PREFIX",
         help="calibrate: PREFIX.toml, PREFIX-check.png (calibration); lens: this TOML file",
     )
+    ca.add_argument(
+        "--lens",
+        metavar="FILE.toml",
+        help="calibrate: the lens's lens_matrix and distortion (what camera lens --out writes; "
+        "default: --launch's [camera_gps] own): the frame undistorted before the proposal",
+    )
     ca.add_argument("--clicks", metavar="FILE", help="calibrate: points marked by hand")
     ca.add_argument("--grid", metavar="OUT.png", help="calibrate: the frame with a pixel grid")
     ca.add_argument(

@@ -15,7 +15,8 @@ convolved with each pixel's square, so an LED smaller than a pixel keeps its sub
 position), a wider glow carrying a share of the lights' light, vignetting (cos⁴ of the
 off-axis angle, raised to a strength), a lighting ramp across the floor, specular reflections
 at random floor points, Gaussian and shot noise, saturation at 255, uint8. `checkerboard` shoots
-a printed calibration board through the same lens; `clicked` is what a person marking floor
+a printed calibration board through the same lens (`spread_board_poses`: poses over the whole
+frame, its corners included, as a lens fit needs); `clicked` is what a person marking floor
 points on a frame gets.
 
 Why it is independent: the detector (camera_gps/detect.py) maps pixels to the floor by
@@ -846,6 +847,66 @@ def board_pose(
         ).all():
             return rotation, t
     raise ValueError("no checkerboard pose fits this frame")
+
+
+#: where `spread_board_poses` holds the board, as shares of the frame's width and height: the
+#: corners, the edges' middles and the centre (a 3 × 3 grid, row by row), then between — as
+#: a person calibrating a lens is told to
+BOARD_SPOTS = [(a, b) for b in (0.14, 0.5, 0.86) for a in (0.12, 0.5, 0.88)]
+BOARD_SPOTS += [(0.3, 0.3), (0.7, 0.3), (0.3, 0.7), (0.7, 0.7), (0.12, 0.3), (0.88, 0.7)]
+#: which of them fewer shots keep first: the four corners, the centre, the edges' middles
+_SPOT_PRIORITY = [0, 2, 6, 8, 4, 1, 7, 3, 5, 9, 12, 10, 11, 13, 14]
+
+
+def spread_board_poses(
+    lens: Lens,
+    pattern: tuple[int, int],
+    square: float,
+    n: int,
+    rng: np.random.Generator,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`n` board poses (R, t: board → camera) spread over the whole frame, its corners
+    first — what a lens fit must be measured on (`board_pose` keeps the board near the
+    frame's middle, so its shots never reach the corners). Each holds the board's middle
+    near one of BOARD_SPOTS (±4 % of the frame), 0.45–1.3 m from the lens, tilted 10–35°,
+    turned any way, the whole sheet at least 10 px inside the frame. Up to 15 poses use
+    distinct spots (fewer: the corners, the centre and the edges' middles first), taken in
+    BOARD_SPOTS' order; more go round the spots again."""
+    chosen = sorted(_SPOT_PRIORITY[: min(n, len(BOARD_SPOTS))])
+    spots = [BOARD_SPOTS[i] for i in chosen]
+    spots += [BOARD_SPOTS[i % len(BOARD_SPOTS)] for i in range(max(0, n - len(spots)))]
+    return [_board_pose_at(lens, pattern, square, spot, rng) for spot in spots]
+
+
+def _board_pose_at(
+    lens: Lens,
+    pattern: tuple[int, int],
+    square: float,
+    spot: tuple[float, float],
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    cols, rows = pattern
+    lo, hi = -2 * square, (np.array([cols, rows]) + 1) * square
+    sheet = np.array([(lo, lo, 0), (hi[0], lo, 0), (hi[0], hi[1], 0), (lo, hi[1], 0)], float)
+    middle = sheet.mean(axis=0)
+    for _ in range(2000):
+        u = (spot[0] + rng.uniform(-0.04, 0.04)) * lens.width
+        v = (spot[1] + rng.uniform(-0.04, 0.04)) * lens.height
+        xn, yn = lens.normalized(np.array([u]), np.array([v]))
+        ray = np.array([xn[0], yn[0], 1.0])
+        place = rng.uniform(0.45, 1.3) * ray / np.linalg.norm(ray)
+        axis, lean = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(10, 35))
+        tilt = cv2.Rodrigues(lean * np.array([math.cos(axis), math.sin(axis), 0.0]))[0]
+        rotation = tilt @ _rz(math.degrees(rng.uniform(-math.pi, math.pi)))
+        t = place - rotation @ middle
+        seen = sheet @ rotation.T + t
+        if (seen[:, 2] <= 0.05).any():
+            continue
+        px = lens.pixels(seen)
+        inside = (px.min(axis=0) >= 10) & (px.max(axis=0) <= [lens.width - 11, lens.height - 11])
+        if inside.all():
+            return rotation, t
+    raise ValueError(f"no checkerboard pose near {spot} fits this frame")
 
 
 def _board_shade(

@@ -5,6 +5,7 @@ seeingeye/commands/camera.py)."""
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import tomllib
 from pathlib import Path
@@ -20,8 +21,11 @@ from base.grid import FREE
 from base.launchfile import CameraSetup, load
 from base.mapfile import read_map
 from camera_gps.detect import obstacle_grid, poses
+from camera_gps.lens import LensFit, calibrate_lens
 from seeingeye.cli import main
+from seeingeye.commands.lens import lens_text
 from sim.camera import Renderer, Seen
+from sim.optics import CONDITIONS, Optics, spread_board_poses
 
 PAD = 12  # cells of dark surround rendered around the arena
 
@@ -78,7 +82,8 @@ def fitted_camera(prefix: Path, truth: np.ndarray) -> Camera:
     """The camera a launch file with the written table makes (base.launchfile's own)."""
     t = table(prefix)
     nadir = tuple(t["nadir"]) if "nadir" in t else None
-    setup = CameraSetup("", t["height"], nadir, [tuple(p) for p in t["points"]])
+    lens = [tuple(t[k]) if k in t else None for k in ("lens_matrix", "distortion")]
+    setup = CameraSetup("", t["height"], nadir, [tuple(p) for p in t["points"]], *lens)
     return setup.camera((truth.shape[0] * CELL, truth.shape[1] * CELL))
 
 
@@ -350,3 +355,121 @@ def test_a_still_image_is_a_frame_source_too(tmp_path):
     assert still.empty().dtype == np.uint8 and (still.empty() == gray).all()
     with pytest.raises(SystemExit, match="cannot read the image"):
         open_source(f"image:{tmp_path / 'nowhere.png'}", None, None, None)  # type: ignore[arg-type]
+
+
+# -- through a lens that bends the floor's lines --------------------------------------------
+
+PATTERN, SQUARE = (9, 6), 0.025
+
+
+@pytest.fixture(scope="module")
+def distorted(tmp_path_factory) -> tuple[Path, Optics, LensFit]:
+    """sim/optics.py's "distorted" camera (k1 = −0.15, k2 = 0.05: the frame's corners moved by
+    about 60 px), its lens fitted on 12 checkerboard shots spread over the frame (about 0.5 s
+    each), written as `seeingeye camera lens --out` writes it, and its empty floor."""
+    truth = read_map(MAPS / "navlab.txt")
+    optics = Optics(truth, CONDITIONS["distorted"].setup(truth), seed=1)
+    poses_ = spread_board_poses(optics.setup.lens, PATTERN, SQUARE, 12, np.random.default_rng(3))
+    shots = [optics.checkerboard(PATTERN, SQUARE, pose=pose).image for pose in poses_]
+    fit = calibrate_lens(shots, PATTERN, SQUARE)
+    folder = tmp_path_factory.mktemp("distorted")
+    (folder / "lens.toml").write_text(lens_text(fit, "12 shots", PATTERN, SQUARE), "utf-8")
+    np.save(folder / "floor.npy", optics.empty())
+    return folder, optics, fit
+
+
+def test_calibrate_through_the_lens_proposes_points_that_find_every_robot_within_3_mm(
+    distorted, tmp_path, capsys
+):
+    folder, optics, fit = distorted
+    assert fit.rms < 0.1 and fit.views == 12
+    truth = optics.truth
+    prefix = tmp_path / "cal"
+    x0, y0 = optics.nadir
+    base = (
+        "--source", str(folder / "floor.npy"), "--map", "navlab.txt", "--height",
+        str(optics.height), "--nadir", f"{x0},{y0}", "--out", str(prefix),
+    )  # fmt: skip
+    code = calibrate(*base, "--lens", str(folder / "lens.toml"))
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "the points proposed on the frame undistorted" in out
+    proposed = re.search(r"# (\d+) points proposed: 4 of the floor's 4 corners", out)
+    assert proposed and int(proposed.group(1)) >= 60, out
+    error = re.search(r"\(in undistorted pixels\): median ([\d.]+) px, worst ([\d.]+) px", out)
+    assert error and float(error.group(2)) < 1.0, out
+    assert f"the map's, all {truth.size} cells" in out
+    t = table(prefix)  # the lens's keys in the table, exactly as given
+    given = tomllib.loads((folder / "lens.toml").read_text(encoding="utf-8"))
+    assert (t["lens_matrix"], t["distortion"]) == (given["lens_matrix"], given["distortion"])
+    assert tomllib.loads(out)["camera_gps"] == t
+    camera = fitted_camera(prefix, truth)
+    assert camera.lens
+    # the points are the raw frame's pixels: the true lens puts their floor points there
+    marks = np.array(t["points"])
+    true = optics.camera.project(np.column_stack([marks[:, 2:4], np.zeros(len(marks))]))
+    assert np.hypot(*(true - marks[:, :2]).T).max() < 0.5
+    # the floor's grid vertices, its corners included, where the true camera sees them
+    grid = np.array([(r * CELL, c * CELL, 0.0) for r in range(21) for c in range(28)])
+    u, v = camera.project(grid[:, 0], grid[:, 1])
+    assert np.hypot(*(np.column_stack([u, v]) - optics.camera.project(grid)).T).max() < 0.5
+    assert (obstacle_grid(optics.empty(), camera, truth.shape) == truth).all()
+    # robots over the whole floor, 30 cm apart and in its edge cells, through the written
+    # camera: every one found within 3 mm
+    rows, cols = truth.shape
+    free = [tuple(int(i) for i in c) for c in np.argwhere(truth == FREE)]
+    edge = [c for c in free if c[0] in (0, rows - 1) or c[1] in (0, cols - 1)]
+    cells = [c for c in free if c[0] % 3 == 0 and c[1] % 3 == 0]
+    cells += [c for c in edge if sum(c) % 4 == 1 and c not in cells]
+    rnd = np.random.default_rng(7)
+    empty = optics.empty()
+    errors = []
+    for batch in np.array_split(rnd.permutation(len(cells)), math.ceil(len(cells) / 12)):
+        robots = [Seen(*centre(cells[i]), float(rnd.uniform(-math.pi, math.pi))) for i in batch]
+        found = poses(optics.frame(robots), empty, camera)
+        for robot in robots:
+            errors.append(min((math.dist(p[:2], (robot.x, robot.y)) for p in found), default=1))
+    assert len(cells) >= 70 and sum(c in edge for c in cells) >= 30
+    assert max(errors) < 0.003, sorted(errors)[-5:]  # measured: 0.53 mm RMS, worst 1.3 mm
+
+    # without the lens the same frame proposes nothing: the corners are tens of pixels
+    # from where the floor's outline puts them
+    assert calibrate(*base) == 2
+    err = capsys.readouterr().err
+    assert "corners in view matched a corner in the frame" in err and err.count("\n") == 1
+    assert "--lens FILE.toml" in err
+
+
+def test_a_launch_files_lens_is_used_and_kept_by_write(distorted, tmp_path, capsys):
+    folder, optics, fit = distorted
+    shutil.copy(MAPS / "navlab.txt", tmp_path / "navlab.txt")
+    shutil.copy(folder / "floor.npy", tmp_path / "floor.npy")
+    text = (LAUNCH / "navlab-camera.toml").read_text().replace("../maps/", "")
+    x0, y0 = optics.nadir
+    text += (
+        f'\n[camera_gps]\nsource = "floor.npy"\nheight = {optics.height}\n'
+        f"nadir = [{x0}, {y0}]\nlens_matrix = {list(fit.matrix)}\n"
+        f"distortion = {list(fit.distortion)}\npoints = []\n"
+    )
+    launch = tmp_path / "lab.toml"
+    launch.write_text(text, encoding="utf-8")
+    before = tomllib.loads(text)
+    prefix = tmp_path / "cal"
+    assert calibrate("--launch", str(launch), "--write", "--out", str(prefix)) == 0
+    out = capsys.readouterr().out
+    assert f"the lens of {launch}" in out and "(its source kept, and the lens used)" in out
+    after = tomllib.loads(launch.read_text(encoding="utf-8"))
+    setup = after.pop("camera_gps")
+    assert setup == {"source": "floor.npy", **table(prefix)}
+    assert (setup["lens_matrix"], setup["distortion"]) == (list(fit.matrix), list(fit.distortion))
+    before.pop("camera_gps")
+    assert after == before
+    loaded = load(launch).camera_gps
+    assert (loaded.lens_matrix, loaded.distortion) == (fit.matrix, fit.distortion)
+    assert len(loaded.points) >= 40
+
+    # a --lens file without the keys is one line
+    (tmp_path / "empty.toml").write_text("# nothing\n", encoding="utf-8")
+    code = calibrate("--launch", str(launch), "--lens", str(tmp_path / "empty.toml"))
+    err = capsys.readouterr().err
+    assert code == 2 and "no lens_matrix and distortion in it" in err and err.count("\n") == 1

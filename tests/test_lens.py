@@ -26,49 +26,11 @@ from camera_gps.lens import MIN_REACH, LensFit, calibrate_lens, reach
 from seeingeye import cli
 from seeingeye.commands.lens import lens_text
 from sim.camera import Seen
-from sim.optics import CONDITIONS, Lens, Optics, floor_size
+from sim.optics import CONDITIONS, Optics, floor_size, spread_board_poses
 
 NAVLAB = read_map(MAPS / "navlab.txt")
 FLOOR = floor_size(NAVLAB)
 PATTERN, SQUARE = (9, 6), 0.025
-#: where the 15 shots hold the board, as shares of the frame's width and height: the corners,
-#: the edges' middles, the centre and between, as a person calibrating a lens is told to
-SPOTS = [(a, b) for b in (0.14, 0.5, 0.86) for a in (0.12, 0.5, 0.88)]
-SPOTS += [(0.3, 0.3), (0.7, 0.3), (0.3, 0.7), (0.7, 0.7), (0.12, 0.3), (0.88, 0.7)]
-
-
-def _rz(radians: float) -> np.ndarray:
-    c, s = math.cos(radians), math.sin(radians)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def board_pose_at(lens: Lens, spot: tuple[float, float], rng: np.random.Generator):
-    """A board pose (R, t: board → camera) with its middle seen near `spot`, 0.45–1.3 m from
-    the lens, tilted 10–35°, turned any way, the whole sheet at least 10 px inside the frame
-    (sim.optics.board_pose keeps the board near the frame's middle: its shots never reach the
-    corners, where a lens fit must be measured)."""
-    cols, rows = PATTERN
-    lo, hi = -2 * SQUARE, (np.array([cols, rows]) + 1) * SQUARE
-    sheet = np.array([(lo, lo, 0), (hi[0], lo, 0), (hi[0], hi[1], 0), (lo, hi[1], 0)], float)
-    middle = sheet.mean(axis=0)
-    for _ in range(2000):
-        u = (spot[0] + rng.uniform(-0.04, 0.04)) * lens.width
-        v = (spot[1] + rng.uniform(-0.04, 0.04)) * lens.height
-        xn, yn = lens.normalized(np.array([u]), np.array([v]))
-        ray = np.array([xn[0], yn[0], 1.0])
-        place = rng.uniform(0.45, 1.3) * ray / np.linalg.norm(ray)
-        axis, lean = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(10, 35))
-        tilt = cv2.Rodrigues(lean * np.array([math.cos(axis), math.sin(axis), 0.0]))[0]
-        rotation = tilt @ _rz(rng.uniform(-math.pi, math.pi))
-        t = place - rotation @ middle
-        seen = sheet @ rotation.T + t
-        if (seen[:, 2] <= 0.05).any():
-            continue
-        px = lens.pixels(seen)
-        inside = (px.min(axis=0) >= 10) & (px.max(axis=0) <= [lens.width - 11, lens.height - 11])
-        if inside.all():
-            return rotation, t
-    raise AssertionError(f"no board pose near {spot}")
 
 
 @pytest.fixture(scope="module")
@@ -78,13 +40,11 @@ def optics() -> Optics:
 
 @pytest.fixture(scope="module")
 def shots(optics) -> list[np.ndarray]:
-    """15 checkerboard shots through the distorted lens, about 0.3 s each."""
-    rng = np.random.default_rng(2)
-    lens = optics.setup.lens
-    return [
-        optics.checkerboard(PATTERN, SQUARE, pose=board_pose_at(lens, spot, rng)).image
-        for spot in SPOTS
-    ]
+    """15 checkerboard shots through the distorted lens, about 0.3 s each, held over the
+    whole frame, its corners too (sim.optics.spread_board_poses: its own `board_pose` keeps
+    the board near the frame's middle, and a lens fit must be measured in the corners)."""
+    poses = spread_board_poses(optics.setup.lens, PATTERN, SQUARE, 15, np.random.default_rng(2))
+    return [optics.checkerboard(PATTERN, SQUARE, pose=pose).image for pose in poses]
 
 
 @pytest.fixture(scope="module")
@@ -372,13 +332,3 @@ def test_seeingeye_camera_lens_refuses_bad_input_in_one_line(
     code = cli.main(["camera", "lens", *(str(shot) if a == "SHOT" else a for a in args)])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and message in err, err
-
-
-def test_camera_calibrate_refuses_a_launch_file_with_a_lens_rather_than_drop_it(tmp_path, capsys):
-    path = tmp_path / "lab.toml"  # calibrate proposes undistorted points: not yet
-    path.write_text(launch_text(keys() + '\nsource = "floor.png"'), encoding="utf-8")
-    code = cli.main(["camera", "calibrate", "--launch", str(path), "--write"])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1, err
-    assert "has a lens (lens_matrix, distortion), and calibrate does not undistort yet" in err
-    assert "distortion = " in path.read_text(encoding="utf-8")  # left as it was

@@ -5,10 +5,15 @@ homography): one row per condition a real camera varies (LED brightness from bar
 floor to saturated, blur, tilt and yaw, the principal point, vignetting, noise, motion smear,
 reflections, and all of them at once), and a row for the simulation's own renderer
 (`sim/camera.py`), which the closed-loop missions use. The detector's camera is fitted the way
-a user fits it: `calibrated` on eight floor points clicked to ±0.3 px. Seven robots a frame at
-random free cells and headings, the floor's edge cells included. Per row: the centre error
-(RMS, worst), the heading error (RMS), robots missed and false robots, the weakest LED's margin
-and the detection time per 1280 × 960 frame; the issue's targets beside them.
+a user fits it: `calibrated` on eight floor points clicked to ±0.3 px. Through a lens that
+bends the floor's lines (the rows "distorted" and "everything-distorted", a barrel lens
+moving the frame's corners by about 60 px) the lens is measured first, as a user measures it:
+`calibrate_lens` on SHOTS checkerboard shots spread over the frame (QUICK_SHOTS with
+`--quick`), rendered anew each run; the eight clicked points are then fitted through it, and
+its RMS is printed under the table. Seven robots a frame at random free cells and headings,
+the floor's edge cells included. Per row: the centre error (RMS, worst), the heading error
+(RMS), robots missed and false robots, the weakest LED's margin and the detection time per
+1280 × 960 frame; the issue's targets beside them.
 """
 
 from __future__ import annotations
@@ -26,9 +31,10 @@ from base.epuck import CELL, centre
 from base.files import write_json
 from base.mapfile import read_map
 from camera_gps.detect import pose_of, spots, to_floor, triplets
+from camera_gps.lens import LensFit, calibrate_lens
 from seeingeye.paths import MAPS
 from sim.camera import Renderer, Seen
-from sim.optics import CONDITIONS, Optics
+from sim.optics import CONDITIONS, Optics, spread_board_poses
 
 ROBOTS = 7
 NEAR = 0.02  # metres: a pose this near a robot is that robot's
@@ -45,6 +51,9 @@ ROWS = (
     "reflections",
     "everything",
 )
+LENS_ROWS = ("distorted", "everything-distorted")  # the lens fitted on checkerboard shots first
+SHOTS, QUICK_SHOTS = 12, 8  # checkerboard shots a lens is fitted on
+PATTERN, SQUARE = (9, 6), 0.025  # the board: inner corners, a square's side (m)
 TARGETS = "targets: centre RMS ≤ 2 mm, worst ≤ 6 mm; heading RMS ≤ 2°; 0 missed, 0 false; ≤ 5 ms"
 
 
@@ -131,7 +140,10 @@ def bench_camera(args: argparse.Namespace) -> int:
     truth = read_map(MAPS / "navlab.txt")
     floor = (truth.shape[0] * CELL, truth.shape[1] * CELL)
     frames = 6 if args.quick else 30
-    rnd = np.random.default_rng(args.seed if getattr(args, "seed", None) is not None else 0)
+    shots = QUICK_SHOTS if args.quick else SHOTS
+    seed = args.seed if getattr(args, "seed", None) is not None else 0
+    rnd = np.random.default_rng(seed)
+    lens_rnd = np.random.default_rng([seed, 1])  # the lens rows' own: the others stay as they were
     print(
         f"navlab, {ROBOTS} robots a frame at random free cells, {frames} frames a row, "
         "1280 × 960; the camera fitted to 8 floor points clicked to ±0.3 px"
@@ -146,6 +158,24 @@ def bench_camera(args: argparse.Namespace) -> int:
         )
         rows.append(measure(name, optics.frame, empty, camera, truth, frames, rnd))
         _print(rows[-1], header=len(rows) == 1)
+    fits: dict[str, LensFit] = {}
+    for name in LENS_ROWS:
+        setup = CONDITIONS[name].setup(truth)
+        optics = Optics(truth, setup, seed=1)
+        poses = spread_board_poses(setup.lens, PATTERN, SQUARE, shots, lens_rnd)
+        boards = [optics.checkerboard(PATTERN, SQUARE, pose=pose).image for pose in poses]
+        fit = fits[name] = calibrate_lens(boards, PATTERN, SQUARE)
+        empty = Optics(truth, setup, seed=2).empty()
+        camera, _ = calibrated(
+            floor,
+            optics.clicked(8, 0.3, lens_rnd),
+            height=optics.height,
+            nadir=optics.nadir,
+            lens_matrix=fit.matrix,
+            distortion=fit.distortion,
+        )
+        rows.append(measure(name, optics.frame, empty, camera, truth, frames, lens_rnd))
+        _print(rows[-1], header=False)
     ours = Camera(floor)
     renderer = Renderer(
         ours, truth, lighting=0.3, reflections=[(0.62, 0.81), (1.33, 2.2), (0.9, 1.4)], seed=1
@@ -153,6 +183,14 @@ def bench_camera(args: argparse.Namespace) -> int:
     empty = Renderer(ours, truth, lighting=0.3, seed=2).empty()
     rows.append(measure("sim.camera (ours)", renderer.frame, empty, ours, truth, frames, rnd))
     _print(rows[-1], header=False)
+    print(
+        f"the lens of the distorted rows, fitted on {shots} checkerboard shots spread over the "
+        "frame: "
+        + "; ".join(
+            f"{name} {fit.rms:.3f} px RMS (k1 {fit.distortion[0]:.4f}, k2 {fit.distortion[1]:.4f})"
+            for name, fit in fits.items()
+        )
+    )
     every = [t for row in rows for t in row.times]
     print(
         f"detection per frame, all rows: median {statistics.median(every) * 1e3:.1f} ms, "
@@ -160,7 +198,18 @@ def bench_camera(args: argparse.Namespace) -> int:
     )
     print(TARGETS)
     if args.json:
-        write_json(args.json, {"frames": frames, "rows": [row.as_json() for row in rows]})
+        lenses = {
+            name: {
+                "shots": fit.images,
+                "views": fit.views,
+                "rms_px": fit.rms,
+                "lens_matrix": list(fit.matrix),
+                "distortion": list(fit.distortion),
+            }
+            for name, fit in fits.items()
+        }
+        rows_json = [row.as_json() for row in rows]
+        write_json(args.json, {"frames": frames, "rows": rows_json, "lenses": lenses})
     return 0
 
 

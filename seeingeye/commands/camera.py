@@ -12,6 +12,14 @@ the differing cells outlined in red and the points used. With `--launch FILE --w
 replaces the launch file's own (its `source` kept), after checking that nothing else changed
 and that the file still loads.
 
+With a lens — the launch file's `[camera_gps]` lens_matrix and distortion, or `--lens
+FILE.toml` (what `seeingeye camera lens --out` writes; it wins over the launch file's) — the
+points are proposed on the frame undistorted and written as pixels of the raw frame, as the
+lens shows them (as a launch file's points with a lens are); the fit and its reprojection
+error are in undistorted pixels; the table carries the two lens keys, and the check picture's
+grid is drawn through the lens, curved as the frame's lines are. Clicked points are pixels of
+the raw frame too (the `--grid` picture is the raw frame).
+
 A clicks file holds one point a line, `#` starting a comment:
 
     612.5 480.0 1.0 1.3     u v (pixels) and x y (floor metres)
@@ -43,12 +51,14 @@ from base.errors import InputError
 from base.grid import cell_label
 from base.mapfile import read_map
 from camera_gps.calibration import (
+    LensModel,
     Point,
     Proposal,
     Vertex,
     differing_cells,
     fitted,
     propose,
+    reprojection_errors,
     spread,
 )
 from seeingeye import palette
@@ -70,6 +80,7 @@ def calibrate(args: argparse.Namespace) -> int:
     setup = launch["camera_gps"] if launch else {}
     height = args.height if args.height is not None else float(setup.get("height", CAMERA_HEIGHT))
     nadir = _nadir(args.nadir) if args.nadir else setup.get("nadir")
+    lens: LensModel | None = _lens_file(Path(args.lens)) if args.lens else setup.get("lens")
     source = args.source or _launch_source(setup)
     if not source:
         raise InputError(
@@ -79,7 +90,7 @@ def calibrate(args: argparse.Namespace) -> int:
     prefix = Path(args.out or "calibration")
     check = prefix.with_name(prefix.name + "-check.png")
     toml = prefix.with_name(prefix.name + ".toml")
-    inputs = [args.launch, args.clicks, source.removeprefix("image:")]
+    inputs = [args.launch, args.clicks, args.lens, source.removeprefix("image:")]
     for out in (check, toml):
         if any(name and out.resolve() == Path(name).resolve() for name in inputs):
             raise InputError(f"--out {prefix}: {out} is one of the inputs: another PREFIX")
@@ -94,49 +105,61 @@ def calibrate(args: argparse.Namespace) -> int:
         if not args.clicks:
             return 0
     vertices: list[Vertex | None]
+    view: tuple[int, int] | None = None  # the undistorted canvas the points were proposed on
     if args.clicks:
         points, lines = read_clicks(Path(args.clicks), truth.shape)
         vertices = [None] * len(points)
         origin = f"{len(points)} points from {args.clicks}"
     else:
         try:
-            proposal = propose(frame, truth)
+            proposal = propose(frame, truth, lens)
         except InputError as err:
-            raise InputError(
-                f"{err}; mark points by hand instead: --grid OUT.png, then --clicks FILE"
-            ) from err
+            hint = "mark points by hand instead"
+            if lens is None and str(err).startswith("only "):  # few corners where expected
+                hint = "does the lens bend the floor's lines? give it, --lens FILE.toml; or "
+                hint += "mark points by hand"
+            raise InputError(f"{err}; {hint}: --grid OUT.png, then --clicks FILE") from err
         points, lines, vertices = proposal.points, [], list(proposal.vertices)
+        view = proposal.view
         origin = _proposed(proposal, truth.shape)
     size = (frame.shape[1], frame.shape[0])
     kept = spread(points, MAX_WRITTEN)
     written = [_rounded(points[i]) for i in kept]
     try:
-        camera, _ = fitted(written, truth.shape, size, height=height, nadir=nadir)
+        camera, _ = fitted(written, truth.shape, size, height=height, nadir=nadir, lens=lens)
     except InputError as err:
-        raise InputError(_blamed(err, points, lines, args.clicks, truth.shape, size)) from None
-    misses = _misses(camera, points)
+        said = _blamed(err, points, lines, args.clicks, truth.shape, size, lens)
+        raise InputError(said) from None
+    misses = reprojection_errors(camera, points)
     differing = differing_cells(frame, camera, truth)
     _write_png(check, check_picture(frame, camera, truth.shape, differing, points))
     report = [
         f"seeingeye camera calibrate: {source}, {size[0]} × {size[1]} px; {map_path} "
         f"({truth.shape[0]} × {truth.shape[1]} cells)",
+    ]
+    if lens is not None:
+        report.append(_lens_said(lens, args.lens or args.launch, view))
+    report += [
         origin,
-        f"reprojection error of the {len(points)} points through the "
-        f"{len(written)} written: median {np.median(misses):.2f} px, worst {misses.max():.2f} px",
+        f"reprojection error of the {len(points)} points through the {len(written)} written"
+        + (" (in undistorted pixels)" if lens is not None else "")
+        + f": median {np.median(misses):.2f} px, worst {misses.max():.2f} px",
         _compared(differing, truth.size) + f" (drawn in {check})",
     ]
     labels = [vertices[i] for i in kept]
-    text = table_text(report, height, nadir, written, labels)
+    text = table_text(report, height, nadir, written, labels, lens)
     _write_text(toml, text)
     print(text, end="")
     if args.write:
-        splice(Path(args.launch), written, height, nadir, labels)
-        print(f"# written into {args.launch}'s [camera_gps] table (its source kept)")
+        splice(Path(args.launch), written, height, nadir, labels, lens)
+        kept_lens = ", and the lens used" if lens is not None else ""
+        print(f"# written into {args.launch}'s [camera_gps] table (its source kept{kept_lens})")
     else:
+        keys = "height, nadir, lens_matrix, distortion and points" if lens else None
         print(
             f"# written to {toml}: paste the table into the launch file in place of its "
-            "[camera_gps] height, nadir and points (keep its source), or run again with "
-            "--launch FILE --write"
+            f"[camera_gps] {keys or 'height, nadir and points'} (keep its source), or run "
+            "again with --launch FILE --write"
         )
     return 0
 
@@ -145,9 +168,11 @@ def calibrate(args: argparse.Namespace) -> int:
 
 
 def _launch_file(path: Path) -> dict[str, Any]:
-    """What the calibration needs of a launch file: its map and its [camera_gps] table (read
-    here, not by base.launchfile.load, which refuses a file whose old points are off — the
-    very file one recalibrates)."""
+    """What the calibration needs of a launch file: its map and its [camera_gps] table, its
+    lens included (read here, not by base.launchfile.load, which refuses a file whose old
+    points are off — the very file one recalibrates)."""
+    from base.launchfile import lens_keys
+
     if not path.is_file():
         raise InputError(f"{path}: no such launch file")
     try:
@@ -159,11 +184,7 @@ def _launch_file(path: Path) -> dict[str, Any]:
     setup = data.get("camera_gps", {})
     if not isinstance(setup, dict):
         raise InputError(f"{path}: camera_gps must be a [camera_gps] table")
-    if "lens_matrix" in setup or "distortion" in setup:  # its points are distorted pixels
-        raise InputError(
-            f"{path}: its [camera_gps] has a lens (lens_matrix, distortion), and calibrate "
-            "does not undistort yet: mark the points by hand on the raw frames"
-        )
+    lens_matrix, distortion = lens_keys(f"{path}: [camera_gps]", setup)
     height = setup.get("height", CAMERA_HEIGHT)
     if isinstance(height, bool) or not isinstance(height, int | float):
         raise InputError(f"{path}: [camera_gps] height must be metres")
@@ -183,8 +204,33 @@ def _launch_file(path: Path) -> dict[str, Any]:
             "height": float(height),
             "nadir": None if nadir is None else (float(nadir[0]), float(nadir[1])),
             "source": source,
+            "lens": None if lens_matrix is None else (lens_matrix, distortion),
         },
     }
+
+
+def _lens_file(path: Path) -> LensModel:
+    """The lens of a TOML file's lens_matrix and distortion: at its top, as `seeingeye camera
+    lens --out` writes them, or in its [camera_gps] table (a launch file's)."""
+    from base.launchfile import lens_keys
+
+    if not path.is_file():
+        raise InputError(f"--lens {path}: no such file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise InputError(f"--lens {path}: not a TOML file: {err}") from err
+    table = data.get("camera_gps")
+    where = f"{path}: [camera_gps]"
+    if not isinstance(table, dict) or not {"lens_matrix", "distortion"} & set(table):
+        table, where = data, f"{path}:"
+    lens_matrix, distortion = lens_keys(where, table)
+    if lens_matrix is None or distortion is None:
+        raise InputError(
+            f"--lens {path}: no lens_matrix and distortion in it (`seeingeye camera lens "
+            "--out FILE.toml` writes them)"
+        )
+    return lens_matrix, distortion
 
 
 def _launch_source(setup: dict[str, Any]) -> str:
@@ -335,6 +381,7 @@ def _blamed(
     clicks: str | None,
     shape: tuple[int, int],
     size: tuple[int, int],
+    lens: LensModel | None,
 ) -> str:
     """calibrated's refusal, and, for marked points, the one whose leaving out lets the
     others fit."""
@@ -345,14 +392,16 @@ def _blamed(
         return said
     for i, point in enumerate(points):
         try:
-            _, miss = fitted(points[:i] + points[i + 1 :], shape, size, height=2.5, nadir=None)
+            others = points[:i] + points[i + 1 :]
+            _, miss = fitted(others, shape, size, height=2.5, nadir=None, lens=lens)
         except InputError:
             continue
         where = f"line {lines[i]}" if lines else f"point {i + 1}"
         u, v, x, y = point
+        unit = "undistorted px" if lens is not None else "px"
         return (
             f"{said}; without {where} ({u:g} {v:g} {x:g} {y:g}) the others fit within "
-            f"{miss.max():.1f} px"
+            f"{miss.max():.1f} {unit}"
         )
     return said
 
@@ -366,10 +415,17 @@ def _rounded(point: Point) -> Point:
     return round(u, 1), round(v, 1), round(x, 4) + 0.0, round(y, 4) + 0.0
 
 
-def _misses(camera: Camera, points: list[Point]) -> np.ndarray:
-    marks = np.asarray(points, dtype=np.float64).reshape(-1, 4)
-    u, v = camera.project(marks[:, 2], marks[:, 3])
-    return np.hypot(u - marks[:, 0], v - marks[:, 1])
+def _lens_said(lens: LensModel, where: str, view: tuple[int, int] | None) -> str:
+    matrix, distortion = lens
+    names = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4")
+    coefficients = ", ".join(f"{n} {d:.4g}" for n, d in zip(names, distortion, strict=False))
+    said = f"the lens of {where}: f {matrix[0]:.1f}, {matrix[4]:.1f} px, {coefficients}; "
+    if view is not None:
+        return said + (
+            f"the points proposed on the frame undistorted ({view[0]} × {view[1]} px), "
+            "written as the raw frame's pixels"
+        )
+    return said + "the points marked are the raw frame's pixels"
 
 
 def _proposed(proposal: Proposal, shape: tuple[int, int]) -> str:
@@ -412,13 +468,18 @@ def table_text(
     nadir: tuple[float, float] | None,
     points: list[Point],
     labels: list[Vertex | None],
+    lens: LensModel | None = None,
 ) -> str:
-    """The report as comments, then the [camera_gps] table: height, nadir if given, the
-    points (pixels to 0.1, each with its map corner's label when it has one)."""
+    """The report as comments, then the [camera_gps] table: height, nadir if given, the lens
+    if one was used (its numbers as they were, exactly), the points (pixels to 0.1, each
+    with its map corner's label when it has one)."""
     out = [f"# {line}" for line in report]
     out += ["[camera_gps]", f"height = {_number(height)}"]
     if nadir is not None:
         out.append(f"nadir = [{_number(nadir[0])}, {_number(nadir[1])}]")
+    if lens is not None:
+        for key, numbers in zip(("lens_matrix", "distortion"), lens, strict=True):
+            out.append(f"{key} = [{', '.join(repr(float(n) + 0.0) for n in numbers)}]")
     out.append("points = [")
     for (u, v, x, y), label in zip(points, labels, strict=True):
         note = f"  # corner {cell_label(label)}" if label is not None else ""
@@ -457,10 +518,12 @@ def splice(
     height: float,
     nadir: tuple[float, float] | None,
     labels: list[Vertex | None],
+    lens: LensModel | None = None,
 ) -> None:
-    """Replace the launch file's [camera_gps] table by the new one (keeping its source line),
-    or add one at the end; written only when the file, read back, differs from what it was in
-    that table alone and loads (base.launchfile.load)."""
+    """Replace the launch file's [camera_gps] table by the new one (keeping its source line;
+    the lens used, if any, in the table), or add one at the end; written only when the file,
+    read back, differs from what it was in that table alone and loads
+    (base.launchfile.load)."""
     from base.launchfile import load
 
     text = path.read_text(encoding="utf-8")
@@ -475,7 +538,7 @@ def splice(
         raise InputError(
             f"{path}: its camera_gps is not one plain [camera_gps] table: paste the table by hand"
         )
-    table = table_text([], height, nadir, points, labels).splitlines()
+    table = table_text([], height, nadir, points, labels, lens).splitlines()
     if ours:
         start = ours[0]
         end = next((i for i, _ in headers if i > start), len(lines))
@@ -495,6 +558,8 @@ def splice(
     setup["height"] = float(height)
     if nadir is not None:
         setup["nadir"] = [float(nadir[0]), float(nadir[1])]
+    if lens is not None:
+        setup["lens_matrix"], setup["distortion"] = list(lens[0]), list(lens[1])
     setup["points"] = [list(p) for p in points]
     expected["camera_gps"] = setup
     if after is None or _plain(after) != _plain(expected):
@@ -590,26 +655,31 @@ def check_picture(
     points: list[Point],
 ) -> np.ndarray:
     """The frame with the map's cell grid projected over it through the fitted camera, the
-    cells whose obstacles differ from the map outlined in red, and the points used."""
+    cells whose obstacles differ from the map outlined in red, and the points used. With a
+    lens the grid goes through it too: its lines curve as the frame's do."""
     image = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
     rows, cols = shape
+    steps = 16 if camera.lens else 1  # pieces of each cell side drawn (a lens bends them)
 
     def pixels(x: ArrayLike, y: ArrayLike) -> np.ndarray:
         u, v = camera.project(np.asarray(x, float) * CELL, np.asarray(y, float) * CELL)
         return np.column_stack([u, v])
 
+    def line(a: tuple[float, float], b: tuple[float, float], cells: int) -> np.ndarray:
+        """A straight floor line from a to b (cells) as the frame shows it: fixed point."""
+        t = np.linspace(0.0, 1.0, steps * cells + 1)
+        drawn = _fixed(pixels(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+        return drawn.reshape(-1, 1, 2)
+
     grid = _bgr(palette.PATH)
-    for r in range(rows + 1):
-        a, b = _fixed(pixels([r, r], [0, cols]))
-        cv2.line(image, tuple(a), tuple(b), grid, 1, cv2.LINE_AA, _SHIFT)
-    for c in range(cols + 1):
-        a, b = _fixed(pixels([0, rows], [c, c]))
-        cv2.line(image, tuple(a), tuple(b), grid, 1, cv2.LINE_AA, _SHIFT)
+    lines = [line((r, 0), (r, cols), cols) for r in range(rows + 1)]
+    lines += [line((0, c), (rows, c), rows) for c in range(cols + 1)]
+    cv2.polylines(image, lines, False, grid, 1, cv2.LINE_AA, _SHIFT)
     for r, c in differing:
-        corners = _fixed(pixels([r, r, r + 1, r + 1], [c, c + 1, c + 1, c]))
-        cv2.polylines(
-            image, [corners.reshape(-1, 1, 2)], True, _bgr(palette.LOST), 2, cv2.LINE_AA, _SHIFT
-        )
+        sides = [((r, c), (r, c + 1)), ((r, c + 1), (r + 1, c + 1))]
+        sides += [((r + 1, c + 1), (r + 1, c)), ((r + 1, c), (r, c))]
+        outline = np.vstack([line(a, b, 1)[:-1] for a, b in sides])
+        cv2.polylines(image, [outline], True, _bgr(palette.LOST), 2, cv2.LINE_AA, _SHIFT)
     seen = _bgr(palette.SEEN)
     for u, v, _, _ in points:
         (centre,) = _fixed([[u, v]])
@@ -621,6 +691,7 @@ def check_picture(
     for c in range(cols):
         (at,) = pixels([-0.35], [c + 0.5])
         _text(image, str(c + 1), (int(at[0]) - 6, int(at[1]) + 4), 0.35)
-    said = f"{len(points)} points (green), map cells (blue), {len(differing)} differing (red)"
+    cells = "map cells through the lens (blue)" if camera.lens else "map cells (blue)"
+    said = f"{len(points)} points (green), {cells}, {len(differing)} differing (red)"
     _text(image, said, (12, frame.shape[0] - 14), 0.45)
     return image
