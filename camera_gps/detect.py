@@ -30,6 +30,7 @@ import numpy as np
 
 from base.assignment import assign
 from base.camera import LED_HEIGHT, LED_RING, Camera, led_spacing
+from base.grid import FREE, Cell
 
 Pose2 = tuple[float, float, float]  # x, y, θ
 
@@ -303,3 +304,15 @@ def obstacle_grid(
     black = np.bincount(index, weights=dark.ravel()[inner], minlength=size)
     grid = (seen > 0) & (black >= share * np.maximum(seen, 1))
     return grid.reshape(shape).astype(np.int8)
+
+
+def floor_seen(
+    empty: np.ndarray, camera: Camera, truth: np.ndarray, hidden: list[Cell]
+) -> np.ndarray:
+    """The obstacle grid of the empty-floor frame, the `hidden` cells taken from the map file
+    instead: a real camera's empty frame is taken with the robots on their start cells (their
+    LEDs off), and a dark body over most of a cell would read as an obstacle there."""
+    grid = obstacle_grid(empty, camera, truth.shape)
+    for cell in hidden:
+        grid[cell] = truth[cell] != FREE
+    return grid

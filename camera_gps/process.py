@@ -29,13 +29,14 @@ from base import logs
 from base.bus import Bus, watch_end
 from base.camera import LED_HEIGHT, Camera
 from base.epuck import CELL
+from base.grid import Cell
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapfile import format_map
 from base.messages import Frame, Leds, Pose, WorldMap, encode
 from base.stopping import leave_on
 from camera_gps.checkpoint import Checkpoint, Saved
-from camera_gps.detect import THIN_MARGIN, Pose2, find_leds, obstacle_grid, sightings
+from camera_gps.detect import THIN_MARGIN, Pose2, find_leds, floor_seen, sightings
 from camera_gps.frames import FrameSource, Truthful, configured, open_source
 from camera_gps.tracks import Tracker
 
@@ -103,12 +104,19 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def floor_map(empty: np.ndarray, camera: Camera, truth: np.ndarray) -> list[str]:
-    """The map as the empty-floor frame shows it, said against the map file."""
-    grid = obstacle_grid(empty, camera, truth.shape)
+def floor_map(
+    empty: np.ndarray, camera: Camera, truth: np.ndarray, starts: list[Cell]
+) -> list[str]:
+    """The map as the empty-floor frame shows it, said against the map file; the robots'
+    start cells, where their bodies hide the floor, as the map file says."""
+    grid = floor_seen(empty, camera, truth, starts)
     wrong = int(np.count_nonzero(grid != (truth != 0)))
     log.info(
-        "empty floor: %d obstacle cells found, %d differ from the map file", int(grid.sum()), wrong
+        "empty floor: %d obstacle cells found, %d differ from the map file (the %d start "
+        "cells, under the robots, taken from it)",
+        int(grid.sum()),
+        wrong,
+        len(set(starts)),
     )
     return format_map(grid)
 
@@ -266,7 +274,11 @@ def main(argv: list[str] | None = None) -> int:
         empty = saved.empty if saved is not None else source.empty()
         if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
             camera = camera.sized(empty.shape[1], empty.shape[0])  # a homography is kept
-        rows = saved.rows if saved is not None else floor_map(empty, camera, config.truth())
+        rows = (
+            saved.rows
+            if saved is not None
+            else floor_map(empty, camera, config.truth(), [r.start for r in config.robots])
+        )
         if checkpoint is not None and saved is None:
             checkpoint.start(empty, rows)
         reply = encode(WorldMap(rows))

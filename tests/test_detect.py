@@ -137,3 +137,35 @@ def test_the_camera_says_which_robot_s_leds_are_too_dim():
     said = figures.said_margins()
     assert "obs1 ×6.0 (least ×5.2)" in said and "obs2 ×1.9 (least ×1.4)" in said
     assert "thin for obs2:" in said and "obs3" not in said
+
+
+def test_an_empty_frame_taken_with_the_robots_on_their_starts_still_gives_the_map():
+    """A real camera's empty floor has the robots on it, LEDs off: each dark body covers most
+    of its start cell. The cells under them come from the map file (the camera's map for the
+    radar, and lab check's floor check), and the robots are still found as they move off."""
+    from base.launchfile import load
+    from base.mapfile import format_map
+    from camera_gps.detect import floor_seen, obstacle_grid, poses
+    from camera_gps.process import floor_map
+    from seeingeye.commands.lab import check_floor
+    from seeingeye.paths import LAUNCH
+
+    starts = [robot.start for robot in load(LAUNCH / "navlab.toml").robots]
+    optics = Optics(NAVLAB, CONDITIONS["nominal"].setup(NAVLAB), seed=1)
+    camera, _ = calibrated(FLOOR, optics.clicked(8, 0.3), height=optics.height, nadir=optics.nadir)
+    empty = optics.frame([Seen(*centre(s), 0.0, (False, False, False)) for s in starts])
+    seen = obstacle_grid(empty, camera, NAVLAB.shape)
+    assert {tuple(map(int, c)) for c in np.argwhere(seen != NAVLAB)} == set(starts)
+    assert (floor_seen(empty, camera, NAVLAB, starts) == NAVLAB).all()
+    assert floor_map(empty, camera, NAVLAB, starts) == format_map(NAVLAB)
+    assert check_floor(empty, camera, NAVLAB, starts).ok is True
+    assert check_floor(empty, camera, NAVLAB).ok is False  # named, without the starts
+    rnd = np.random.default_rng(7)
+    free = np.argwhere(NAVLAB == 0)
+    for _ in range(4):
+        cells = [tuple(free[i]) for i in rnd.choice(len(free), 4, replace=False)] + starts[:1]
+        robots = [Seen(*centre(c), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
+        found = poses(optics.frame(robots), empty, camera)
+        assert len(found) == len(robots)
+        for robot in robots:
+            assert min(math.dist(p[:2], (robot.x, robot.y)) for p in found) < 0.003

@@ -52,10 +52,10 @@ from base.bus import Bus
 from base.camera import Camera, calibrated
 from base.epuck import cell_at
 from base.errors import InputError
-from base.grid import cell_label
+from base.grid import Cell, cell_label
 from base.launchfile import LaunchConfig, Robot, load
 from base.stopping import leave_on
-from camera_gps.detect import THIN_MARGIN, Pose2, obstacle_grid, sightings
+from camera_gps.detect import THIN_MARGIN, Pose2, floor_seen, sightings
 from camera_gps.frames import Captured, FrameSource, configured, open_source
 from seeingeye.commands.launch import Commands, Process, free_port, shutdown
 
@@ -410,7 +410,7 @@ def camera_checks(
         return
     if empty.shape != (camera.height_px, camera.width_px):  # a real camera's own size
         camera = camera.sized(empty.shape[1], empty.shape[0])
-    note(check_floor(empty, camera, config.truth()))
+    note(check_floor(empty, camera, config.truth(), [r.start for r in config.robots]))
     pace = 0.0 if isinstance(source, Captured) else config.wall_period
     eye = Eye(source, camera, empty, pace)
     note(check_seen(eye, config.robots, links, trouble))
@@ -440,15 +440,20 @@ def check_rate(source: FrameSource, period: float) -> Result:
     return Result("camera rate", True, figure)
 
 
-def check_floor(empty: np.ndarray, camera: Camera, truth: np.ndarray) -> Result:
-    """The obstacle grid the camera derives from the empty floor, cell by cell against the map
-    file; the first cells that differ named."""
-    grid = obstacle_grid(empty, camera, truth.shape)
+def check_floor(
+    empty: np.ndarray, camera: Camera, truth: np.ndarray, starts: list[Cell] | None = None
+) -> Result:
+    """The obstacle grid the camera derives from the empty floor (the robots on their start
+    cells, which it takes from the map file, as the camera process does), cell by cell against
+    the map file; the first cells that differ named."""
+    hidden = starts or []
+    grid = floor_seen(empty, camera, truth, hidden)
     wrong = np.argwhere(grid != (truth != 0))
     if len(wrong) == 0:
+        under = f", {len(set(hidden))} start cells under the robots" if hidden else ""
         figure = (
             f"0 of {truth.size} cells differ from the map file "
-            f"({int(grid.sum())} obstacle cells seen)"
+            f"({int(grid.sum())} obstacle cells seen{under})"
         )
         return Result("floor grid", True, figure)
     named = ", ".join(
