@@ -313,7 +313,7 @@ def load(path: str | Path) -> LaunchConfig:
     if (goal is None) != (not actors):
         raise InputError(f"{where}: an actor needs a goal, and a goal needs an actor")
     faults = _faults(where, data, [r.id for r in robots])
-    setup = _camera_setup(where, path.parent, data.get("camera_gps", {}))
+    setup = camera_setup(where, path.parent, data.get("camera_gps", {}))
     hosts, placed = _hosts(where, data, robots)
     restart = _restarts(where, data)
     tls, certs, acl = _security(where, path.parent, data.get("security"))
@@ -572,7 +572,7 @@ def _router(where: str, table: object) -> tuple[str, int]:
     return ",".join(endpoints), 1
 
 
-def _camera_setup(where: str, folder: Path, table: object) -> CameraSetup:
+def camera_setup(where: str, folder: Path, table: object) -> CameraSetup:
     """The [camera_gps] table, checked; a video file's path is taken from the launch file's
     folder."""
     known = {"source", "height", "nadir", "points", "lens_matrix", "distortion"}

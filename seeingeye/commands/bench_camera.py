@@ -30,7 +30,7 @@ from base.camera import Camera, calibrated
 from base.epuck import CELL, centre
 from base.files import write_json
 from base.mapfile import read_map
-from camera_gps.detect import pose_of, spots, to_floor, triplets
+from camera_gps.detect import sightings, spots
 from camera_gps.lens import LensFit, calibrate_lens
 from seeingeye.paths import MAPS
 from sim.camera import Renderer, Seen
@@ -113,12 +113,10 @@ def measure(
         robots = [Seen(*centre(tuple(c)), float(rnd.uniform(-math.pi, math.pi))) for c in cells]
         frame = render(robots)
         started = time.perf_counter()
-        found = spots(frame, empty)
-        points = to_floor(found.points, camera)
-        triples = triplets(points)
+        found = sightings(frame, empty, camera)
         row.times.append(time.perf_counter() - started)
-        seen = [pose_of(points[a], points[b], points[c]) for a, b, c in triples]
-        weakest = [float(found.margins[list(t)].min()) for t in triples]
+        seen = [pose for pose, _ in found]
+        weakest = [margin for _, margin in found]
         row.robots += len(robots)
         taken: set[int] = set()
         for robot in robots:

@@ -45,10 +45,11 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from base.camera import CAMERA_HEIGHT, Camera
+from base.camera import Camera
 from base.epuck import CELL
 from base.errors import InputError
 from base.grid import cell_label
+from base.launchfile import CameraSetup, LaunchConfig, camera_setup, lens_keys, load
 from base.mapfile import read_map
 from camera_gps.calibration import (
     LensModel,
@@ -74,14 +75,20 @@ def calibrate(args: argparse.Namespace) -> int:
         raise InputError("camera calibrate: give the floor's map, --map FILE or --launch FILE")
     if args.write and args.launch is None:
         raise InputError("camera calibrate: --write needs --launch FILE (the file to write)")
-    launch = _launch_file(Path(args.launch)) if args.launch else None
-    map_path = Path(launch["map"]) if launch else Path(args.map)
+    setup = CameraSetup()
+    map_path = Path(args.map) if args.map else None
+    if args.launch:
+        map_path, setup = _launch_file(Path(args.launch))
+    assert map_path is not None
     truth = read_map(map_path)
-    setup = launch["camera_gps"] if launch else {}
-    height = args.height if args.height is not None else float(setup.get("height", CAMERA_HEIGHT))
-    nadir = _nadir(args.nadir) if args.nadir else setup.get("nadir")
-    lens: LensModel | None = _lens_file(Path(args.lens)) if args.lens else setup.get("lens")
-    source = args.source or _launch_source(setup)
+    height = args.height if args.height is not None else setup.height
+    nadir = _nadir(args.nadir) if args.nadir else setup.nadir
+    lens: LensModel | None = None
+    if args.lens:
+        lens = _lens_file(Path(args.lens))
+    elif setup.lens_matrix is not None and setup.distortion is not None:
+        lens = (setup.lens_matrix, setup.distortion)
+    source = args.source or _launch_source(setup.source)
     if not source:
         raise InputError(
             "camera calibrate: --source is needed: device:N, video:PATH, image:PATH (or a "
@@ -167,59 +174,31 @@ def calibrate(args: argparse.Namespace) -> int:
 # -- the input: the launch file, the frame, the clicks -------------------------------------
 
 
-def _launch_file(path: Path) -> dict[str, Any]:
-    """What the calibration needs of a launch file: its map and its [camera_gps] table, its
-    lens included (read here, not by base.launchfile.load, which refuses a file whose old
-    points are off — the very file one recalibrates)."""
-    from base.launchfile import lens_keys
-
+def _toml(path: Path, what: str) -> dict[str, Any]:
+    """A TOML file's contents; InputError (one line) when it is missing or not TOML."""
     if not path.is_file():
-        raise InputError(f"{path}: no such launch file")
+        raise InputError(f"{what}{path}: no such file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError(f"{path}: not a TOML file: {err}") from err
+        raise InputError(f"{what}{path}: not a TOML file: {err}") from err
+
+
+def _launch_file(path: Path) -> tuple[Path, CameraSetup]:
+    """What the calibration needs of a launch file: its map and its [camera_gps] table,
+    checked as the launch file reader checks it (not by base.launchfile.load, which refuses a
+    file whose old points are off — the very file one recalibrates)."""
+    data = _toml(path, "")
     if not isinstance(data.get("map"), str):
         raise InputError(f"{path}: no 'map'")
-    setup = data.get("camera_gps", {})
-    if not isinstance(setup, dict):
-        raise InputError(f"{path}: camera_gps must be a [camera_gps] table")
-    lens_matrix, distortion = lens_keys(f"{path}: [camera_gps]", setup)
-    height = setup.get("height", CAMERA_HEIGHT)
-    if isinstance(height, bool) or not isinstance(height, int | float):
-        raise InputError(f"{path}: [camera_gps] height must be metres")
-    nadir = setup.get("nadir")
-    if nadir is not None and not (
-        isinstance(nadir, list)
-        and len(nadir) == 2
-        and all(isinstance(n, int | float) and not isinstance(n, bool) for n in nadir)
-    ):
-        raise InputError(f"{path}: [camera_gps] nadir must be [x, y], floor metres")
-    source = setup.get("source", "")
-    if isinstance(source, str) and source and "://" not in source:
-        source = str((path.parent / source).resolve())
-    return {
-        "map": str((path.parent / data["map"]).resolve()),
-        "camera_gps": {
-            "height": float(height),
-            "nadir": None if nadir is None else (float(nadir[0]), float(nadir[1])),
-            "source": source,
-            "lens": None if lens_matrix is None else (lens_matrix, distortion),
-        },
-    }
+    setup = camera_setup(str(path), path.parent, data.get("camera_gps", {}))
+    return (path.parent / data["map"]).resolve(), setup
 
 
 def _lens_file(path: Path) -> LensModel:
     """The lens of a TOML file's lens_matrix and distortion: at its top, as `seeingeye camera
     lens --out` writes them, or in its [camera_gps] table (a launch file's)."""
-    from base.launchfile import lens_keys
-
-    if not path.is_file():
-        raise InputError(f"--lens {path}: no such file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError(f"--lens {path}: not a TOML file: {err}") from err
+    data = _toml(path, "--lens ")
     table = data.get("camera_gps")
     where = f"{path}: [camera_gps]"
     if not isinstance(table, dict) or not {"lens_matrix", "distortion"} & set(table):
@@ -233,9 +212,8 @@ def _lens_file(path: Path) -> LensModel:
     return lens_matrix, distortion
 
 
-def _launch_source(setup: dict[str, Any]) -> str:
+def _launch_source(source: int | str) -> str:
     """The launch file's own camera as a source name, or ""."""
-    source = setup.get("source", "")
     if isinstance(source, int) and not isinstance(source, bool):
         return f"device:{source}"
     if not isinstance(source, str) or not source:
@@ -266,7 +244,6 @@ class _Unplugged:
 def grab(spec: str, map_path: Path, launch: str | None) -> np.ndarray:
     """The empty-floor frame of the source `spec`; a source that cannot give one is an
     InputError of one line."""
-    from base.launchfile import LaunchConfig, load
     from camera_gps.frames import IMAGES, open_source
 
     config: LaunchConfig | None = None
@@ -524,7 +501,6 @@ def splice(
     the lens used, if any, in the table), or add one at the end; written only when the file,
     read back, differs from what it was in that table alone and loads
     (base.launchfile.load)."""
-    from base.launchfile import load
 
     text = path.read_text(encoding="utf-8")
     before = tomllib.loads(text)
