@@ -104,11 +104,12 @@ class Agent:
         if mission.status != "running":
             self.over.set()
 
-    def wait_cell(self, cell: Cell | None, timeout: float) -> Cell | None:
-        """Wait until the pose shows `cell` (any pose when None); return the pose's cell."""
+    def wait_cell(self, step: int | None, timeout: float) -> Cell | None:
+        """The pose's cell once the world says it carried out our move of `step` (any pose
+        when None), or at the timeout (a world gone quiet) the newest pose's, if any."""
         with self.moved:
             self.moved.wait_for(
-                lambda: self.pose is not None and (cell is None or cell_of(self.pose) == cell),
+                lambda: self.pose is not None and (step is None or self.pose.moved >= step),
                 timeout,
             )
             return None if self.pose is None else cell_of(self.pose)
@@ -243,7 +244,9 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
                 cell = driver.step(command.step, command.cell, args.id) or report.cell
             else:
                 bus.publish(f"robot/{args.id}/goto", Goto(args.id, command.step, command.cell))
-                cell = agent.wait_cell(command.cell, 2 * config.wall_step + 0.5) or report.cell
+                # the world's answer, however long a busy machine makes it: a move that timed
+                # out here would leave the robot a step behind the plan
+                cell = agent.wait_cell(command.step, config.report_timeout) or report.cell
             sensed = sv_states(truth, cell) if observer else []
             report = Report(args.id, command.step, cell, cell == command.cell, sensed)
         if peer is not None:

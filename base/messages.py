@@ -45,6 +45,7 @@ class Pose:
     stamp: float
     stale: bool = False  # the camera did not see the robot: x, y, θ are its last known pose
     leds: int = 0  # on `truth`: the robot's LEDs (bit n ring LED n; 8 body, 9 front)
+    moved: int = -1  # grid world: the step of the last Goto carried out, or refused (-1: none)
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,10 @@ reads it). With `world = "physics"` (`sim.physics_world`) every simulated robot 
 e-puck behind a pseudo-terminal linked at `DIR/<id>.tty`, driven by its agent's wheel speeds.
 With `world = "grid"` (`GridWorld` below) an agent's `Goto` moves its robot from cell centre
 to cell centre, arriving one step time T later (in wall time, T / speed); a move into an
-obstacle, out of the map or onto another robot leaves the robot where it is. Either way, every
-Tc it publishes each robot's pose as a camera would.
+obstacle, out of the map or onto another robot leaves the robot where it is, and from then
+on the robot's poses carry that step (`Pose.moved`): the agent reports when the world is done,
+however late a busy machine makes that. Either way, every Tc it publishes each robot's pose as a
+camera would.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ class GridWorld:
         self.truth = config.truth()
         self.cells: dict[str, Cell] = {r.id: r.start for r in config.robots}
         self.heading: dict[str, float] = dict.fromkeys(self.cells, 0.0)
-        self.arrivals: dict[str, tuple[float, Cell]] = {}
+        self.arrivals: dict[str, tuple[float, Cell, int]] = {}
+        self.done: dict[str, int] = dict.fromkeys(self.cells, -1)  # each robot's last Goto's step
         self.travel = config.wall_step
         self.traps = {f.trap: f.at_step for f in config.faults if f.trap}
         self.lock = threading.Lock()
@@ -53,21 +56,23 @@ class GridWorld:
             if message.robot not in self.cells:
                 log.warning("goto for unknown robot %s dropped", message.robot)
                 return
-            if message.step >= self.traps.get(message.robot, message.step + 1):
-                return  # trapped: the robot's wheels turn, it goes nowhere
-            self.arrivals[message.robot] = (now + self.travel, message.cell)
+            self.arrivals[message.robot] = (now + self.travel, message.cell, message.step)
 
     def advance(self, now: float) -> None:
-        """Finish the moves that are due; a blocked move leaves the robot where it was."""
+        """Finish the moves that are due; a blocked move leaves the robot where it was. Either
+        way the robot's poses say from now on that its move of that step is over (`moved`)."""
         with self.lock:
-            for robot, (due, cell) in list(self.arrivals.items()):
+            for robot, (due, cell, step) in list(self.arrivals.items()):
                 if due > now:
                     continue
                 del self.arrivals[robot]
+                self.done[robot] = step
+                if step >= self.traps.get(robot, step + 1):
+                    continue  # trapped: the robot's wheels turn, it goes nowhere
                 here = self.cells[robot]
                 taken = any(c == cell for r, c in self.cells.items() if r != robot)
-                step = abs(cell[0] - here[0]) + abs(cell[1] - here[1])
-                if step > 1 or taken or not inside(self.truth.shape, cell):
+                hop = abs(cell[0] - here[0]) + abs(cell[1] - here[1])
+                if hop > 1 or taken or not inside(self.truth.shape, cell):
                     continue
                 if self.truth[cell] != FREE:
                     continue
@@ -78,7 +83,7 @@ class GridWorld:
     def poses(self, stamp: float) -> list[Pose]:
         with self.lock:
             return [
-                Pose(robot, *centre(cell), self.heading[robot], stamp)
+                Pose(robot, *centre(cell), self.heading[robot], stamp, moved=self.done[robot])
                 for robot, cell in self.cells.items()
             ]
 

@@ -239,3 +239,39 @@ def test_a_lost_robot_that_comes_back_frees_the_cells_only_it_touched():
     assert wrecks.release("obs2") == {(4, 4)}  # obs2 rejoined: a robot, not a wreck
     wrecks.on_pose("k", Pose("obs2", 0.15, 0.15, 0.0, 0.0))  # its poses make no wreck now
     assert wrecks.take(set()) == [] and wrecks.cells == {(7, 4)}
+
+
+def test_the_grid_worlds_poses_say_when_a_move_is_over_moved_blocked_or_trapped(tmp_path):
+    """The agent reports once the poses carry its step (`Pose.moved`), not after a guessed
+    wait: a move the world carried out, one it refused (a robot in the way), one trapped."""
+    from base.launchfile import load
+    from base.messages import Goto
+    from sim.world import GridWorld
+
+    (tmp_path / "m.txt").write_text("...\n...\n")
+    path = tmp_path / "l.toml"
+    path.write_text(
+        'map = "m.txt"\nalgorithm = "C"\nworld = "grid"\n'
+        '[[robot]]\nid = "a"\nrole = "observer"\nstart = [1, 1]\n'
+        '[[robot]]\nid = "b"\nrole = "observer"\nstart = [1, 2]\n'
+        '[[robot]]\nid = "c"\nrole = "observer"\nstart = [2, 3]\n'
+        '[[fault]]\nat_step = 2\ntrap = "c"\n'
+    )
+    world = GridWorld(load(path))
+
+    def moved() -> dict:
+        return {p.robot: (p.moved, (round(p.x, 3), round(p.y, 3))) for p in world.poses(0.0)}
+
+    start = moved()
+    assert {r: m for r, (m, _) in start.items()} == {"a": -1, "b": -1, "c": -1}
+    world.goto(Goto("a", 1, (0, 1)), now=0.0)  # onto b: refused
+    world.goto(Goto("c", 1, (1, 1)), now=0.0)  # free: carried out
+    world.advance(now=0.0)  # not due yet: nothing is over
+    assert moved() == start
+    world.advance(now=1e3)
+    after = moved()
+    assert after["a"] == (1, start["a"][1]) and after["b"] == start["b"]
+    assert after["c"][0] == 1 and after["c"][1] != start["c"][1]
+    world.goto(Goto("c", 2, (1, 0)), now=1e3)  # trapped from step 2: over, and still there
+    world.advance(now=2e3)
+    assert moved()["c"] == (2, after["c"][1])

@@ -24,6 +24,9 @@ from sim.stepsim import run
 # real motion with headroom: at the demo's speed 30, a recorder and a busy CI machine can
 # leave control samples late enough for robots to miss cells (README, bench motion)
 PHYSICS = ("--speed", "15")
+# a step's figures equal the step simulator's only when no deadline bites: a busy machine
+# may keep a report seconds late, and the coordinator then counts a missed one
+PATIENT = "report_timeout = 60.0\n"
 ROBOTS = ("obs1", "obs2", "obs3", "actor")
 
 
@@ -76,7 +79,7 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, ours, tmp_p
     if ours:
         text = text.replace('algorithm = "C"', 'algorithm = "CP"')
         text = text.replace('actor = "MA"', 'actor = "OA"')
-    path.write_text(text)
+    path.write_text((PATIENT if world == "grid" else "") + text)
     clock = FAST if world == "grid" else PHYSICS
     done = launch(str(path), *clock, "--json", str(out))
     assert done.returncode == (0 if world == "grid" else 1), done.stdout[-2000:]
@@ -505,7 +508,7 @@ def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulato
     the first 150 of the mission's 373 steps (the whole mission is the README's figure)."""
     text = shipped("scale-20.toml")
     path = tmp_path / "scale.toml"
-    path.write_text(text.replace("max_steps = 2000", "max_steps = 150"))
+    path.write_text(PATIENT + text.replace("max_steps = 2000", "max_steps = 150"))
     out = tmp_path / "run.json"
     done = launch(str(path), "--json", str(out), timeout=600)
     assert "mission max-steps: 150 steps" in done.stdout, done.stdout[-2000:]
