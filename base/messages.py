@@ -21,7 +21,7 @@ import msgpack
 
 from base.grid import Cell
 
-VERSION = 1
+VERSION = 2
 
 
 class MessageError(ValueError):
@@ -136,11 +136,20 @@ class Checkpoint:
 
 @dataclass(frozen=True)
 class KnownMap:
-    """The coordinator's fused known map at the start of a step: map-file rows (`?` unknown)."""
+    """The coordinator's fused known map at the start of a step, as a stream (`base.mapstream`):
+    a keyframe (`states`: every cell, row by row) or the cells that changed since message
+    `seq` − 1 of the same `origin` (`cells`: flat indices, row × cols + col; `states`: theirs).
+    States are map-file characters: `#` obstacle, `.` free, `?` unknown."""
 
     KIND: ClassVar[str] = "known_map"
     step: int
-    rows: list[str]
+    origin: str
+    seq: int
+    rows: int
+    cols: int
+    keyframe: bool
+    cells: list[int]
+    states: str
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 from collections import Counter
 from collections.abc import Callable, Iterable
 
@@ -24,8 +25,8 @@ from base.epuck import RADIUS, footprint
 from base.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
 from base.launchfile import LaunchConfig
 from base.logs import logger
-from base.mapfile import format_map
-from base.messages import KnownMap, Mission, Plan, Pose, Report
+from base.mapstream import MapStream
+from base.messages import Mission, Plan, Pose, Report
 from coordinator.mission import Outcome, Run
 from coordinator.step import StepPlan, Team
 
@@ -208,6 +209,8 @@ class Referee:
         self.explored = 0
         self.camera = config.camera != "perfect"  # poses come from the camera process
         self.camera_losses = 0  # the camera's losses when the step's commands went out
+        # the map's stream: this process's own, so a successor's starts with a keyframe
+        self.maps = MapStream(uuid.uuid4().hex[:12])
 
     def to_json(self) -> dict:
         """What a restarted coordinator needs to judge the next steps as this one would."""
@@ -357,7 +360,7 @@ class Referee:
         distance = -1
         if team.actor is not None and team.goal is not None:
             distance = abs(team.actor[0] - team.goal[0]) + abs(team.actor[1] - team.goal[1])
-        self.bus.publish("map", KnownMap(step, format_map(team.known)))
+        self.bus.publish("map", self.maps.message(step, team.known))
         who = {cell: rid for rid, cell in self.cells.items()}
         count = int(np.count_nonzero(team.known != UNKNOWN))
         gamma = redundancy_percent(step, count - self.explored, len(team.observers))

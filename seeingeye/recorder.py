@@ -5,8 +5,10 @@
 Every valid message is written twice: as JSON on `/<key>` with the JSON Schema of
 `json_view` (which the app's schema reader accepts), and as the raw msgpack on `raw/<key>` (the
 Zenoh key in the channel's metadata) for replay. Garbage is kept raw only, and counted. The
-views are foxglove-sdk typed messages in protobuf (`views`): `/views/map` (foxglove.Grid),
-`/views/robots` (foxglove.SceneUpdate), `/tf` (foxglove.FrameTransforms), `/views/plan`,
+views are foxglove-sdk typed messages in protobuf (`views`): `/views/map` (foxglove.Grid, the
+known map rebuilt from the `map` stream's keyframes and deltas, at most `GRID_RATE` bytes of it
+a second: every step on small maps, and always the last map), `/views/robots`
+(foxglove.SceneUpdate), `/tf` (foxglove.FrameTransforms), `/views/plan`,
 `/views/log` (foxglove.Log); with a camera, `/views/camera` (foxglove.CompressedImage) and
 `/views/camera_marks` (foxglove.ImageAnnotations).
 
@@ -29,6 +31,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import zenoh
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
@@ -37,6 +40,7 @@ from base import logs
 from base.bus import Bus, watch_end
 from base.launchfile import LaunchConfig
 from base.logs import logger
+from base.mapstream import MapFollower
 from base.messages import (
     TOPICS,
     Bids,
@@ -57,6 +61,7 @@ from seeingeye.live import Declared, Described, Live, LiveError
 
 FLUSH_EVERY = 1.0
 SCENE_EVERY = 50_000_000  # ns: 20 robot scenes a second at most
+GRID_RATE = 10_000_000  # bytes of Grid a second (5 a cell): 10⁴ cells every 5 ms, 10⁶ every 0.5 s
 PROFILE = "seeingeye"
 log = logger("recorder")
 # the views drawn of each message kind (`Recorder._views`), with their foxglove types
@@ -132,6 +137,9 @@ class Recorder:
         self.lost: set[str] = set()
         self.stuck: set[str] = set()
         self.last_scene = 0
+        self.maps = MapFollower()
+        self.grid_due = 0  # ns: the next Grid's earliest log time
+        self.unshown: tuple[np.ndarray, str, int, int] | None = None  # the newest map not drawn
         self.live = live  # the decodable channels also go to a Foxglove WebSocket as they come
 
     def describe(self, metadata: dict[str, str], attachments: list[tuple[str, str, bytes]]) -> None:
@@ -194,9 +202,14 @@ class Recorder:
 
     def _views(self, relative: str, key: str, message: object, ns: int, sent: int) -> None:
         if isinstance(message, KnownMap):
-            from base.mapfile import parse_map
-
-            known = parse_map("\n".join(message.rows), "map")
+            known = self.maps.take(message)
+            if known is None:
+                return
+            if ns < self.grid_due:  # drawn later, or at the end
+                self.unshown = (known, key, ns, sent)
+                return
+            self.unshown = None
+            self.grid_due = ns + int(5e9 * known.size / GRID_RATE)
             self._view("/views/map", views.grid(known, ns), key, ns, sent)
         elif isinstance(message, Frame):
             self._view("/views/camera", views.camera(message, sent), key, ns, sent)
@@ -225,6 +238,9 @@ class Recorder:
 
     def finish(self) -> None:
         with self.lock:
+            if self.unshown is not None:  # the last map, whatever the rate
+                known, key, ns, sent = self.unshown
+                self._view("/views/map", views.grid(known, ns), key, ns, sent)
             self.writer.finish()
             self.file.close()
 
@@ -300,6 +316,13 @@ def main(argv: list[str] | None = None) -> int:
         recorder.dropped,
         f", {sum(recorder.failed.values())} without their views" if recorder.failed else "",
     )
+    maps = recorder.maps
+    if maps.gaps or maps.refused:
+        log.warning(
+            "the map stream: %d gaps (each waited for a keyframe), %d malformed messages",
+            maps.gaps,
+            maps.refused,
+        )
     return 0
 
 

@@ -37,6 +37,27 @@ def shipped(name: str) -> str:
     return relocated(ROOT / "launch" / name)
 
 
+class MapRows:
+    """The known map rebuilt by hand from the `map` stream, as a user's own tool would read it
+    (not base.mapstream): a keyframe's states row by row, then each delta's cells written in.
+    `take` accepts the JSON copy's dicts or decoded messages; None until the first keyframe."""
+
+    def __init__(self) -> None:
+        self.cells: list[str] | None = None
+
+    def take(self, message: object) -> list[str] | None:
+        m = message if isinstance(message, dict) else vars(message)
+        if m["keyframe"]:
+            self.cells = list(m["states"])
+        elif self.cells is not None:
+            for index, char in zip(m["cells"], m["states"], strict=True):
+                self.cells[index] = char
+        if self.cells is None:
+            return None
+        cols = m["cols"]
+        return ["".join(self.cells[r * cols : (r + 1) * cols]) for r in range(m["rows"])]
+
+
 def grid(text: str) -> np.ndarray:
     """A map from an indented block of map-file text."""
     lines = [line.strip() for line in text.strip().splitlines()]

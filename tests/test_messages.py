@@ -47,7 +47,7 @@ def body(**fields):
         (encode(EXAMPLES[2])[:-2], "not msgpack"),
         (msgpack.packb([1, 2, 3]), "expected a map"),
         (body(kind="report"), "expected kind 'command'"),
-        (body(v=2), "schema version 2"),
+        (body(v=VERSION + 1), f"schema version {VERSION + 1}"),
         (body(v=...), "schema version None"),
         (body(step=...), "missing field 'step'"),
         (body(extra=1), "unknown fields ['extra']"),

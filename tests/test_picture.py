@@ -7,7 +7,7 @@ import sys
 import cv2
 import numpy as np
 import pytest
-from conftest import ROOT, grid
+from conftest import ROOT, MapRows, grid
 from mcap.reader import make_reader
 from mcap.writer import Writer
 from test_processes import LAUNCH
@@ -54,15 +54,18 @@ def rgb_at(image: np.ndarray, cell: tuple[int, int], where: picture.Layout) -> t
 
 def test_plot_draws_each_robot_in_its_role_colour_at_its_recorded_cell(recording, tmp_path):
     messages = raw_messages(recording)
-    maps = {m.step: (ns, m) for ns, _, m in reversed(messages) if isinstance(m, KnownMap)}
+    hand, maps = MapRows(), {}
+    for ns, _, m in messages:  # each step's first map, rebuilt from the stream by hand
+        if isinstance(m, KnownMap) and (rows := hand.take(m)) is not None:
+            maps.setdefault(m.step, (ns, rows))
     step = sorted(maps)[len(maps) // 2]
     png = tmp_path / "middle.png"
     done = record("plot", str(recording), "--at", str(step), "--out", str(png))
     assert done.returncode == 0, done.stderr
     assert f"step {step} of" in done.stdout
     image = cv2.imread(str(png))
-    map_ns, known_map = maps[step]
-    known = parse_map("\n".join(known_map.rows))
+    map_ns, rows = maps[step]
+    known = parse_map("\n".join(rows))
     where = picture.layout(known.shape)
     assert image.shape == (where.height, where.width, 3)
     # each robot's newest pose at or before the step's map, as the recording holds it

@@ -16,6 +16,7 @@ from collections import Counter, defaultdict
 
 import jsonschema
 import pytest
+from conftest import MapRows
 from foxglove_app import json_reader, normalize_byte_array
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
@@ -82,6 +83,7 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navla
     counts: Counter[str] = Counter()
     schemas: dict[str, jsonschema.protocols.Validator] = {}
     known_maps: dict[int, list[str]] = {}
+    hand = MapRows()
     grids: list[object] = []
     with navlab_recording.open("rb") as f:
         raw = Counter(c.topic for _, c, _ in make_reader(f).iter_messages())
@@ -91,7 +93,9 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navla
             fits(schemas, schema, message.data)
             assert schema.name == kind_of(channel.topic[1:]).KIND, channel.topic
             if channel.topic == "/map":
-                known_maps[message.log_time] = value["rows"]
+                rows = hand.take(value)  # the stream's JSON copy, read as a user's tool would
+                if rows is not None:
+                    known_maps[message.log_time] = rows
         elif channel.topic == "/views/map":
             grids.append((message.log_time, value))
     for topic, n in raw.items():  # every valid message is kept twice, readable and raw
@@ -99,7 +103,8 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navla
             assert counts[topic[3:]] == n, topic
     for topic in ("/views/map", "/views/robots", "/views/plan", "/tf", "/views/log"):
         assert counts[topic] > 0, topic
-    # the Grid is the known map: whole rows of bytes, each cell's colour and occupancy
+    # the Grid is the known map: whole rows of bytes, each cell's colour and occupancy; on a
+    # map this small the recorder draws every step's (its byte rate bounds the large maps')
     assert len(grids) == len(known_maps) > 50
     for ns, grid in grids:
         known = parse_map("\n".join(known_maps[ns]), "map")

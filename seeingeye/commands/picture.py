@@ -25,9 +25,9 @@ from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
 from base.epuck import cell_at
-from base.errors import InputError, MapError
+from base.errors import InputError
 from base.grid import Cell
-from base.mapfile import parse_map
+from base.mapstream import MapFollower
 from base.messages import (
     KnownMap,
     MessageError,
@@ -114,6 +114,7 @@ def read_recording(path: Path) -> Recording:
             ) from err
         out.cut = True
     items.sort(key=lambda item: item[0])
+    maps = MapFollower()  # the known map from its stream: keyframes, and deltas between
     for ns, key, data in items:
         kind = kind_of(key)
         try:
@@ -123,11 +124,9 @@ def read_recording(path: Path) -> Recording:
         if message is None:
             out.unreadable += 1
         elif isinstance(message, KnownMap):
-            if message.step not in out.maps:
-                try:
-                    out.maps[message.step] = (ns, parse_map("\n".join(message.rows)))
-                except MapError:
-                    out.unreadable += 1
+            known = maps.take(message)
+            if known is not None and message.step not in out.maps:
+                out.maps[message.step] = (ns, known)
         elif isinstance(message, Plan):
             out.plans.setdefault(message.step, message)
         elif isinstance(message, Mission):
@@ -139,6 +138,7 @@ def read_recording(path: Path) -> Recording:
         elif isinstance(message, Report) and message.robot == key.split("/")[1]:
             out.robots.add(message.robot)
             out.reports[message.robot].append(message)
+    out.unreadable += maps.refused
     if not out.maps:
         raise InputError(f"{path}: no known map (raw/map) in the recording: nothing to draw")
     return out
