@@ -61,6 +61,16 @@ def port_is_free(port: int) -> bool:
     return True
 
 
+_OUT = threading.Lock()
+
+
+def say(text: str = "", end: str = "\n") -> None:
+    """Write one whole line (the relay threads' and ours): a line never lands inside another."""
+    with _OUT:
+        sys.stdout.write(text + end)
+        sys.stdout.flush()
+
+
 class Process:
     """A child process whose output lines are printed with its name in front; `output`, the
     file it writes that the launcher reads or moves on (the recorder's MCAP file, the
@@ -86,7 +96,7 @@ class Process:
     def _relay(self) -> None:
         assert self.popen.stdout is not None
         for line in self.popen.stdout:
-            print(f"[{self.name}] {line.rstrip()}", flush=True)
+            say(f"[{self.name}] {line.rstrip()}")
 
     def become(self, name: str, argv: list[str], output: Path | None) -> bool:
         """A standby made the process `argv` would start; False if it cannot be (it died, or
@@ -281,9 +291,9 @@ class Commands:
 def launch(args: argparse.Namespace) -> int:
     config = configured(args)
     namespace, endpoint, names = preflight(args, config)
-    print(f"launch {describe(config)}", flush=True)
+    say(f"launch {describe(config)}")
     shown = ",".join(tls_endpoints(endpoint.split(","))) if config.tls else endpoint
-    print(f"namespace {namespace} endpoint {shown}", flush=True)
+    say(f"namespace {namespace} endpoint {shown}")
 
     # before the first child, so none is left behind; raised only where no lock is cut short
     leave_on(KeyboardInterrupt, (signal.SIGTERM, signal.SIGINT))
@@ -314,7 +324,7 @@ def launch(args: argparse.Namespace) -> int:
                     "world" if service(p.name) in ("camera", "router") else p.name
                 )
                 where = f" on {host.name} ({host.address})" if host is not None else ""
-                print(f"started {p.name} pid {p.popen.pid}{where}", flush=True)
+                say(f"started {p.name} pid {p.popen.pid}{where}")
             return supervise(config, namespace, endpoint, procs, coordinator, security)
         finally:
             shutdown(procs)
@@ -344,7 +354,7 @@ def supervise(
             client=bool(config.router),
         )
     except zenoh.ZError as err:  # a router that is not there
-        print(f"launch: cannot join the bus at {endpoint}: {err}", flush=True)
+        say(f"launch: cannot join the bus at {endpoint}: {err}")
         return 1
     watch = Supervisor(config, procs, coordinator)
     with bus:
@@ -406,10 +416,9 @@ class Supervisor:
                 self.standby = spare  # it runs on another host: it stays for one of there
             again, how = Process(dead.name, argv, output or dead.output), ""
         self.procs[self.procs.index(dead)] = again
-        print(
+        say(
             f"restart: the {dead.name} exited with status {dead.popen.returncode}; started it "
             f"again, pid {again.popen.pid}{how}{what} ({self.restarts} of at most {MAX_RESTARTS})",
-            flush=True,
         )
         return again
 
@@ -468,7 +477,7 @@ class Supervisor:
             return
         self.standby = Process(STANDBY, self.standby_argv, standby=True)
         self.procs.append(self.standby)
-        print(f"standby pid {self.standby.popen.pid}: ready for a restart", flush=True)
+        say(f"standby pid {self.standby.popen.pid}: ready for a restart")
 
     def rejoin(self) -> None:
         """Auction mode: an observer's agent that died mid-mission is started again with
@@ -490,7 +499,7 @@ class Supervisor:
         """The armed kills that are due."""
         while self.armed and time.monotonic() >= self.armed[0][0]:
             _, step, victim = self.armed.pop(0)
-            print(f"fault: step {step}: SIGKILL {victim.name} (pid {victim.popen.pid})", flush=True)
+            say(f"fault: step {step}: SIGKILL {victim.name} (pid {victim.popen.pid})")
             victim.kill()
 
     def arm(self, mission: Mission) -> None:
@@ -513,7 +522,7 @@ class Supervisor:
         )
         while self.running():
             if time.monotonic() > deadline:
-                print("launch: the mission overran its time bound; stopping", flush=True)
+                say("launch: the mission overran its time bound; stopping")
                 return False
             soon = max(0.0, min(0.1, self.armed[0][0] - time.monotonic())) if self.armed else 0.1
             self.got.wait(soon)
@@ -531,7 +540,7 @@ class Supervisor:
     def finish(self) -> int:
         """The exit status, once the processes that end the mission have; the result said."""
         if self.fatal:
-            print(f"launch: {self.fatal}", flush=True)
+            say(f"launch: {self.fatal}")
             return DIED
         mission = self.last[0] if self.last else None
         if self.coordinator is not None:
@@ -545,17 +554,16 @@ class Supervisor:
                 except subprocess.TimeoutExpired:
                     break
         if sys.stdout.isatty():
-            print(flush=True)
+            say()
         if mission is not None and mission.status != "running":
             lost = ", ".join(mission.lost) or "none"
-            print(
+            say(
                 f"mission {mission.status}: {mission.step} steps, actor moves (PA) "
                 f"{mission.actor_moves}, η {mission.eta:.1f} %, robots lost: {lost}",
-                flush=True,
             )
         else:
             who = "coordinator" if self.coordinator is not None else "agents"
-            print(f"mission ended without a result ({who} status {code})", flush=True)
+            say(f"mission ended without a result ({who} status {code})")
         return code
 
 
@@ -600,9 +608,9 @@ def progress(mission: Mission) -> None:
     )
     line = f"step {mission.step}: η {mission.eta:.1f} %{distance}"
     if sys.stdout.isatty():
-        print(f"\r\033[K{line}", end="", flush=True)
+        say(f"\r\033[K{line}", end="")
     elif mission.step % 10 == 0:
-        print(line, flush=True)
+        say(line)
 
 
 def shutdown(procs: list[Process]) -> None:
@@ -623,6 +631,6 @@ def shutdown(procs: list[Process]) -> None:
                 try:
                     p.popen.wait(STOP_GRACE)
                 except subprocess.TimeoutExpired:  # stuck in the kernel: say so, go on
-                    print(f"launch: {p.name} (pid {p.popen.pid}) outlived SIGKILL", flush=True)
+                    say(f"launch: {p.name} (pid {p.popen.pid}) outlived SIGKILL")
     for p in procs:
         p.pump.join(timeout=1.0)
