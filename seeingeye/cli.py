@@ -306,6 +306,7 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
             "tls",
             "recording",
             "arenas",
+            "scale",
         ),
     )
     be.add_argument(
@@ -319,7 +320,18 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--speed", type=_number(float, 0.5, 50), default=15.0, help="motion: world speed (15)"
     )
     be.add_argument(
-        "--steps", type=_COUNT, default=15, help="motion: steps of the 7-agent run (15)"
+        "--steps",
+        type=_COUNT,
+        help="motion: steps of the 7-agent run (15); scale: steps a run (40)",
+    )
+    be.add_argument(
+        "--robots", metavar="N,N,…", help="scale: team sizes (3,6,12,20,50; processes to 12)"
+    )
+    be.add_argument(
+        "--sides", metavar="N,N,…", help="scale: map sides (32,100,316,1000; processes to 316)"
+    )
+    be.add_argument(
+        "--only", choices=("simulator", "processes"), help="scale: one of its two parts"
     )
     be.add_argument(
         "--trials",
@@ -410,6 +422,7 @@ _RUNS = {
     ("bench", "tls"): "seeingeye.commands.bench_tls:bench_tls",
     ("bench", "recording"): "seeingeye.commands.bench_recording:bench_recording",
     ("bench", "arenas"): "seeingeye.commands.bench_arenas:bench_arenas",
+    ("bench", "scale"): "seeingeye.commands.bench_scale:bench_scale",
 }
 
 

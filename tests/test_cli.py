@@ -335,3 +335,22 @@ def test_experiments_run_on_any_arena_whose_protocol_cells_are_free(tmp_path, ca
     assert main(["experiment", "exploration", "--map", str(bad), *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "observer 1's start ⟨4, 2⟩ is an obstacle" in err
+
+
+def test_bench_scale_measures_the_map_on_the_bus_growing_with_what_was_seen(tmp_path, capsys):
+    out = tmp_path / "scale.json"
+    args = ["bench", "scale", "--robots", "3", "--sides", "100", "--steps", "25"]
+    assert main([*args, "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    (sim,) = figures["simulator"]
+    assert sim["steps"] == 25 and sim["whole_bytes"] > 10_000  # 10⁴ cells, a byte each
+    assert {p["mode"] for p in figures["processes"]} == {"coordinator", "auction"}
+    for run in figures["processes"]:
+        # as travelled, read back from the recording: two keyframes in 25 steps, deltas between
+        assert run["steps"] == 25, run
+        assert 0 < run["map_bytes"] < sim["whole_bytes"] / 3, run
+        assert 0 < run["latency_ms"] <= run["latency_p99_ms"], run
+    capsys.readouterr()
+    assert main(["bench", "scale", "--sides", "4"]) == 2
+    assert "no room to explore" in capsys.readouterr().err
+    assert main(["bench", "scale", "--robots", "3,x"]) == 2

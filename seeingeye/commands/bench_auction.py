@@ -5,6 +5,7 @@ figures are the protocol's, not the wheels'), each recorded; from every recordin
 
 - messages and bytes on the bus per step: the coordination protocol (commands, reports, and
   the auction's states), the announcements (map, plan, mission), and everything (poses too);
+- wall time per step: from the first step's last command to the last step's;
 - step latency: from the last first report of a step reaching the recorder to the last command
   of the next step reaching it (the same clock for both modes);
 - µN on the paper's exploration protocol (§5.1's starts, no actor, C with α = 30), in both
@@ -112,7 +113,11 @@ def measure(path: Path) -> dict[str, object]:
         "steps": steps,
         "protocol": per_step(PROTOCOL),
         "announcements": per_step(ANNOUNCEMENTS),
+        "map": per_step(("map",)),
         "all": per_step(None),
+        "wall_ms": (commands[steps] - commands[min(commands)]) / 1e6 / max(steps - min(commands), 1)
+        if commands
+        else 0.0,
         "latency_ms": (statistics.median(latency), _percentile(latency, 0.99))
         if latency
         else (0.0, 0.0),

@@ -190,7 +190,11 @@ def bench_motion(args: argparse.Namespace) -> int:
             }
         # seven agents at Tc = 50 ms of wall time: 0.2 s of world time at speed 4
         seven = _variant(
-            ROOT / "launch" / "navlab-6.toml", folder, "seven", speed=4.0, max_steps=args.steps
+            ROOT / "launch" / "navlab-6.toml",
+            folder,
+            "seven",
+            speed=4.0,
+            max_steps=args.steps or 15,
         )
         record = folder / "seven.mcap"
         summary = _launch(seven, record)
