@@ -52,6 +52,7 @@ from coordinator.step import StepPlan, Team
 
 START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
+RESEND_MOST = 0.4  # ... at first: the gap doubles with each repeat of one state, up to this
 ASK_AFTER = 0.1  # wall seconds a report may be late, past its step, before it is asked for
 REJOIN_LEAD = 0.2  # wall seconds (3 steps at least) ahead a restarted peer names its return step
 
@@ -212,10 +213,18 @@ class Peer:
         self.bus.publish(f"robot/{self.me}/bids", self.mine)
 
     def _resend(self) -> None:
-        """Repeat our state while a live peer of the step has not acknowledged it."""
+        """Repeat our state while a live peer of the step has not acknowledged it: RESEND
+        after it changed, then twice as long each time up to RESEND_MOST, so a slow step
+        (a busy machine) is not slowed further by repeats nobody needed."""
+        seen, gap, due = None, RESEND, 0.0
         while not self.over.wait(RESEND) and not self.stopping.is_set():
             state = self.mine
             if state.step < 0:
+                continue
+            now = time.monotonic()
+            if state is not seen:  # published as it changed: the first repeat after RESEND
+                seen, gap, due = state, RESEND, now + RESEND
+            if now < due:
                 continue
             peers = [r for r in self.members() if r != self.me]
             acked = all(
@@ -224,6 +233,8 @@ class Peer:
             )
             if not (state.reserved and acked):
                 self._publish()
+                gap = min(2 * gap, RESEND_MOST)
+            due = now + gap
 
     def members(self) -> list[str]:
         """The live robots the mission still counts on, in the launch file's order."""
