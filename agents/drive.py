@@ -3,9 +3,7 @@
 The reference runs from the last measured position to the commanded cell's centre, reached
 at T (world seconds; the wall clock runs `speed` times slower). Each sample takes the newest
 pose, carried forward over its age at the speeds last sent (`predict`); one older than
-`stale_after` stops the robot for the rest of the step, even if poses return: restarting from
-rest in the middle of a reference that ran on drove robots into things after a camera restart
-(the step's move is then simply not made, and the next step starts afresh). The robot is stopped
+`stale_after` stops the robot until poses return. The robot is stopped
 at the end of every step; the cell it then stands in, by its measured pose, is the one
 reported. Link failures never escape: the sample is lost, counted and the loop goes on.
 """
@@ -104,7 +102,6 @@ class Driver:
         reference = Reference((start.x, start.y), centre(cell), self.clock.T, Tc)
         control = Dfl(self.gains)
         moving = (0.0, 0.0)  # the (v, ω) last sent
-        blind = False  # halted on a stale pose this step
         t0 = time.monotonic()
         for k in range(self.clock.samples):
             due = t0 + k * wall_Tc
@@ -116,12 +113,9 @@ class Driver:
             pose = self._fresh()
             left = right = 0
             v = omega = 0.0
-            if pose is None or blind:
-                if pose is None:
-                    self.trouble["stale pose"] += 1
-                if not blind:
-                    self.halt()
-                blind = True  # the rest of this step waits: no mid-step restart from rest
+            if pose is None:
+                self.trouble["stale pose"] += 1
+                self.halt()
                 moving, control.xi = (0.0, 0.0), 0.0  # it is at rest now
             else:
                 now_pose = predict(pose, moving, time.time(), self.clock, Tc)

@@ -220,31 +220,6 @@ def test_a_stale_pose_holds_the_robot_and_the_step_still_ends(server):
         link.close()
 
 
-def test_a_robot_halted_on_a_stale_pose_waits_out_its_step_when_poses_come_back(server):
-    """Driving on mid-step from rest, with the reference far ahead, once ran a robot into a
-    wall after a camera restart: halted unseen, it stays halted until the step ends."""
-    from base.messages import Pose
-
-    pose = Pose("r", 0.15, 0.15, 0.0, 0.0)
-    calls = []
-    drives = []
-
-    def latest():  # fresh, then lost for a few samples, then fresh again for good
-        calls.append(1)
-        return pose, 0.0 if 3 <= len(calls) <= 8 else time.monotonic()
-
-    driver, link = _driver(server, latest, publish=drives.append)
-    try:
-        driver.step(1, (1, 2), "r")
-        assert driver.trouble["stale pose"] > 0
-        first_stale = next(k for k, d in enumerate(drives) if d.stale)
-        assert any(d.left or d.right for d in drives[:first_stale])  # it drove, seen
-        assert all(d.left == d.right == 0 for d in drives[first_stale:])  # then waited
-        assert (server.port.epuck.left, server.port.epuck.right) == (0, 0)
-    finally:
-        link.close()
-
-
 def test_a_link_lost_mid_step_never_escapes_the_driver(tmp_path):
     from base.messages import Pose
 
