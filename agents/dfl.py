@@ -33,25 +33,45 @@ class Gains:
 
 
 class Reference:
-    """The straight reference of one step, sampled every Tc (world seconds)."""
+    """The reference of one step, sampled every Tc (world seconds): straight to the goal, or
+    through `via` first (a robot that starts off its cell's centre goes back to it: a
+    diagonal from off the centre can take its body over an obstacle's corner)."""
 
     def __init__(
-        self, start: tuple[float, float], goal: tuple[float, float], T: float, Tc: float
+        self,
+        start: tuple[float, float],
+        goal: tuple[float, float],
+        T: float,
+        Tc: float,
+        via: tuple[float, float] | None = None,
     ) -> None:
         self.p = start
         self.goal = goal
         self.T, self.Tc = T, Tc
         self.k = 0
-        self.v = ((goal[0] - start[0]) / T, (goal[1] - start[1]) / T)
+        self.via, self.at_via = via, 0.0
+        if via is not None:
+            first = math.dist(start, via)
+            share = first / (first + math.dist(via, goal)) if first else 0.0
+            samples = round(T / Tc)
+            self.at_via = Tc * min(max(1, round(share * samples)), samples - 1)
+        self.v = self._towards(0.0)
+
+    def _towards(self, t: float) -> tuple[float, float]:
+        target, until = (self.via, self.at_via) if self.via is not None else (self.goal, self.T)
+        left = until - t
+        return ((target[0] - self.p[0]) / left, (target[1] - self.p[1]) / left)
 
     def advance(self) -> None:
         self.k += 1
         self.p = (self.p[0] + self.v[0] * self.Tc, self.p[1] + self.v[1] * self.Tc)
-        left = self.T - self.k * self.Tc
-        if left <= 1e-9:  # the step's time is up: hold the cell's centre
+        t = self.k * self.Tc
+        if self.via is not None and t >= self.at_via - 1e-9:
+            self.p, self.via = self.via, None
+        if self.T - t <= 1e-9:  # the step's time is up: hold the cell's centre
             self.p, self.v = self.goal, (0.0, 0.0)
         else:
-            self.v = ((self.goal[0] - self.p[0]) / left, (self.goal[1] - self.p[1]) / left)
+            self.v = self._towards(t)
 
 
 @dataclass

@@ -1,8 +1,9 @@
 """One step of real motion: the DFL loop at Tc over the serial link, on the camera's poses.
 
-The reference runs from the last measured position to the commanded cell's centre, reached
-at T (world seconds; the wall clock runs `speed` times slower). Each sample takes the newest
-pose, carried forward over its age at the speeds last sent (`predict`); one older than
+The reference runs from the last measured position to the commanded cell's centre (through
+its own cell's centre first when it starts off it: `OFF_CENTRE`), reached at T (world
+seconds; the wall clock runs `speed` times slower). Each sample takes the newest pose,
+carried forward over its age at the speeds last sent (`predict`); one older than
 `stale_after` stops the robot until poses return. The robot is stopped
 at the end of every step; the cell it then stands in, by its measured pose, is the one
 reported. Link failures never escape: the sample is lost, counted and the loop goes on.
@@ -24,6 +25,9 @@ from base.logs import logger
 from base.messages import Drive, Pose
 
 log = logger("drive")
+
+#: a step that starts farther than this from its cell's centre (m) goes back to it first
+OFF_CENTRE = 0.01
 
 
 @dataclass
@@ -99,7 +103,11 @@ class Driver:
             time.sleep(self.clock.wall(self.clock.T))
             pose, _ = self.latest()
             return None if pose is None else cell_at(pose.x, pose.y)
-        reference = Reference((start.x, start.y), centre(cell), self.clock.T, Tc)
+        here = centre(cell_at(start.x, start.y))
+        off = math.dist((start.x, start.y), here) > OFF_CENTRE and here != centre(cell)
+        reference = Reference(
+            (start.x, start.y), centre(cell), self.clock.T, Tc, via=here if off else None
+        )
         control = Dfl(self.gains)
         moving = (0.0, 0.0)  # the (v, ω) last sent
         t0 = time.monotonic()

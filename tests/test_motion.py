@@ -92,6 +92,24 @@ def test_the_reference_is_straight_and_ends_at_the_goal_at_T():
     assert points[15][0] == pytest.approx(0.05)
 
 
+def test_a_step_that_starts_off_its_cells_centre_goes_back_to_it_along_the_axes():
+    """Halted 3 cm short of its cell's centre (a camera that died mid-step), a robot's next
+    step once ran a diagonal to the next centre and took its body over an obstacle's corner
+    (the camera-kill test): through its own cell's centre first, every leg is axis-aligned."""
+    start, here, goal = (0.52, 0.451), (0.55, 0.45), (0.55, 0.55)
+    ref = Reference(start, goal, 6.0, 0.2, via=here)
+    points = [ref.p]
+    for _ in range(30):
+        ref.advance()
+        points.append(ref.p)
+    assert points[-1] == goal and ref.v == (0.0, 0.0)
+    turn = points.index(here)  # it passes the centre exactly
+    first, second = points[: turn + 1], points[turn:]
+    assert all(abs(y - 0.45) <= 0.001 + 1e-12 for _, y in first)  # along x (the 1 mm is start's)
+    assert all(x == pytest.approx(0.55) for x, _ in second)  # then along y
+    assert 1 <= turn < 30
+
+
 def test_reverse_drives_backwards_not_round():
     control = Dfl()
     v, _ = control.update((0.05, 0.05, 0.0), (0.04, 0.05), (-0.02, 0.0), 0.2)

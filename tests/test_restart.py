@@ -142,12 +142,6 @@ def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_
     assert mission is not None and (mission.status, mission.step) == ("actor-lost", 13)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="known defect: when the new camera is back within the step (0.7-0.85 s on a "
-    "quiet machine) obs2, halted off its cell's centre, takes a diagonal over an obstacle's "
-    "corner in the next step and is declared stuck; a later take-up passes (docs/faults.md)",
-)
 def test_a_camera_sigkilled_mid_mission_is_restarted_takes_up_its_tracks_and_loses_no_robot(
     tmp_path,
 ):
