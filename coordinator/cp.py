@@ -309,5 +309,7 @@ def cp_moves(
     moves = list(observers)
     paths: list[Path | None] = [None] * len(observers)
     for o in order:
-        moves[o], paths[o] = observer_move(graph, observers[o], targets[o], occupied, method=method)
+        moves[o], paths[o] = observer_move(
+            graph, observers[o], targets[o], occupied, method=method, who=o
+        )
     return targets, moves, paths

@@ -117,20 +117,27 @@ def observer_moves(
     occupied = {*observers, *others}
     moves: list[Cell] = []
     paths: list[Path | None] = []
-    for cell, target in zip(observers, targets, strict=True):
-        move, path = observer_move(graph, cell, target, occupied, method=method)
+    for who, (cell, target) in enumerate(zip(observers, targets, strict=True)):
+        move, path = observer_move(graph, cell, target, occupied, method=method, who=who)
         moves.append(move)
         paths.append(path)
     return moves, paths
 
 
 def observer_move(
-    graph: Graph, cell: Cell, target: Cell | None, occupied: set[Cell], *, method: str
+    graph: Graph,
+    cell: Cell,
+    target: Cell | None,
+    occupied: set[Cell],
+    *,
+    method: str,
+    who: int | None = None,
 ) -> tuple[Cell, Path | None]:
-    """One observer's turn in step 5: its path to `target` and its next cell, or its own cell
-    when the next one is `occupied` (a robot, or an earlier observer's reservation). A move
-    reserves its cell: blocked in `graph`, added to `occupied`."""
-    path = None if target is None else search(graph, cell, target, method=method)
+    """One observer's turn in step 5 (`who`: its index in the team): its path to `target` and
+    its next cell, or its own cell when the next one is `occupied` (a robot, or an earlier
+    observer's reservation). A move reserves its cell: blocked in `graph`, added to
+    `occupied`."""
+    path = None if target is None else search(graph, cell, target, method=method, who=who)
     step = cell if path is None else path.next_cell
     if step != cell and step not in occupied:
         reserve(graph, occupied, step)

@@ -19,6 +19,7 @@ from base.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_perc
 from base.mapfile import format_map
 from base.policy import Policy
 from coordinator.cp import Commitment
+from coordinator.incremental import PlanState
 from coordinator.planning import shortest_path
 from coordinator.step import StepPlan, Team, plan_step
 
@@ -282,6 +283,7 @@ def run_mission(
     meanwhile."""
     p = resume if resume is not None else Progress.first(shape, start, observers)
     known, cells, lost, wrecks, recent = p.known, p.cells, p.lost, p.wrecks, p.recent
+    kept = PlanState()  # not part of the progress: a resumed loop makes its own
     status = MAX_STEPS
     while True:
         if checkpoint is not None:
@@ -312,7 +314,7 @@ def run_mission(
         if p.stalled(state, policy, may_return):
             status = STALLED
             break
-        team = Team(seen, here, actor_cell, goal, p.potential, commitment)
+        team = Team(seen, here, actor_cell, goal, p.potential, commitment, kept)
         active = replace(policy, algorithm="EB") if p.escaping else policy
         if planner is None:
             plan = plan_step(team, active)

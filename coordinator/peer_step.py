@@ -218,7 +218,7 @@ def peer_plan_step(
             elif targets[j] is not None:
                 assert graph is not None
                 moves[j], paths[j] = observer_move(
-                    graph, observers[j], targets[j], occupied, method=policy.method
+                    graph, observers[j], targets[j], occupied, method=policy.method, who=j
                 )
         else:
             claim = exchange.claim(j)

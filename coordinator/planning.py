@@ -10,6 +10,15 @@ Methods: the paper's four versions (`scan`, `heap`, `bidir-scan`, `bidir-heap`),
 half of a bidirectional search runs on reversed arcs and stops only when the two queue
 heads together cannot beat the best meeting found (the paper stopped at the first
 meeting, which can miss the optimum).
+
+On a large map `auto` may also be *guided*: an A* whose heuristic is a distance field to the
+goal computed once, on an earlier map with every unknown cell taken as a frontier cell and
+no cell blocked (`Guides`, kept by `coordinator.incremental.PlanState`). Exploring only
+raises entry costs (an unknown cell becomes a frontier, interior or obstacle cell; a frontier
+cell becomes interior; reservations block cells), so such a field never overestimates and
+stays consistent for the rest of the mission: the search is exact, and while the map near
+the path is unchanged it settles little more than the path itself. Which of several equal
+paths it returns depends on when the field was made.
 """
 
 from __future__ import annotations
@@ -19,7 +28,7 @@ import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
+from typing import Literal, NamedTuple, Protocol
 
 import numpy as np
 from scipy.sparse import csr_array
@@ -42,6 +51,11 @@ PY_US_PER_NODE = 0.8
 PY_NODES_PER_DIST2 = 1.6
 SCIPY_US_PER_CELL = 0.2
 SCIPY_US_FIXED = 100.0
+#: Guided searches only on maps at least this large, where a scipy search costs ~5 ms or
+#: more; on smaller maps every search stays what `auto` chose before guides existed.
+GUIDED_CELLS = 25_000
+#: A guide is made for a search `python_us` expects to take this long or longer.
+GUIDE_US = 1000.0
 
 
 @dataclass(frozen=True)
@@ -88,20 +102,39 @@ def shortest_path(
 
 
 def search(
-    graph: Graph | np.ndarray, start: Cell, goal: Cell, *, method: str = "auto"
+    graph: Graph | np.ndarray,
+    start: Cell,
+    goal: Cell,
+    *,
+    method: str = "auto",
+    who: int | None = None,
 ) -> Path | None:
-    """Shortest path on a Graph (or a grid of entry costs in tenths, 0 = not a node)."""
+    """Shortest path on a Graph (or a grid of entry costs in tenths, 0 = not a node).
+
+    `who` names the robot searching (its index in the team): with `auto` on a graph with
+    guides, its guide to `goal` is used, or made when `auto` would have chosen scipy."""
     if not isinstance(graph, Graph):
         graph = Graph(graph)
     for name, cell in (("start", start), ("goal", goal)):
         if not inside(graph.costs.shape, cell):
             raise ValueError(f"{name} {cell} is outside the {graph.costs.shape} map")
+    planner: Planner | None = None
     if method == "auto":
         method = choose_method(graph.costs.size, start, goal)
-    try:
-        planner = PLANNERS[method]
-    except KeyError:
-        raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}") from None
+        guides = graph.guides
+        if guides is not None and who is not None and graph.costs.size >= GUIDED_CELLS:
+            guide = guides.guide(
+                who, start, goal, make=python_us(graph.costs.size, start, goal) >= GUIDE_US
+            )
+            if guide is not None:
+                planner = lambda g, s, t: _guided(g, s, t, guide)  # noqa: E731
+    if planner is None:
+        try:
+            planner = PLANNERS[method]
+        except KeyError:
+            raise ValueError(
+                f"unknown method {method!r}; choose from {', '.join(METHODS)}"
+            ) from None
     if graph.costs[start] == 0 or graph.costs[goal] == 0:
         return None
     if start == goal:
@@ -109,12 +142,16 @@ def search(
     return planner(graph, start, goal)
 
 
+def python_us(cells: int, start: Cell, goal: Cell) -> float:
+    """What a bidirectional search is expected to take, in µs (the cost model above)."""
+    d = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
+    return PY_US_PER_NODE * min(PY_NODES_PER_DIST2 * d * d, cells)
+
+
 def choose_method(cells: int, start: Cell, goal: Cell) -> str:
     """`auto`: the method expected fastest for this map size and these endpoints."""
-    d = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
-    python = PY_US_PER_NODE * min(PY_NODES_PER_DIST2 * d * d, cells)
     scipy = SCIPY_US_PER_CELL * cells + SCIPY_US_FIXED
-    return "bidir-heap" if python < scipy else "csgraph"
+    return "bidir-heap" if python_us(cells, start, goal) < scipy else "csgraph"
 
 
 # --- the graph, in the forms the searches need ------------------------------------------
@@ -125,16 +162,36 @@ def choose_method(cells: int, start: Cell, goal: Cell) -> str:
 # with `block`, so a step can plan every robot on one graph.
 
 
+class Guides(Protocol):
+    """Distance fields to goals, for guided searches (`coordinator.incremental.PlanState`)."""
+
+    def guide(self, who: int, start: Cell, goal: Cell, *, make: bool) -> Guide | None:
+        """Robot `who`'s guide to `goal`, made now (reaching `start`) if `make` and none is
+        kept; None otherwise."""
+
+
 class Graph:
-    """Entry costs in tenths over a grid (0 = not a node), built once, cells blockable."""
+    """Entry costs in tenths over a grid (0 = not a node), built once, cells blockable.
 
-    __slots__ = ("_flat", "_matrix", "costs", "width")
+    `flat` may hand over the padded list already made (a `PlanState` keeps one from step to
+    step); the cells `block` removes from it are then noted in `blocked`, for the owner to
+    put back."""
 
-    def __init__(self, costs: np.ndarray) -> None:
+    __slots__ = ("_flat", "_matrix", "blocked", "costs", "guides", "width")
+
+    def __init__(
+        self,
+        costs: np.ndarray,
+        *,
+        flat: list[int] | None = None,
+        guides: Guides | None = None,
+    ) -> None:
         self.costs = np.array(costs, dtype=np.int32)
         self.width = self.costs.shape[1] + 2
-        self._flat: list[int] | None = None
+        self._flat = flat
         self._matrix: csr_array | None = None
+        self.blocked: list[int] = []
+        self.guides = guides
 
     @property
     def flat(self) -> list[int]:
@@ -156,7 +213,9 @@ class Graph:
         """
         self.costs[cell] = 0
         if self._flat is not None:
-            self._flat[self.index(cell)] = 0
+            index = self.index(cell)
+            self._flat[index] = 0
+            self.blocked.append(index)
         if self._matrix is not None:
             row = cell[0] * self.costs.shape[1] + cell[1]
             indptr = self._matrix.indptr
@@ -315,6 +374,42 @@ def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
     return None
 
 
+class Guide(NamedTuple):
+    """A distance field to a goal: `costs` of the cells (padded flat indices) within `cap` of
+    it, and `cap` for every other cell (none is nearer). It never overestimates."""
+
+    costs: dict[int, int]
+    cap: int
+
+
+def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | None:
+    """A* on a guide, consistent (see the module's docstring): each node settles once.
+    Among equal estimates the deeper node goes first, then the lower index."""
+    cost, w = g.flat, g.width
+    s, t = g.index(start), g.index(goal)
+    near, cap = guide.costs.get, guide.cap
+    dist = {s: 0}
+    pred = {s: -1}
+    h0 = near(s, cap)
+    queue = [(h0, h0, s)]
+    pop, push = heapq.heappop, heapq.heappush
+    while queue:
+        f, h, u = pop(queue)
+        d = dist[u]
+        if f != d + h:
+            continue  # a label since improved
+        if u == t:
+            return g.path(_chain(pred, t), d)
+        for v in (u - w, u + w, u - 1, u + 1):
+            c = cost[v]
+            if c and d + c < dist.get(v, 1 << 60):
+                hv = near(v, cap)
+                dist[v] = d + c
+                pred[v] = u
+                push(queue, (d + c + hv, hv, v))
+    return None
+
+
 # --- scipy ------------------------------------------------------------------------------
 
 
@@ -325,6 +420,50 @@ def _neighbour_table(rows: int, cols: int) -> np.ndarray:
     table = np.arange(rows * cols, dtype=np.int32)[:, None] + offsets
     table.setflags(write=False)
     return table
+
+
+@lru_cache(maxsize=4)
+def _reversed_layout(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Four arc slots per cell, to its up, left, right and down neighbour (a cell off the
+    map: the cell itself): the slots' heads, the row pointer, and which slots lie inside."""
+    n = rows * cols
+    heads = _neighbour_table(rows, cols).copy()
+    r, c = np.divmod(np.arange(n), cols)
+    inside = np.stack([r > 0, c > 0, c < cols - 1, r < rows - 1], axis=1)
+    heads[~inside] = np.broadcast_to(np.arange(n, dtype=np.int32)[:, None], (n, 4))[~inside]
+    for array_ in (heads, inside):
+        array_.setflags(write=False)
+    return heads.ravel(), np.arange(0, 4 * n + 1, 4, dtype=np.int32), inside.ravel()
+
+
+def reversed_weights(costs: np.ndarray, cells: np.ndarray | None = None) -> np.ndarray:
+    """The reversed graph's arc weights (`reversed_field` reads them), four slots per cell:
+    from v to each neighbour u, what entering v costs, ∞ where v or u is not a node. With
+    `cells` (flat indices), only those cells' slots, (len(cells), 4)."""
+    rows, cols = costs.shape
+    heads, _, inside = _reversed_layout(rows, cols)
+    flat = costs.ravel()
+    if cells is None:
+        cells = np.arange(flat.size)
+    slots = (cells[:, None] * 4 + np.arange(4)).ravel()
+    weights = np.repeat(flat[cells].astype(np.float64), 4)
+    weights[~(inside[slots] & (weights > 0) & (flat[heads[slots]] > 0))] = np.inf
+    return weights.reshape(-1, 4)
+
+
+def reversed_field(
+    weights: np.ndarray, shape: tuple[int, int], goal: Cell, cap: int
+) -> dict[int, int]:
+    """Every cell's least cost to `goal` (padded flat index → tenths), for the cells within
+    `cap` of it, on the reversed graph `weights` describes: scipy's Dijkstra from the goal,
+    stopped at `cap`, so it works through those cells only."""
+    rows, cols = shape
+    heads, pointers, _ = _reversed_layout(rows, cols)
+    matrix = csr_array((weights.ravel(), heads, pointers), shape=(rows * cols, rows * cols))
+    dist = dijkstra(matrix, directed=True, indices=goal[0] * cols + goal[1], limit=cap)
+    near = np.flatnonzero(np.isfinite(dist))
+    padded = near + cols + 3 + 2 * (near // cols)
+    return dict(zip(padded.tolist(), np.rint(dist[near]).astype(np.int64).tolist(), strict=True))
 
 
 def csgraph_matrix(costs: np.ndarray) -> csr_array:

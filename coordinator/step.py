@@ -12,6 +12,7 @@ from base.policy import Policy
 from coordinator.actor import actor_move, optimistic_move, optimistic_route
 from coordinator.cp import Commitment, cp_moves, cp_targets, reachable, route_weights
 from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
+from coordinator.incremental import PlanState
 from coordinator.planning import Graph, Path, arc_costs, search
 
 
@@ -24,6 +25,7 @@ class Team(NamedTuple):
     goal: Cell | None = None
     potential: np.ndarray | None = None  # EB's potential map P
     commitment: Commitment | None = None  # CP's targets of the step before
+    state: PlanState | None = None  # what planning keeps between steps (same plans, sooner)
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,10 @@ def frontier_of(team: Team, policy: Policy) -> Frontier:
     forbidden = [c for c in (actor, goal) if c is not None]
     # with give-way the actor's cell is only occupied, not closed
     closed = [goal] if policy.give_way and goal is not None else forbidden
+    if team.state is not None:
+        team.state.update(known)
+        unknown, cells = team.state.unknown, team.state.frontier([*observers, *closed])
+        return Frontier(cells, unknown[cells[:, 0], cells[:, 1]], unknown, closed, forbidden)
     observer_map = known.copy()
     for cell in (*observers, *closed):
         observer_map[cell] = OBSTACLE
@@ -78,7 +84,10 @@ def frontier_of(team: Team, policy: Policy) -> Frontier:
 
 def observer_graph(team: Team, frontier: Frontier) -> Graph:
     """The observers' planning graph of a step, the closed cells blocked."""
-    graph = Graph(arc_costs(team.known, "observer", frontier.unknown))
+    if team.state is not None:
+        graph = team.state.graph()
+    else:
+        graph = Graph(arc_costs(team.known, "observer", frontier.unknown))
     for cell in frontier.closed:
         graph.block(cell)
     return graph

@@ -503,15 +503,18 @@ def test_a_camera_that_stops_delivering_frames_holds_the_robots_until_it_returns
         assert travel > 0.05, robot  # and it did drive, before and after
 
 
-def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulator_does(tmp_path):
-    """Scale through real processes: 20 agents, the coordinator and the world, grid motion;
-    the first 150 of the mission's 373 steps (the whole mission is the README's figure)."""
-    text = shipped("scale-20.toml")
-    path = tmp_path / "scale.toml"
-    path.write_text(PATIENT + text.replace("max_steps = 2000", "max_steps = 150"))
+def test_twenty_observer_processes_explore_316_by_316_cells_as_the_step_simulator_does(tmp_path):
+    """Scale through real processes (issue 18): 20 agents, the coordinator and the world, grid
+    motion, on navlab tiled to 316 × 316 cells (`bench scale`'s world); the first 100 steps,
+    every robot's cell at every step as the step simulator has it, whose planning keeps its
+    state between steps as the coordinator's does."""
+    from seeingeye.commands.bench_scale import scale_launch_file
+
+    path = scale_launch_file(tmp_path, 20, 316, 100)
+    path.write_text(PATIENT + "speed = 300.0\n" + path.read_text())
     out = tmp_path / "run.json"
     done = launch(str(path), "--json", str(out), timeout=600)
-    assert "mission max-steps: 150 steps" in done.stdout, done.stdout[-2000:]
+    assert "mission max-steps: 100 steps" in done.stdout, done.stdout[-2000:]
     assert "robots lost: none" in done.stdout
     config = load(path)
     alone = run(
@@ -520,5 +523,5 @@ def test_twenty_observer_processes_explore_a_100_by_100_map_as_the_step_simulato
         max_steps=config.max_steps,
     )
     processes = json.loads(out.read_text())
-    assert processes["N"] == alone.steps == 150
+    assert processes["N"] == alone.steps == 100
     assert processes["steps"] == run_json(alone, False)["steps"]  # every robot, every step

@@ -108,7 +108,9 @@ def simulated(robots: int, side: int, steps: int) -> dict[str, float]:
     }
 
 
-def _launch_file(folder: Path, robots: int, side: int, steps: int) -> Path:
+def scale_launch_file(folder: Path, robots: int, side: int, steps: int) -> Path:
+    """A launch file in `folder` (its map beside it): `robots` observers from the left edge
+    of navlab tiled to side × side, C, grid motion, `steps` steps at most."""
     truth = _world(side)
     map_path = folder / f"navlab-{side}.txt"
     if not map_path.exists():
@@ -128,7 +130,7 @@ def _launch_file(folder: Path, robots: int, side: int, steps: int) -> Path:
 def launched(folder: Path, robots: int, side: int, steps: int, mode: str) -> dict[str, object]:
     """One mission through processes, its first `steps` steps, measured from its recording."""
     out = folder / f"{robots}-{side}-{mode}.mcap"
-    _launch(_launch_file(folder, robots, side, steps), mode, out)
+    _launch(scale_launch_file(folder, robots, side, steps), mode, out)
     row = measure(out)
     out.unlink()
     return row

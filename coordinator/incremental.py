@@ -1,0 +1,202 @@
+"""What the planning keeps from one step to the next, kept up to date from the cells that
+changed instead of recomputed (issue 18).
+
+A `PlanState` belongs to one mission loop (`mission.run_mission` makes it; `Team.state`
+hands it to `plan_step`). Each step it compares the known map with the one it saw last and
+updates, around the changed cells only:
+
+- every cell's count of unknown SV cells (`grid.unknown_neighbours`);
+- the known map's frontier (free cells with an unknown SV cell), as sorted cell indices;
+- the observers' entry costs (`planning.arc_costs`) and the padded flat list the Python
+  searches read, which it lends to one `Graph` a step and takes back the cells that graph
+  blocked;
+- the guides (`planning.Guides`): each robot's distance fields to its latest goals, made on
+  the map with unknown cells as frontier cells; a field stays valid for good (exploring
+  only raises costs), so a robot heading for the same goal for a hundred steps searches
+  its way guided by one field made once.
+
+Everything but the guides equals what a step computes from scratch, to the cell (the tests
+hold it to that); the guides change only which of several shortest paths is found. A
+restarted process starts with an empty state: the same plans, but for such ties.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+
+import numpy as np
+
+from base.grid import FREE, OBSTACLE, UNKNOWN, Cell
+from coordinator.planning import (
+    FRONTIER_ARC,
+    INTERIOR_ARC,
+    Graph,
+    Guide,
+    reversed_field,
+    reversed_weights,
+)
+
+#: Each robot's guides to its latest goals (a robot's goal may swap back and forth).
+GUIDES_PER_ROBOT = 2
+#: More changed cells than this share of the map and the state is rebuilt instead.
+REBUILD_SHARE = 0.05
+#: A guide reaches this many times the Manhattan way's cost in interior cells (and is
+#: made again, twice as far, until it reaches the robot).
+GUIDE_REACH = 2
+
+
+class PlanState:
+    """The unknown counts, the frontier, the observers' costs and guides, across steps."""
+
+    def __init__(self) -> None:
+        self._known = np.zeros((0, 0), dtype=np.int8)  # padded with obstacles
+        self._unknown = np.zeros((0, 0), dtype=np.int8)  # padded, unknown SV counts
+        self._costs = np.zeros((0, 0), dtype=np.int32)  # padded observers' entry costs
+        self._frontier = np.zeros(0, dtype=np.int64)  # padded flat indices, ascending
+        self._flat: list[int] = []
+        self._lent: Graph | None = None
+        self._hopeful = np.zeros((0, 0), dtype=np.int32)  # costs with unknown cells as frontier
+        self._weights = np.zeros((0, 4))  # the reversed hopeful graph (`reversed_weights`)
+        self._guides: dict[int, OrderedDict[Cell, Guide]] = {}
+        self.rebuilds = 0  # how often the whole state was computed afresh
+
+    # --- what a step reads ----------------------------------------------------------------
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        rows, cols = self._known.shape
+        return rows - 2, cols - 2
+
+    @property
+    def unknown(self) -> np.ndarray:
+        """Every cell's count of unknown SV cells (a view: do not write)."""
+        return self._unknown[1:-1, 1:-1]
+
+    @property
+    def costs(self) -> np.ndarray:
+        """The observers' entry costs in tenths, no cell blocked (a view: do not write)."""
+        return self._costs[1:-1, 1:-1]
+
+    def frontier(self, without: Sequence[Cell] = ()) -> np.ndarray:
+        """The known map's frontier cells but `without`'s, (F, 2) in row-major order, laid out
+        as `np.argwhere`'s (column-major: the auction's sums over a cell's two coordinates
+        run ten times faster so)."""
+        cells, width = self._frontier, self._known.shape[1]
+        if without:
+            cells = cells[~np.isin(cells, [(r + 1) * width + c + 1 for r, c in without])]
+        rows, cols = divmod(cells, width)
+        return np.stack((rows - 1, cols - 1)).T
+
+    def graph(self) -> Graph:
+        """The observers' graph of this step, on the kept flat list. Lending it again takes
+        back what the graph lent before blocked."""
+        self._take_back()
+        self._lent = Graph(self.costs, flat=self._flat, guides=self)
+        return self._lent
+
+    # --- keeping up to date ---------------------------------------------------------------
+
+    def update(self, known: np.ndarray) -> None:
+        """Bring the state to `known`, the map a step plans on."""
+        self._take_back()
+        if known.shape != self.shape:
+            self._guides.clear()
+            self._rebuild(known)
+            return
+        inner = self._known[1:-1, 1:-1]
+        changed = np.flatnonzero(inner != known)
+        if changed.size == 0:
+            return
+        if np.any(inner.ravel()[changed] != UNKNOWN):
+            self._guides.clear()  # a known cell changed (a wreck, freed): costs may fall
+        if changed.size > REBUILD_SHARE * known.size:
+            self._rebuild(known)
+            return
+        width = self._known.shape[1]
+        cols_ = known.shape[1]
+        padded = changed + width + 1 + 2 * (changed // cols_)
+        new, old = known.ravel()[changed], self._known.flat[padded]
+        delta = (new == UNKNOWN).astype(np.int8) - (old == UNKNOWN)
+        self._known.flat[padded] = new
+        moved = padded[delta != 0]
+        offsets = np.array([dr * width + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1)])
+        for offset in offsets:
+            np.add.at(self._unknown.reshape(-1), moved + offset, delta[delta != 0])
+        around = np.unique((padded[:, None] + offsets).ravel())
+        self._recost(around)
+        # the guides' graph: a slot's weight reads its cell and its neighbour
+        wider = np.unique((around[:, None] + [0, -1, 1, -width, width]).ravel())
+        rows, cols = np.divmod(wider, width)
+        keep = (rows >= 1) & (rows <= known.shape[0]) & (cols >= 1) & (cols <= cols_)
+        inner_cells = (rows[keep] - 1) * cols_ + cols[keep] - 1
+        hopeful = self._hopeful.reshape(-1)
+        hopeful[inner_cells] = np.where(
+            known.ravel()[inner_cells] == UNKNOWN, FRONTIER_ARC, self.costs.ravel()[inner_cells]
+        )
+        self._weights[inner_cells] = reversed_weights(self._hopeful, inner_cells)
+
+    def _recost(self, cells: np.ndarray) -> None:
+        """Costs, flat list and frontier anew at `cells` (padded flat indices)."""
+        known, unknown = self._known.reshape(-1)[cells], self._unknown.reshape(-1)[cells]
+        free = known == FREE
+        edge = free & (unknown > 0)
+        costs = np.where(edge, FRONTIER_ARC, np.where(free, INTERIOR_ARC, 0)).astype(np.int32)
+        self._costs.reshape(-1)[cells] = costs
+        flat = self._flat
+        for index, cost in zip(cells.tolist(), costs.tolist(), strict=True):
+            flat[index] = cost
+        was = np.isin(cells, self._frontier, assume_unique=True)
+        if np.any(was & ~edge):
+            self._frontier = np.setdiff1d(self._frontier, cells[was & ~edge], assume_unique=True)
+        if np.any(edge & ~was):
+            self._frontier = np.union1d(self._frontier, cells[edge & ~was])
+
+    def _rebuild(self, known: np.ndarray) -> None:
+        self.rebuilds += 1
+        self._known = np.pad(known, 1, constant_values=OBSTACLE).astype(np.int8)
+        unknown = np.pad(known == UNKNOWN, 1).view(np.int8)
+        column = unknown[:-2] + unknown[1:-1] + unknown[2:]
+        self._unknown = np.pad(column[:, :-2] + column[:, 1:-1] + column[:, 2:], 1)
+        free = self._known == FREE
+        edge = free & (self._unknown > 0)
+        self._costs = np.where(edge, FRONTIER_ARC, np.where(free, INTERIOR_ARC, 0)).astype(np.int32)
+        self._flat = self._costs.ravel().tolist()
+        self._frontier = np.flatnonzero(edge)
+        self._hopeful = np.where(known == UNKNOWN, FRONTIER_ARC, self.costs).astype(np.int32)
+        self._weights = reversed_weights(self._hopeful)
+        self._lent = None
+
+    def _take_back(self) -> None:
+        lent = self._lent
+        if lent is not None:
+            costs, flat = self._costs.reshape(-1), self._flat
+            for index in lent.blocked:
+                flat[index] = int(costs[index])
+            lent.blocked.clear()
+            self._lent = None
+
+    # --- guides -----------------------------------------------------------------------------
+
+    def guide(self, who: int, start: Cell, goal: Cell, *, make: bool) -> Guide | None:
+        """`planning.Guides`: robot `who`'s guide to `goal`, made now if `make`."""
+        kept = self._guides.setdefault(who, OrderedDict())
+        guide = kept.get(goal)
+        if guide is not None:
+            kept.move_to_end(goal)
+            return guide
+        if not make:
+            return None
+        manhattan = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
+        cap = GUIDE_REACH * INTERIOR_ARC * manhattan
+        width = self._known.shape[1]
+        reach = (start[0] + 1) * width + start[1] + 1
+        while True:
+            guide = Guide(reversed_field(self._weights, self.shape, goal, cap), cap)
+            if reach in guide.costs or cap > INTERIOR_ARC * self._hopeful.size:
+                break
+            cap *= 2
+        kept[goal] = guide
+        while len(kept) > GUIDES_PER_ROBOT:
+            kept.popitem(last=False)
+        return guide

@@ -1,0 +1,134 @@
+"""The planning state kept between steps (issue 18): equal to what a step computes afresh,
+and guides that keep every search exact on the maps that come after them."""
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_planning import oracle
+
+import coordinator.mission as mission
+import coordinator.planning as planning
+from base.grid import FREE, OBSTACLE, UNKNOWN, frontier_mask, sense, unknown_neighbours
+from base.mapfile import read_map
+from base.policy import Policy
+from base.scenario import Scenario
+from coordinator.incremental import PlanState
+from coordinator.planning import FRONTIER_ARC, arc_costs, reversed_weights, search
+from seeingeye.commands.bench_scale import starts
+from seeingeye.paths import MAPS
+from sim.stepsim import run
+from sim.worlds import tiled
+
+
+def world(seed: int, shape=(18, 23)) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.where(rng.random(shape) < 0.3, OBSTACLE, FREE).astype(np.int8)
+
+
+def afresh(state: PlanState, known: np.ndarray) -> None:
+    """Every part of the state against its from-scratch computation."""
+    costs = arc_costs(known, "observer")
+    assert np.array_equal(state.unknown, unknown_neighbours(known))
+    assert np.array_equal(state.costs, costs)
+    assert np.array_equal(state.frontier(), np.argwhere(frontier_mask(known)))
+    assert state.graph().flat == np.pad(costs, 1).ravel().tolist()
+    hopeful = np.where(known == UNKNOWN, FRONTIER_ARC, costs)
+    assert np.array_equal(state._weights, reversed_weights(hopeful))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.lists(st.integers(0, 18 * 23 - 1), min_size=1, max_size=30))
+def test_the_kept_state_is_the_state_computed_afresh_after_any_changes(seed, places):
+    """Cells seen a few at a time, a robot's graph blocking cells in between, and now and
+    then a known cell changed the other way (a wreck made an obstacle, then freed)."""
+    truth = world(seed)
+    known = np.full(truth.shape, UNKNOWN, dtype=np.int8)
+    state = PlanState()
+    rng = np.random.default_rng(seed)
+    for i, place in enumerate(places):
+        cell = divmod(place, truth.shape[1])
+        sense(known, truth, cell)
+        if i % 7 == 3:
+            known[cell] = OBSTACLE if known[cell] == FREE else FREE
+        state.update(known)
+        afresh(state, known)
+        graph = state.graph()
+        for _ in range(3):  # the next update takes these back
+            graph.block((int(rng.integers(truth.shape[0])), int(rng.integers(truth.shape[1]))))
+    state.update(known)
+    afresh(state, known)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 6))
+def test_a_guide_made_on_an_earlier_map_keeps_later_searches_exact(seed, later):
+    """A guide made while much was unknown, then more seen and cells reserved: the guided
+    search still finds a shortest path (networkx's length on today's graph)."""
+    guided_cells, planning.GUIDED_CELLS = planning.GUIDED_CELLS, 0
+    try:
+        guided(seed, later)
+    finally:
+        planning.GUIDED_CELLS = guided_cells
+
+
+def guided(seed: int, later: int) -> None:
+    truth = world(seed)
+    rng = np.random.default_rng(seed)
+    free = np.argwhere(truth == FREE)
+    start, goal = (tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2, replace=False))
+    known = np.full(truth.shape, UNKNOWN, dtype=np.int8)
+    for cell in (start, goal, *map(tuple, free[rng.choice(len(free), 40)])):
+        sense(known, truth, cell)
+    state = PlanState()
+    state.update(known)
+    made = state.guide(0, start, goal, make=True)
+    for _ in range(later):  # more is seen: costs only rise where the guide was made
+        for cell in free[rng.choice(len(free), 15)]:
+            sense(known, truth, tuple(cell))
+        state.update(known)
+        assert state.guide(0, start, goal, make=False) is made  # kept, not made again
+        graph = state.graph()
+        blocked = [tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 3)]
+        for cell in blocked:
+            if cell not in (start, goal):
+                graph.block(cell)
+        found = search(graph, start, goal, who=0)
+        reference = oracle(known, "observer")
+        reference.remove_nodes_from(c for c in blocked if c not in (start, goal))
+        try:
+            length = nx.shortest_path_length(reference, start, goal, weight="weight")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            assert found is None
+            continue
+        assert found is not None and found.cost == pytest.approx(length)
+        assert found.cells[0] == start and found.cells[-1] == goal
+        for a, b in zip(found.cells, found.cells[1:], strict=False):
+            assert reference.has_edge(a, b)
+
+
+def test_a_known_cell_that_changes_drops_the_guides():
+    """A wreck's cell freed again lowers a cost: a guide made before could overestimate."""
+    truth = world(3)
+    known = truth.copy()
+    free = [tuple(int(v) for v in c) for c in np.argwhere(truth == FREE)]
+    state = PlanState()
+    state.update(known)
+    assert state.guide(0, free[0], free[-1], make=True) is not None
+    known[free[5]] = OBSTACLE
+    state.update(known)
+    assert state.guide(0, free[0], free[-1], make=False) is None
+
+
+def test_with_the_state_a_mission_is_the_same_to_the_step(monkeypatch):
+    """On a map below `GUIDED_CELLS` the state changes nothing but the time: the same
+    robots in the same cells at every step as a mission planned from scratch."""
+    truth = tiled(read_map(MAPS / "navlab.txt"), 60, 60)
+    scenario = Scenario(truth, starts(truth, 8), None, None)
+    policy = Policy("C", 30.0, escape=True)
+    kept = run(scenario, policy, max_steps=300)
+    monkeypatch.setattr(mission, "PlanState", lambda: None)
+    fresh = run(scenario, policy, max_steps=300)
+    assert kept.status == fresh.status and kept.steps == fresh.steps > 100
+    assert kept.positions == fresh.positions
