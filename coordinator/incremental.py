@@ -42,8 +42,11 @@ GUIDES_PER_ROBOT = 2
 #: More changed cells than this share of the map and the state is rebuilt instead.
 REBUILD_SHARE = 0.05
 #: A guide reaches this many times the Manhattan way's cost in interior cells (and is
-#: made again, twice as far, until it reaches the robot).
-GUIDE_REACH = 2
+#: made again, `GUIDE_GROWTH` times as far, until it reaches the robot).
+GUIDE_REACH = 1.25
+GUIDE_GROWTH = 1.5
+#: A goal this near (in tenths) another goal of the robot's is served by that goal's guide.
+SHIFT_MOST = 6 * INTERIOR_ARC
 
 
 class PlanState:
@@ -187,16 +190,27 @@ class PlanState:
             return guide
         if not make:
             return None
-        manhattan = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
-        cap = GUIDE_REACH * INTERIOR_ARC * manhattan
         width = self._known.shape[1]
-        reach = (start[0] + 1) * width + start[1] + 1
-        while True:
-            guide = Guide(reversed_field(self._weights, self.shape, goal, cap), cap)
-            if reach in guide.costs or cap > INTERIOR_ARC * self._hopeful.size:
+        there = (goal[0] + 1) * width + goal[1] + 1
+        for near in list(kept.values())[::-1]:
+            apart = near.costs.get(there)
+            if near.shift == 0 and apart is not None and apart <= SHIFT_MOST:
+                guide = near._replace(shift=apart)
                 break
-            cap *= 2
+        else:
+            manhattan = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
+            cap = int(GUIDE_REACH * INTERIOR_ARC * manhattan)
+            reach = (start[0] + 1) * width + start[1] + 1
+            while True:
+                guide = Guide(reversed_field(self._weights, self.shape, goal, cap), cap)
+                if reach in guide.costs or cap > INTERIOR_ARC * self._hopeful.size:
+                    break
+                cap = int(cap * GUIDE_GROWTH)
         kept[goal] = guide
         while len(kept) > GUIDES_PER_ROBOT:
             kept.popitem(last=False)
         return guide
+
+    def drop(self, who: int, goal: Cell) -> None:
+        """`planning.Guides`: forget robot `who`'s guide to `goal`."""
+        self._guides.get(who, OrderedDict()).pop(goal, None)

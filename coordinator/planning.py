@@ -56,6 +56,9 @@ SCIPY_US_FIXED = 100.0
 GUIDED_CELLS = 25_000
 #: A guide is made for a search `python_us` expects to take this long or longer.
 GUIDE_US = 1000.0
+#: A guided search gives up after settling this many times the cells its guide foresees
+#: (+ 100); the guide is dropped and the search done unguided.
+GUIDE_BUDGET = 4
 
 
 @dataclass(frozen=True)
@@ -118,27 +121,28 @@ def search(
     for name, cell in (("start", start), ("goal", goal)):
         if not inside(graph.costs.shape, cell):
             raise ValueError(f"{name} {cell} is outside the {graph.costs.shape} map")
-    planner: Planner | None = None
+    guides = graph.guides if graph.costs.size >= GUIDED_CELLS and who is not None else None
     if method == "auto":
         method = choose_method(graph.costs.size, start, goal)
-        guides = graph.guides
-        if guides is not None and who is not None and graph.costs.size >= GUIDED_CELLS:
-            guide = guides.guide(
-                who, start, goal, make=python_us(graph.costs.size, start, goal) >= GUIDE_US
-            )
-            if guide is not None:
-                planner = lambda g, s, t: _guided(g, s, t, guide)  # noqa: E731
-    if planner is None:
-        try:
-            planner = PLANNERS[method]
-        except KeyError:
-            raise ValueError(
-                f"unknown method {method!r}; choose from {', '.join(METHODS)}"
-            ) from None
+    else:
+        guides = None
+    try:
+        planner = PLANNERS[method]
+    except KeyError:
+        raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}") from None
     if graph.costs[start] == 0 or graph.costs[goal] == 0:
         return None
     if start == goal:
         return Path([start], 0.0)
+    if guides is not None:
+        assert who is not None
+        long = python_us(graph.costs.size, start, goal) >= GUIDE_US
+        guide = guides.guide(who, start, goal, make=long)
+        if guide is not None:
+            found = _guided(graph, start, goal, guide)
+            if found is not False:
+                return found
+            guides.drop(who, goal)
     return planner(graph, start, goal)
 
 
@@ -168,6 +172,9 @@ class Guides(Protocol):
     def guide(self, who: int, start: Cell, goal: Cell, *, make: bool) -> Guide | None:
         """Robot `who`'s guide to `goal`, made now (reaching `start`) if `make` and none is
         kept; None otherwise."""
+
+    def drop(self, who: int, goal: Cell) -> None:
+        """Forget robot `who`'s guide to `goal` (it proved poor)."""
 
 
 class Graph:
@@ -376,21 +383,26 @@ def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
 
 class Guide(NamedTuple):
     """A distance field to a goal: `costs` of the cells (padded flat indices) within `cap` of
-    it, and `cap` for every other cell (none is nearer). It never overestimates."""
+    it, and `cap` for every other cell (none is nearer); less `shift` when it serves a goal
+    that far from its own (the triangle inequality). It never overestimates."""
 
     costs: dict[int, int]
     cap: int
+    shift: int = 0
 
 
-def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | None:
+def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[False] | None:
     """A* on a guide, consistent (see the module's docstring): each node settles once.
-    Among equal estimates the deeper node goes first, then the lower index."""
+    Among equal estimates the deeper node goes first, then the lower index. False when it
+    settled more than `GUIDE_BUDGET` times the cells the guide foresees: the guide is
+    poor there (made far away, or the goal walled off since)."""
     cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
-    near, cap = guide.costs.get, guide.cap
+    near, cap, shift = guide.costs.get, guide.cap, guide.shift
     dist = {s: 0}
     pred = {s: -1}
-    h0 = near(s, cap)
+    h0 = max(near(s, cap) - shift, 0)
+    budget = GUIDE_BUDGET * (h0 // FRONTIER_ARC + 100)
     queue = [(h0, h0, s)]
     pop, push = heapq.heappop, heapq.heappush
     while queue:
@@ -400,10 +412,15 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | None:
             continue  # a label since improved
         if u == t:
             return g.path(_chain(pred, t), d)
+        budget -= 1
+        if not budget:
+            return False
         for v in (u - w, u + w, u - 1, u + 1):
             c = cost[v]
             if c and d + c < dist.get(v, 1 << 60):
-                hv = near(v, cap)
+                hv = near(v, cap) - shift
+                if hv < 0:
+                    hv = 0
                 dist[v] = d + c
                 pred[v] = u
                 push(queue, (d + c + hv, hv, v))
