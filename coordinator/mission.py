@@ -272,6 +272,7 @@ def run_mission(
     checkpoint: Callable[[Progress], None] | None = None,
     may_return: Callable[[], bool] | None = None,
     await_return: Callable[[int, list[str]], Outcome] | None = None,
+    incremental: bool = True,
 ) -> Run:
     """Run the outer loop from the robots' first reports (`start`) to the mission's end.
     `planner` decides each step (default: `plan_step` here; the auction's peers plan it over
@@ -280,10 +281,11 @@ def run_mission(
     says a lost robot may yet come back, a state seen before is no stall: its return would
     change the plan. With the actor or every observer lost, `await_return(step, needed)` may
     bring robots back (a cut link that returns) before the mission ends; no step is counted
-    meanwhile."""
+    meanwhile. With `incremental` (the default) planning keeps its state from one step to
+    the next (`incremental.PlanState`); without, every step starts from scratch."""
     p = resume if resume is not None else Progress.first(shape, start, observers)
     known, cells, lost, wrecks, recent = p.known, p.cells, p.lost, p.wrecks, p.recent
-    kept = PlanState()  # not part of the progress: a resumed loop makes its own
+    kept = PlanState() if incremental else None  # not in the progress: a resumed loop makes its own
     status = MAX_STEPS
     while True:
         if checkpoint is not None:

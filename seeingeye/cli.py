@@ -331,7 +331,12 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--sides", metavar="N,N,…", help="scale: map sides (32,100,316,1000; processes to 316)"
     )
     be.add_argument(
-        "--only", choices=("simulator", "processes"), help="scale: one of its two parts"
+        "--only",
+        choices=("simulator", "missions", "processes"),
+        help="scale: one of its three parts",
+    )
+    be.add_argument(
+        "--whole", metavar="N,N,…", help="scale: whole missions' map sides (100,316; or 1000)"
     )
     be.add_argument(
         "--trials",

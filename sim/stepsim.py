@@ -38,9 +38,11 @@ def run(
     *,
     max_steps: int = 5000,
     on_step: Callable[[int, Team, StepPlan], None] | None = None,
+    incremental: bool = True,
 ) -> Run:
     """Run one scenario to its end; `on_step` sees each step's team and plan (do not keep
-    `team.known` without copying it: the run goes on revealing cells into it)."""
+    `team.known` without copying it: the run goes on revealing cells into it). With
+    `incremental` off, every step plans from scratch (`mission.run_mission`)."""
     scenario.check()
     truth = scenario.truth
     ids = observer_ids(len(scenario.observers))
@@ -66,4 +68,5 @@ def run(
         goal=scenario.goal,
         max_steps=max_steps,
         on_step=on_step,
+        incremental=incremental,
     )

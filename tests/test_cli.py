@@ -339,11 +339,16 @@ def test_experiments_run_on_any_arena_whose_protocol_cells_are_free(tmp_path, ca
 
 def test_bench_scale_measures_the_map_on_the_bus_growing_with_what_was_seen(tmp_path, capsys):
     out = tmp_path / "scale.json"
-    args = ["bench", "scale", "--robots", "3", "--sides", "100", "--steps", "25"]
+    args = ["bench", "scale", "--robots", "3", "--sides", "100", "--steps", "25", "--whole", "40"]
     assert main([*args, "--json", str(out)]) == 0
     figures = json.loads(out.read_text())
     (sim,) = figures["simulator"]
     assert sim["steps"] == 25 and sim["whole_bytes"] > 10_000  # 10⁴ cells, a byte each
+    # whole missions, kept state and from scratch: below GUIDED_CELLS the same steps
+    kept, scratch = figures["missions"]
+    assert kept["planning"] == "kept" and scratch["planning"] == "scratch"
+    assert kept["status"] == scratch["status"] == "explored"
+    assert kept["steps"] == scratch["steps"] > 20
     assert {p["mode"] for p in figures["processes"]} == {"coordinator", "auction"}
     for run in figures["processes"]:
         # as travelled, read back from the recording: two keyframes in 25 steps, deltas between

@@ -13,8 +13,13 @@ Two parts, measured in the same run:
   of the next, both as the recorder received them: one clock for both modes) median and p99,
   and the wall time per step.
 
-The defaults keep a run near a quarter of an hour on two cores; `--robots` and `--sides` pick
-other rows (50 observers and 1000 × 1000 cells run through processes too, slowly).
+- **Whole missions** in the step simulator, 20 observers to the end of exploration, the
+  planning state kept (`coordinator.incremental`) and, up to 10⁵ cells, planned from scratch
+  every step beside it: steps, wall time, the step's median, p99 and worst.
+
+The defaults keep a run near twenty minutes on two cores; `--robots` and `--sides` pick
+other rows (50 observers and 1000 × 1000 cells run through processes too, slowly), and
+`--whole` the missions' map sides (`--whole 1000`: a million cells, some minutes).
 """
 
 from __future__ import annotations
@@ -43,7 +48,10 @@ ROBOTS = (3, 6, 12, 20, 50)
 SIDES = (32, 100, 316, 1000)  # 10³ … 10⁶ cells
 PROCESS_ROBOTS = (3, 6, 12)
 PROCESS_SIDES = (32, 100, 316)
-QUICK = {"robots": (3, 6), "sides": (32, 100), "steps": 15}
+MISSION_ROBOTS = (20,)
+MISSION_SIDES = (100, 316)  # `--whole 316,1000` for the million-cell mission (~ minutes)
+SCRATCH_CELLS = 100_000  # from-scratch whole missions beside the kept ones up to this size
+QUICK = {"robots": (3, 6), "sides": (32, 100), "steps": 15, "whole": (32,)}
 POLICY = Policy("C", 30.0, escape=True)  # as launch/scale-20.toml has it
 
 
@@ -63,6 +71,45 @@ def starts(truth: np.ndarray, count: int) -> list[Cell]:
 
 def _world(side: int) -> np.ndarray:
     return tiled(read_map(ROOT / "maps" / "navlab.txt"), side, side)
+
+
+def _step_walls(
+    robots: int, side: int, steps: int, incremental: bool
+) -> tuple[list[float], str, float]:
+    """One exploration in the step simulator: each step's wall time, the status, the total."""
+    from sim.stepsim import run
+
+    truth = _world(side)
+    walls: list[float] = []
+    left = [time.perf_counter()]
+
+    def on_step(step: int, _team: object, _plan: object) -> None:
+        if step > 0:
+            walls.append(time.perf_counter() - left[0])
+        left[0] = time.perf_counter()
+
+    began = time.perf_counter()
+    done = run(
+        Scenario(truth, starts(truth, robots), None, None),
+        POLICY,
+        max_steps=steps,
+        on_step=on_step,
+        incremental=incremental,
+    )
+    return walls, done.status, time.perf_counter() - began
+
+
+def whole_mission(robots: int, side: int, incremental: bool = True) -> dict[str, object]:
+    """A whole exploration in the step simulator, to its end."""
+    walls, status, total = _step_walls(robots, side, 10**7, incremental)
+    return {
+        "status": status,
+        "steps": len(walls),
+        "wall_s": total,
+        "step_ms": statistics.median(walls) * 1e3,
+        "step_p99_ms": _percentile(walls, 0.99) * 1e3,
+        "step_max_ms": max(walls) * 1e3,
+    }
 
 
 def simulated(robots: int, side: int, steps: int) -> dict[str, float]:
@@ -95,9 +142,11 @@ def simulated(robots: int, side: int, steps: int) -> dict[str, float]:
     run(
         Scenario(truth, starts(truth, robots), None, None), POLICY, max_steps=steps, on_step=on_step
     )
+    scratch, _, _ = _step_walls(robots, side, steps, incremental=False)
     return {
         "steps": len(walls),
         "wall_ms": statistics.median(walls) * 1e3,
+        "scratch_ms": statistics.median(scratch) * 1e3,
         "wall_p99_ms": _percentile(walls, 0.99) * 1e3,
         "whole_bytes": statistics.fmean(whole),
         "delta_bytes": statistics.fmean(deltas),  # keyframes included, every KEYFRAME_EVERY
@@ -198,8 +247,8 @@ def simulator_table(robots: tuple[int, ...], sides: tuple[int, ...], steps: int)
     rows = []
     print(f"the step simulator, navlab tiled, C (α = 30), the first {steps} steps; per step:")
     print(
-        f"{'observers':>9} {'cells':>9} {'wall ms':>8} {'p99':>7} {'whole map B':>12} "
-        f"{'stream B':>9} {'ratio':>6} {'a delta B':>10} {'cells':>6}"
+        f"{'observers':>9} {'cells':>9} {'wall ms':>8} {'p99':>7} {'scratch':>8} "
+        f"{'whole map B':>12} {'stream B':>9} {'ratio':>6} {'a delta B':>10} {'cells':>6}"
     )
     for side in sides:
         for team in robots:
@@ -207,11 +256,38 @@ def simulator_table(robots: tuple[int, ...], sides: tuple[int, ...], steps: int)
             rows.append(row)
             print(
                 f"{team:>9} {side * side:>9} {row['wall_ms']:>8.1f} {row['wall_p99_ms']:>7.1f} "
-                f"{row['whole_bytes']:>12.0f} {row['delta_bytes']:>9.0f} "
+                f"{row['scratch_ms']:>8.1f} {row['whole_bytes']:>12.0f} {row['delta_bytes']:>9.0f} "
                 f"{row['whole_bytes'] / row['delta_bytes']:>5.0f}× "
                 f"{row['delta_median_bytes']:>10.0f} {row['changed_cells']:>6.0f}",
                 flush=True,
             )
+    return rows
+
+
+def mission_table(robots: tuple[int, ...], sides: tuple[int, ...]) -> list[dict]:
+    """Whole explorations, the planning state kept (as every mission loop keeps it) and, up
+    to `SCRATCH_CELLS`, planned from scratch every step beside it."""
+    rows = []
+    print("whole explorations in the step simulator, navlab tiled, C (α = 30):")
+    print(
+        f"{'observers':>9} {'cells':>9} {'planning':>9} {'status':>9} {'steps':>6} "
+        f"{'wall s':>7} {'step ms':>8} {'p99':>7} {'max':>7}"
+    )
+    for side in sides:
+        for team in robots:
+            for incremental in (True, False):
+                if not incremental and side * side > SCRATCH_CELLS:
+                    continue
+                how = "kept" if incremental else "scratch"
+                row = {"robots": team, "side": side, "planning": how}
+                row |= whole_mission(team, side, incremental)
+                rows.append(row)
+                print(
+                    f"{team:>9} {side * side:>9} {how:>9} {row['status']:>9} {row['steps']:>6} "
+                    f"{row['wall_s']:>7.1f} {row['step_ms']:>8.1f} {row['step_p99_ms']:>7.1f} "
+                    f"{row['step_max_ms']:>7.0f}",
+                    flush=True,
+                )
     return rows
 
 
@@ -253,25 +329,32 @@ def process_table(robots: tuple[int, ...], sides: tuple[int, ...], steps: int) -
 def bench_scale(args: argparse.Namespace) -> int:
     quick = args.quick
     steps = args.steps or (QUICK["steps"] if quick else 40)
-    given = {"robots": args.robots, "sides": args.sides}
+    given = {"robots": args.robots, "sides": args.sides, "whole": args.whole}
 
     def counts(name: str, default: tuple[int, ...]) -> tuple[int, ...]:
         return _ints(given[name], QUICK[name] if quick else default)  # type: ignore[arg-type]
 
-    sides = counts("sides", SIDES) + counts("sides", PROCESS_SIDES)
+    whole = counts("whole", MISSION_SIDES)
+    sides = counts("sides", SIDES) + counts("sides", PROCESS_SIDES) + whole
     if min(sides) < 8:
         raise InputError("map sides below 8 cells leave no room to explore")
     sim: list[dict] = []
+    missions: list[dict] = []
     procs: list[dict] = []
-    if args.only != "processes":
+    if args.only in (None, "simulator"):
         sim = simulator_table(counts("robots", ROBOTS), counts("sides", SIDES), steps)
-    if args.only != "simulator":
-        if sim:
-            print()
+    if args.only in (None, "missions"):
+        print() if sim else None
+        teams = _ints(args.robots, MISSION_ROBOTS) if args.only == "missions" else MISSION_ROBOTS
+        missions = mission_table(teams, whole)
+    if args.only in (None, "processes"):
+        print() if sim or missions else None
         teams, sides = counts("robots", PROCESS_ROBOTS), counts("sides", PROCESS_SIDES)
         procs = process_table(teams, sides, steps)
     if args.plots:
         print(f"\nthe plot: {_plot(sim, procs, args.plots)}")
     if args.json:
-        write_json(args.json, {"steps": steps, "simulator": sim, "processes": procs})
+        write_json(
+            args.json, {"steps": steps, "simulator": sim, "missions": missions, "processes": procs}
+        )
     return 0
