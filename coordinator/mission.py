@@ -9,6 +9,8 @@ robots that are lost mid-mission, whose last cells become obstacles.
 
 from __future__ import annotations
 
+import base64
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Protocol
@@ -107,6 +109,8 @@ class Progress:
     escaping: bool = False  # a cycle was caught: EB moves the observers until a new cell
     targets: dict[str, Cell | None] = field(default_factory=dict)  # CP's, of the last step
     unknown_then: int = -1  # the unknown cells CP's targets were chosen on
+    # `positions` as written, a step a string: only the new steps are written each time
+    _written: list[str] = field(default_factory=list, repr=False, compare=False)
 
     def commitment(self) -> Commitment | None:
         """CP's targets of the last step for the team as it is now."""
@@ -181,15 +185,24 @@ class Progress:
             self.escaping = False
 
     def to_json(self) -> dict:
+        """As JSON, in time that grows with the steps only where the history must: the map
+        as packed bytes, each step's positions written once (a checkpoint is made every step)."""
+        written = self._written
+        del written[len(self.positions) :]
+        for robots in self.positions[len(written) :]:
+            written.append(";".join(f"{r} {c[0]} {c[1]}" for r, c in robots.items()))
         return {
-            "known": self.known.tolist(),
+            "known": {
+                "shape": list(self.known.shape),
+                "cells": base64.b64encode(zlib.compress(self.known.tobytes(), 1)).decode(),
+            },
             "cells": {r: list(c) for r, c in self.cells.items()},
             "team_ids": self.team_ids,
             "lost": self.lost,
             "wrecks": [list(c) for c in self.wrecks],
             "eta": self.eta,
             "gamma": self.gamma,
-            "positions": [{r: list(c) for r, c in p.items()} for p in self.positions],
+            "positions": list(written),
             "potential": None if self.potential is None else self.potential.tolist(),
             "actor_moves": self.actor_moves,
             "step": self.step,
@@ -204,15 +217,24 @@ class Progress:
         def cell(value: list[int]) -> Cell:
             return int(value[0]), int(value[1])
 
+        def robots(text: str) -> dict[str, Cell]:
+            return {
+                r: (int(a), int(b))
+                for r, a, b in (item.split(" ") for item in text.split(";") if item)
+            }
+
+        packed = data["known"]
+        cells = zlib.decompress(base64.b64decode(packed["cells"], validate=True))
+        known = np.frombuffer(cells, dtype=np.int8).reshape(packed["shape"]).copy()
         return Progress(
-            np.asarray(data["known"], dtype=np.int8),
+            known,
             {r: cell(c) for r, c in data["cells"].items()},
             list(data["team_ids"]),
             list(data["lost"]),
             [cell(c) for c in data["wrecks"]],
             [float(v) for v in data["eta"]],
             [float(v) for v in data["gamma"]],
-            [{r: cell(c) for r, c in p.items()} for p in data["positions"]],
+            [robots(text) for text in data["positions"]],
             None if data["potential"] is None else np.asarray(data["potential"], dtype=float),
             int(data["actor_moves"]),
             int(data["step"]),

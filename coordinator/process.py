@@ -15,6 +15,7 @@ import logging
 import os
 import sys
 import time
+import zlib
 from dataclasses import asdict
 from pathlib import Path
 
@@ -169,6 +170,6 @@ def _read_checkpoint(path: str | None) -> dict | None:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
         Progress.from_json(data["progress"])
         return data
-    except (OSError, ValueError, KeyError, TypeError) as err:
+    except (OSError, ValueError, KeyError, TypeError, zlib.error) as err:
         log.warning("cannot resume from %s (%s): starting from the first reports", path, err)
         return None
