@@ -365,7 +365,10 @@ class Referee:
         count = int(np.count_nonzero(team.known != UNKNOWN))
         gamma = redundancy_percent(step, count - self.explored, len(team.observers))
         self.explored = count
-        frontier = np.argwhere(frontier_mask(team.known))
+        if team.state is not None and team.state.shape == team.known.shape:
+            frontier = team.state.frontier()  # kept up to date by the step's planning
+        else:
+            frontier = np.argwhere(frontier_mask(team.known))
         self.bus.publish(
             "plan",
             Plan(
@@ -373,7 +376,7 @@ class Referee:
                 [who.get(c, "?") for c in team.observers],
                 [t if t is not None else (-1, -1) for t in plan.targets],
                 [p.cells if p is not None else [] for p in plan.paths],
-                [(int(r), int(c)) for r, c in frontier],
+                [(r, c) for r, c in frontier.tolist()],
                 team.goal,
                 explored_percent(team.known),
                 gamma,
