@@ -31,6 +31,7 @@ from base.grid import FREE, OBSTACLE, UNKNOWN, Cell
 from coordinator.planning import (
     FRONTIER_ARC,
     INTERIOR_ARC,
+    NO_WAY,
     Graph,
     Guide,
     reversed_field,
@@ -201,11 +202,16 @@ class PlanState:
             manhattan = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
             cap = int(GUIDE_REACH * INTERIOR_ARC * manhattan)
             reach = (start[0] + 1) * width + start[1] + 1
+            reached = -1
             while True:
                 guide = Guide(reversed_field(self._weights, self.shape, goal, cap), cap)
-                if reach in guide.costs or cap > INTERIOR_ARC * self._hopeful.size:
+                if reach in guide.costs:
                     break
-                cap = int(cap * GUIDE_GROWTH)
+                if len(guide.costs) == reached:  # all there is: nothing else reaches the goal
+                    guide = guide._replace(cap=NO_WAY)
+                    break
+                reached = len(guide.costs)
+                cap = max(int(cap * GUIDE_GROWTH), cap + INTERIOR_ARC + 1)  # past the next ring
         kept[goal] = guide
         while len(kept) > GUIDES_PER_ROBOT:
             kept.popitem(last=False)

@@ -59,6 +59,9 @@ GUIDE_US = 1000.0
 #: A guided search gives up after settling this many times the cells its guide foresees
 #: (+ 100); the guide is dropped and the search done unguided.
 GUIDE_BUDGET = 4
+#: An unguided search on a map with guides settles at most `GUIDE_BUDGET` times the nodes
+#: the cost model expects, plus this many, before a guide is made for it.
+BIDIR_SLACK = 1000
 
 
 @dataclass(frozen=True)
@@ -136,8 +139,15 @@ def search(
         return Path([start], 0.0)
     if guides is not None:
         assert who is not None
-        long = python_us(graph.costs.size, start, goal) >= GUIDE_US
-        guide = guides.guide(who, start, goal, make=long)
+        expected = python_us(graph.costs.size, start, goal)
+        guide = guides.guide(who, start, goal, make=expected >= GUIDE_US)
+        if guide is None and method == "bidir-heap":
+            # a short way as the crow flies may be long on the map: past its budget, guided
+            budget = int(GUIDE_BUDGET * expected / PY_US_PER_NODE) + BIDIR_SLACK
+            found = _bidirectional(graph, start, goal, True, budget)
+            if found is not False:
+                return found
+            guide = guides.guide(who, start, goal, make=True)
         if guide is not None:
             found = _guided(graph, start, goal, guide)
             if found is not False:
@@ -307,8 +317,11 @@ def _one_cloud(g: Graph, start: Cell, goal: Cell, use_heap: bool) -> Path | None
     return None
 
 
-def _bidirectional(g: Graph, start: Cell, goal: Cell, use_heap: bool) -> Path | None:
-    """Versions 3 and 4: clouds from start (forward arcs) and goal (reversed arcs), exact stop."""
+def _bidirectional(
+    g: Graph, start: Cell, goal: Cell, use_heap: bool, budget: int = -1
+) -> Path | Literal[False] | None:
+    """Versions 3 and 4: clouds from start (forward arcs) and goal (reversed arcs), exact stop.
+    With a `budget` (nodes settled), False once it is spent."""
     cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
     fwd, bwd = _Cloud(s, use_heap), _Cloud(t, use_heap)
@@ -319,6 +332,9 @@ def _bidirectional(g: Graph, start: Cell, goal: Cell, use_heap: bool) -> Path | 
         hf, hb = fwd.head(), bwd.head()
         if hf is None or hb is None or hf + hb >= best:
             break
+        budget -= 1
+        if not budget:
+            return False
         if forward:
             item = fwd.pop()
             if item is not None:
@@ -383,12 +399,17 @@ def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
 
 class Guide(NamedTuple):
     """A distance field to a goal: `costs` of the cells (padded flat indices) within `cap` of
-    it, and `cap` for every other cell (none is nearer); less `shift` when it serves a goal
-    that far from its own (the triangle inequality). It never overestimates."""
+    it, and `cap` for every other cell (none is nearer; when the field reached every cell
+    that can reach the goal, `cap` is `NO_WAY`); less `shift` when it serves a goal that far
+    from its own (the triangle inequality). It never overestimates."""
 
     costs: dict[int, int]
     cap: int
     shift: int = 0
+
+
+#: A guide's cap when no other cell can reach its goal at all.
+NO_WAY = 1 << 40
 
 
 def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[False] | None:
@@ -402,6 +423,8 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[F
     dist = {s: 0}
     pred = {s: -1}
     h0 = max(near(s, cap) - shift, 0)
+    if h0 >= NO_WAY - shift:
+        return None  # the goal's guide reached every cell that can reach it, not this one
     budget = GUIDE_BUDGET * (h0 // FRONTIER_ARC + 100)
     queue = [(h0, h0, s)]
     pop, push = heapq.heappop, heapq.heappush
@@ -421,6 +444,8 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[F
                 hv = near(v, cap) - shift
                 if hv < 0:
                     hv = 0
+                elif hv >= NO_WAY - shift:
+                    continue  # no way from there
                 dist[v] = d + c
                 pred[v] = u
                 push(queue, (d + c + hv, hv, v))
@@ -523,8 +548,8 @@ Planner = Callable[[Graph, Cell, Cell], "Path | None"]
 PLANNERS: dict[str, Planner] = {
     "scan": lambda g, s, t: _one_cloud(g, s, t, use_heap=False),
     "heap": lambda g, s, t: _one_cloud(g, s, t, use_heap=True),
-    "bidir-scan": lambda c, s, t: _bidirectional(c, s, t, use_heap=False),
-    "bidir-heap": lambda c, s, t: _bidirectional(c, s, t, use_heap=True),
+    "bidir-scan": lambda c, s, t: _bidirectional(c, s, t, use_heap=False) or None,
+    "bidir-heap": lambda c, s, t: _bidirectional(c, s, t, use_heap=True) or None,
     "astar": _astar,
     "csgraph": _csgraph,
 }

@@ -65,11 +65,14 @@ def test_the_kept_state_is_the_state_computed_afresh_after_any_changes(seed, pla
 def test_a_guide_made_on_an_earlier_map_keeps_later_searches_exact(seed, later):
     """A guide made while much was unknown, then more seen and cells reserved: the guided
     search still finds a shortest path (networkx's length on today's graph)."""
-    guided_cells, planning.GUIDED_CELLS = planning.GUIDED_CELLS, 0
+    saved = planning.GUIDED_CELLS, planning.GUIDE_BUDGET, planning.BIDIR_SLACK
+    # guides on any map, and unguided searches that give up at once and make one (a zero
+    # budget factor leaves guided searches unbounded)
+    planning.GUIDED_CELLS, planning.GUIDE_BUDGET, planning.BIDIR_SLACK = 0, 0, 2
     try:
         guided(seed, later)
     finally:
-        planning.GUIDED_CELLS = guided_cells
+        planning.GUIDED_CELLS, planning.GUIDE_BUDGET, planning.BIDIR_SLACK = saved
 
 
 def guided(seed: int, later: int) -> None:
@@ -93,18 +96,20 @@ def guided(seed: int, later: int) -> None:
         for cell in blocked:
             if cell not in (start, goal):
                 graph.block(cell)
-        found = search(graph, start, goal, who=0)
         reference = oracle(known, "observer")
         reference.remove_nodes_from(c for c in blocked if c not in (start, goal))
-        try:
-            length = nx.shortest_path_length(reference, start, goal, weight="weight")
-        except (nx.NetworkXNoPath, nx.NodeNotFound):
-            assert found is None
-            continue
-        assert found is not None and found.cost == pytest.approx(length)
-        assert found.cells[0] == start and found.cells[-1] == goal
-        for a, b in zip(found.cells, found.cells[1:], strict=False):
-            assert reference.has_edge(a, b)
+        # robot 0 on its old guide; robot 1 has none: unguided, over budget, then its own
+        for who in (0, 1):
+            found = search(graph, start, goal, who=who)
+            try:
+                length = nx.shortest_path_length(reference, start, goal, weight="weight")
+            except (nx.NetworkXNoPath, nx.NodeNotFound):
+                assert found is None
+                continue
+            assert found is not None and found.cost == pytest.approx(length)
+            assert found.cells[0] == start and found.cells[-1] == goal
+            for a, b in zip(found.cells, found.cells[1:], strict=False):
+                assert reference.has_edge(a, b)
 
 
 def test_a_known_cell_that_changes_drops_the_guides():
