@@ -150,11 +150,17 @@ class PlanState:
         flat = self._flat
         for index, cost in zip(cells.tolist(), costs.tolist(), strict=True):
             flat[index] = cost
-        was = np.isin(cells, self._frontier, assume_unique=True)
-        if np.any(was & ~edge):
-            self._frontier = np.setdiff1d(self._frontier, cells[was & ~edge], assume_unique=True)
-        if np.any(edge & ~was):
-            self._frontier = np.union1d(self._frontier, cells[edge & ~was])
+        # the sorted frontier changed in place: no sort, only the cells that came and went
+        frontier = self._frontier
+        at = np.searchsorted(frontier, cells)
+        was = (
+            frontier[np.minimum(at, len(frontier) - 1)] == cells if len(frontier) else edge & False
+        )
+        if np.any(gone := was & ~edge):
+            frontier = np.delete(frontier, at[gone])
+        if np.any(came := edge & ~was):
+            frontier = np.insert(frontier, np.searchsorted(frontier, cells[came]), cells[came])
+        self._frontier = frontier
 
     def _rebuild(self, known: np.ndarray) -> None:
         self.rebuilds += 1

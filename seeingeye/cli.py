@@ -339,6 +339,9 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--whole", metavar="N,N,…", help="scale: whole missions' map sides (100,316; or 1000)"
     )
     be.add_argument(
+        "--mode", choices=("coordinator", "auction"), help="scale: processes in one mode only"
+    )
+    be.add_argument(
         "--trials",
         type=_number(int, 1, 20),
         help="auction: exploration trials per team (4); arenas: trials per row, 1–20 (10)",

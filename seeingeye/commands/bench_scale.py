@@ -291,7 +291,12 @@ def mission_table(robots: tuple[int, ...], sides: tuple[int, ...]) -> list[dict]
     return rows
 
 
-def process_table(robots: tuple[int, ...], sides: tuple[int, ...], steps: int) -> list[dict]:
+def process_table(
+    robots: tuple[int, ...],
+    sides: tuple[int, ...],
+    steps: int,
+    modes: tuple[str, ...] = ("coordinator", "auction"),
+) -> list[dict]:
     rows = []
     print(f"processes (launched, grid motion, speed 300, recorded), {steps} steps, per step:")
     print(
@@ -301,7 +306,7 @@ def process_table(robots: tuple[int, ...], sides: tuple[int, ...], steps: int) -
     with tempfile.TemporaryDirectory(prefix="bench-scale-") as tmp:
         for side in sides:
             for team in robots:
-                for mode in ("coordinator", "auction"):
+                for mode in modes:
                     m = launched(Path(tmp), team, side, steps, mode)
                     med, p99 = m["latency_ms"]  # type: ignore[misc]
                     row = {
@@ -350,7 +355,8 @@ def bench_scale(args: argparse.Namespace) -> int:
     if args.only in (None, "processes"):
         print() if sim or missions else None
         teams, sides = counts("robots", PROCESS_ROBOTS), counts("sides", PROCESS_SIDES)
-        procs = process_table(teams, sides, steps)
+        modes = (args.mode,) if args.mode else ("coordinator", "auction")
+        procs = process_table(teams, sides, steps, modes)
     if args.plots:
         print(f"\nthe plot: {_plot(sim, procs, args.plots)}")
     if args.json:
