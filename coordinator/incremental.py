@@ -30,6 +30,7 @@ import numpy as np
 from base.grid import FREE, OBSTACLE, UNKNOWN, Cell
 from coordinator.planning import (
     FRONTIER_ARC,
+    GUIDED_CELLS,
     INTERIOR_ARC,
     NO_WAY,
     Graph,
@@ -38,6 +39,9 @@ from coordinator.planning import (
     reversed_weights,
 )
 
+#: A mission loop keeps a state on maps this large or larger (below, planning from scratch
+#: is as quick: 2 ms a step at 10⁴ cells); the same as `planning.GUIDED_CELLS`.
+INCREMENTAL_CELLS = GUIDED_CELLS
 #: Each robot's guides to its latest goals (a robot's goal may swap back and forth).
 GUIDES_PER_ROBOT = 2
 #: More changed cells than this share of the map and the state is rebuilt instead.

@@ -21,7 +21,7 @@ from base.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_perc
 from base.mapfile import format_map
 from base.policy import Policy
 from coordinator.cp import Commitment
-from coordinator.incremental import PlanState
+from coordinator.incremental import INCREMENTAL_CELLS, PlanState
 from coordinator.planning import shortest_path
 from coordinator.step import StepPlan, Team, plan_step
 
@@ -303,11 +303,14 @@ def run_mission(
     says a lost robot may yet come back, a state seen before is no stall: its return would
     change the plan. With the actor or every observer lost, `await_return(step, needed)` may
     bring robots back (a cut link that returns) before the mission ends; no step is counted
-    meanwhile. With `incremental` (the default) planning keeps its state from one step to
-    the next (`incremental.PlanState`); without, every step starts from scratch."""
+    meanwhile. With `incremental` (the default) planning on a map of `INCREMENTAL_CELLS` or
+    more keeps its state from one step to the next (`incremental.PlanState`); without, every
+    step starts from scratch."""
     p = resume if resume is not None else Progress.first(shape, start, observers)
     known, cells, lost, wrecks, recent = p.known, p.cells, p.lost, p.wrecks, p.recent
-    kept = PlanState() if incremental else None  # not in the progress: a resumed loop makes its own
+    # not in the progress: a resumed loop makes its own; on small maps planning afresh is sooner
+    big = shape[0] * shape[1] >= INCREMENTAL_CELLS
+    kept = PlanState() if incremental and big else None
     status = MAX_STEPS
     while True:
         if checkpoint is not None:

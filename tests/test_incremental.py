@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_planning import oracle
 
+import coordinator.mission as mission
 import coordinator.planning as planning
 from base.grid import FREE, OBSTACLE, UNKNOWN, frontier_mask, sense, unknown_neighbours
 from base.mapfile import read_map
@@ -125,9 +126,11 @@ def test_a_known_cell_that_changes_drops_the_guides():
     assert state.guide(0, free[0], free[-1], make=False) is None
 
 
-def test_with_the_state_a_mission_is_the_same_to_the_step():
+def test_with_the_state_a_mission_is_the_same_to_the_step(monkeypatch):
     """On a map below `GUIDED_CELLS` the state changes nothing but the time: the same
-    robots in the same cells at every step as a mission planned from scratch."""
+    robots in the same cells at every step as a mission planned from scratch (the state
+    kept here on a map smaller than a mission loop keeps it on)."""
+    monkeypatch.setattr(mission, "INCREMENTAL_CELLS", 0)
     truth = tiled(read_map(MAPS / "navlab.txt"), 60, 60)
     scenario = Scenario(truth, starts(truth, 8), None, None)
     policy = Policy("C", 30.0, escape=True)
