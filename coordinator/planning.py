@@ -139,21 +139,32 @@ def search(
         return Path([start], 0.0)
     if guides is not None:
         assert who is not None
-        expected = python_us(graph.costs.size, start, goal)
-        guide = guides.guide(who, start, goal, make=expected >= GUIDE_US)
-        if guide is None and method == "bidir-heap":
-            # a short way as the crow flies may be long on the map: past its budget, guided
-            budget = int(GUIDE_BUDGET * expected / PY_US_PER_NODE) + BIDIR_SLACK
-            found = _bidirectional(graph, start, goal, True, budget)
-            if found is not False:
-                return found
-            guide = guides.guide(who, start, goal, make=True)
-        if guide is not None:
-            found = _guided(graph, start, goal, guide)
-            if found is not False:
-                return found
-            guides.drop(who, goal)
+        return _on_guides(graph, start, goal, guides, who, planner)
     return planner(graph, start, goal)
+
+
+def _on_guides(
+    g: Graph, start: Cell, goal: Cell, guides: Guides, who: int, planner: Planner
+) -> Path | None:
+    """`auto` on a large map with guides: the robot's guide if it has one, or a new one if
+    the way looks long; else bidirectional within a budget, and past it (a goal near as the
+    crow flies, far on the map) a new guide. A guided search past its budget (the guide
+    poor there: made far away, or the goal walled off since) drops the guide and leaves the
+    search to `planner`, `auto`'s choice without guides."""
+    expected = python_us(g.costs.size, start, goal)
+    guide = guides.guide(who, start, goal, make=expected >= GUIDE_US)
+    if guide is None:
+        budget = int(GUIDE_BUDGET * expected / PY_US_PER_NODE) + BIDIR_SLACK
+        found = _bidirectional(g, start, goal, True, budget)
+        if found is not False:
+            return found
+        guide = guides.guide(who, start, goal, make=True)
+        assert guide is not None
+    found = _guided(g, start, goal, guide)
+    if found is not False:
+        return found
+    guides.drop(who, goal)
+    return planner(g, start, goal)
 
 
 def python_us(cells: int, start: Cell, goal: Cell) -> float:
@@ -414,9 +425,8 @@ NO_WAY = 1 << 40
 
 def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[False] | None:
     """A* on a guide, consistent (see the module's docstring): each node settles once.
-    Among equal estimates the deeper node goes first, then the lower index. False when it
-    settled more than `GUIDE_BUDGET` times the cells the guide foresees: the guide is
-    poor there (made far away, or the goal walled off since)."""
+    Among equal estimates the deeper node goes first, then the lower index. False once it
+    settled more than `GUIDE_BUDGET` times the cells the guide foresees."""
     cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
     near, cap, shift = guide.costs.get, guide.cap, guide.shift
@@ -425,7 +435,7 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[F
     h0 = max(near(s, cap) - shift, 0)
     if h0 >= NO_WAY - shift:
         return None  # the goal's guide reached every cell that can reach it, not this one
-    budget = GUIDE_BUDGET * (h0 // FRONTIER_ARC + 100)
+    left = GUIDE_BUDGET * (h0 // INTERIOR_ARC + 100)
     queue = [(h0, h0, s)]
     pop, push = heapq.heappop, heapq.heappush
     while queue:
@@ -435,8 +445,8 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[F
             continue  # a label since improved
         if u == t:
             return g.path(_chain(pred, t), d)
-        budget -= 1
-        if not budget:
+        left -= 1
+        if not left:
             return False
         for v in (u - w, u + w, u - 1, u + 1):
             c = cost[v]
