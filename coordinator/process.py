@@ -98,7 +98,8 @@ def coordinate(
     bus.subscribe("robot/*/report", Report, reports.on_report)
     bus.watch_alive(reports.on_alive)
     bus.token("coordinator")
-    saved = _read_checkpoint(checkpoint)
+    journal = Checkpoints(checkpoint) if checkpoint else None
+    saved = journal.read() if journal is not None else None
     if saved is not None:
         resume: Progress | None = Progress.from_json(saved["progress"])
         cells, start = dict(resume.cells), Outcome({}, [])
@@ -111,11 +112,8 @@ def coordinate(
         referee.restore(saved["referee"])
 
     def save(progress: Progress) -> None:
-        assert checkpoint is not None
-        data = {"progress": progress.to_json(), "referee": referee.to_json()}
-        part = Path(f"{checkpoint}.part")
-        part.write_text(json.dumps(data), encoding="utf-8")
-        os.replace(part, checkpoint)  # whole or not at all, whenever we die
+        assert journal is not None
+        journal.write({"progress": progress.to_json(), "referee": referee.to_json()})
 
     bound = 3 * config.wall_step + config.report_timeout
     actor = config.actor_robot
@@ -162,14 +160,58 @@ def coordinate(
     return run, referee
 
 
-def _read_checkpoint(path: str | None) -> dict | None:
-    """A predecessor's checkpoint, or None (none yet, or unreadable: then we start afresh)."""
-    if not path or not Path(path).exists():
-        return None
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-        Progress.from_json(data["progress"])
+class Checkpoints:
+    """The loop's state before every step, in a file that a restarted coordinator resumes
+    from. The history (every step's positions, η and γ: the lists that only grow) is appended
+    to `<path>.steps`, a line a step; the rest, with the history's length, replaces `<path>`
+    whole. A step's checkpoint costs what changed, not the mission so far (written whole, it
+    took 53 ms at step 3300 of 20 robots on 10⁵ cells)."""
+
+    HISTORY = ("positions", "eta", "gamma")
+
+    def __init__(self, path: str) -> None:
+        self.path = Path(path)
+        self.steps = Path(f"{path}.steps")
+        self.written = 0  # history lines in `steps` that the state file counts
+
+    def read(self) -> dict | None:
+        """A predecessor's checkpoint, or None (none yet, or unreadable: then we start
+        afresh); either way the history file then holds what the state counts, no more."""
+        data = None
+        lines: list[str] = []
+        if self.path.exists():
+            try:
+                data = json.loads(self.path.read_text(encoding="utf-8"))
+                progress = data["progress"]
+                count = int(progress.pop("history"))
+                lines = self.steps.read_text(encoding="utf-8").splitlines()[:count]
+                if len(lines) < count:
+                    raise ValueError(f"{self.steps.name} holds {len(lines)} of {count} steps")
+                rows = [json.loads(line) for line in lines]
+                for i, key in enumerate(self.HISTORY):
+                    progress[key] = [row[i] for row in rows]
+                Progress.from_json(progress)
+            except (OSError, ValueError, KeyError, TypeError, IndexError, zlib.error) as err:
+                log.warning(
+                    "cannot resume from %s (%s): starting from the first reports", self.path, err
+                )
+                data, lines = None, []
+        self.steps.write_text("".join(f"{line}\n" for line in lines), encoding="utf-8")
+        self.written = len(lines)
         return data
-    except (OSError, ValueError, KeyError, TypeError, zlib.error) as err:
-        log.warning("cannot resume from %s (%s): starting from the first reports", path, err)
-        return None
+
+    def write(self, data: dict) -> None:
+        """The state `{"progress": …, "referee": …}`; its history's new steps appended."""
+        progress = data["progress"]
+        history = [progress.pop(key) for key in self.HISTORY]
+        count = len(history[0])
+        if count < self.written:  # a history that shrank: not the loop's, but written right
+            self.steps.write_text("", encoding="utf-8")
+            self.written = 0
+        new = zip(*(column[self.written :] for column in history), strict=True)
+        with self.steps.open("a", encoding="utf-8") as f:
+            f.writelines(json.dumps(row) + "\n" for row in new)
+        self.written = progress["history"] = count
+        part = Path(f"{self.path}.part")
+        part.write_text(json.dumps(data), encoding="utf-8")
+        os.replace(part, self.path)  # whole or not at all, whenever we die

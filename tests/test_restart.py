@@ -242,3 +242,35 @@ def test_the_soak_kills_a_service_only_where_the_mission_runs_it_and_times_its_r
         ]:
             watch.line(line)
         assert list(result.recovery) == back, mission
+
+
+def test_the_checkpoint_appends_its_history_and_reads_back_what_its_state_counts(tmp_path):
+    """The coordinator's checkpoint: the state replaced whole, the history a line a step. A
+    torn last line (death mid-append) is dropped; a history shorter than the state counts is
+    no checkpoint at all."""
+    import numpy as np
+
+    from coordinator.mission import Outcome, Progress
+    from coordinator.process import Checkpoints
+
+    path = tmp_path / "coordinator.checkpoint.json"
+    journal = Checkpoints(str(path))
+    assert journal.read() is None
+    progress = Progress.first((4, 5), Outcome({"obs1": (0, 0)}, [(0, 0, 0)]), ["obs1"])
+    for step in range(1, 6):
+        progress.carried_out(
+            Outcome({"obs1": (0, step % 5)}, [(1, step % 5, 0)]), {}, ["obs1"], None
+        )
+        journal.write({"progress": progress.to_json(), "referee": {"step": step}})
+    assert len(journal.steps.read_text().splitlines()) == 6  # the start and five steps
+    with journal.steps.open("a") as f:
+        f.write('[{"obs1": "0 ')  # torn
+    again = Checkpoints(str(path))
+    saved = again.read()
+    assert saved is not None and saved["referee"] == {"step": 5}
+    back = Progress.from_json(saved["progress"])
+    assert back.positions == progress.positions and back.eta == progress.eta
+    assert back.gamma == progress.gamma and np.array_equal(back.known, progress.known)
+    assert len(again.steps.read_text().splitlines()) == 6  # the torn line is gone
+    again.steps.write_text("\n".join(again.steps.read_text().splitlines()[:3]) + "\n")
+    assert Checkpoints(str(path)).read() is None  # three of six steps: start afresh
