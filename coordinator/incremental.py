@@ -67,7 +67,6 @@ class PlanState:
         self._hopeful = np.zeros((0, 0), dtype=np.int32)  # costs with unknown cells as frontier
         self._weights = np.zeros((0, 4))  # the reversed hopeful graph (`reversed_weights`)
         self._guides: dict[int, OrderedDict[Cell, Guide]] = {}
-        self.rebuilds = 0  # how often the whole state was computed afresh
 
     # --- what a step reads ----------------------------------------------------------------
 
@@ -167,7 +166,6 @@ class PlanState:
         self._frontier = frontier
 
     def _rebuild(self, known: np.ndarray) -> None:
-        self.rebuilds += 1
         self._known = np.pad(known, 1, constant_values=OBSTACLE).astype(np.int8)
         unknown = np.pad(known == UNKNOWN, 1).view(np.int8)
         column = unknown[:-2] + unknown[1:-1] + unknown[2:]
