@@ -344,11 +344,10 @@ def test_bench_scale_measures_the_map_on_the_bus_growing_with_what_was_seen(tmp_
     figures = json.loads(out.read_text())
     (sim,) = figures["simulator"]
     assert sim["steps"] == 25 and sim["whole_bytes"] > 10_000  # 10⁴ cells, a byte each
-    # whole missions, kept state and from scratch: below GUIDED_CELLS the same steps
-    kept, scratch = figures["missions"]
-    assert kept["planning"] == "kept" and scratch["planning"] == "scratch"
-    assert kept["status"] == scratch["status"] == "explored"
-    assert kept["steps"] == scratch["steps"] > 20
+    # a whole mission; below INCREMENTAL_CELLS no loop keeps a state: one row, from scratch
+    (mission,) = figures["missions"]
+    assert mission["planning"] == "scratch" and mission["status"] == "explored"
+    assert mission["steps"] > 20 and mission["step_ms"] <= mission["step_p99_ms"]
     assert {p["mode"] for p in figures["processes"]} == {"coordinator", "auction"}
     for run in figures["processes"]:
         # as travelled, read back from the recording: two keyframes in 25 steps, deltas between

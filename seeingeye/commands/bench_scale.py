@@ -40,6 +40,7 @@ from base.mapstream import MapStream
 from base.messages import KnownMap, encode
 from base.policy import Policy
 from base.scenario import Scenario
+from coordinator.incremental import INCREMENTAL_CELLS
 from seeingeye.commands.bench_auction import _launch, _percentile, measure
 from seeingeye.paths import ROOT
 from sim.worlds import tiled
@@ -265,8 +266,8 @@ def simulator_table(robots: tuple[int, ...], sides: tuple[int, ...], steps: int)
 
 
 def mission_table(robots: tuple[int, ...], sides: tuple[int, ...]) -> list[dict]:
-    """Whole explorations, the planning state kept (as every mission loop keeps it) and, up
-    to `SCRATCH_CELLS`, planned from scratch every step beside it."""
+    """Whole explorations, the planning state kept (as every mission loop keeps it from
+    `INCREMENTAL_CELLS` on) and, up to `SCRATCH_CELLS`, planned from scratch every step."""
     rows = []
     print("whole explorations in the step simulator, navlab tiled, C (α = 30):")
     print(
@@ -276,6 +277,8 @@ def mission_table(robots: tuple[int, ...], sides: tuple[int, ...]) -> list[dict]
     for side in sides:
         for team in robots:
             for incremental in (True, False):
+                if incremental and side * side < INCREMENTAL_CELLS:
+                    continue  # no loop keeps a state there: the from-scratch row is the loop's
                 if not incremental and side * side > SCRATCH_CELLS:
                     continue
                 how = "kept" if incremental else "scratch"
