@@ -162,6 +162,7 @@ def scale_launch_file(folder: Path, robots: int, side: int, steps: int) -> Path:
     """A launch file in `folder` (its map beside it): `robots` observers from the left edge
     of navlab tiled to side × side, C, grid motion, `steps` steps at most."""
     truth = _world(side)
+    folder.mkdir(parents=True, exist_ok=True)
     map_path = folder / f"navlab-{side}.txt"
     if not map_path.exists():
         map_path.write_text("\n".join(format_map(truth)) + "\n")
