@@ -172,7 +172,8 @@ def scale_launch_file(folder: Path, robots: int, side: int, steps: int) -> Path:
     )
     path = folder / f"scale-{robots}-{side}.toml"
     path.write_text(
-        f'name = "scale-{robots}-{side}"\nmap = "{map_path}"\nalgorithm = "C"\nalpha = 30.0\n'
+        f'name = "scale-{robots}-{side}"\nmap = "{map_path.resolve()}"\n'
+        'algorithm = "C"\nalpha = 30.0\n'
         f'escape = true\nmax_steps = {steps}\nworld = "grid"\nstep_time = 6.0\n\n{team}'
     )
     return path
