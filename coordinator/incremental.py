@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from base.grid import FREE, OBSTACLE, UNKNOWN, Cell
+from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, unknown_neighbours
 from coordinator.planning import (
     FRONTIER_ARC,
     GUIDED_CELLS,
@@ -35,6 +35,7 @@ from coordinator.planning import (
     NO_WAY,
     Graph,
     Guide,
+    arc_costs,
     reversed_field,
     reversed_weights,
 )
@@ -167,14 +168,10 @@ class PlanState:
 
     def _rebuild(self, known: np.ndarray) -> None:
         self._known = np.pad(known, 1, constant_values=OBSTACLE).astype(np.int8)
-        unknown = np.pad(known == UNKNOWN, 1).view(np.int8)
-        column = unknown[:-2] + unknown[1:-1] + unknown[2:]
-        self._unknown = np.pad(column[:, :-2] + column[:, 1:-1] + column[:, 2:], 1)
-        free = self._known == FREE
-        edge = free & (self._unknown > 0)
-        self._costs = np.where(edge, FRONTIER_ARC, np.where(free, INTERIOR_ARC, 0)).astype(np.int32)
+        self._unknown = np.pad(unknown_neighbours(known), 1)
+        self._costs = np.pad(arc_costs(known, "observer", self.unknown), 1)
         self._flat = self._costs.ravel().tolist()
-        self._frontier = np.flatnonzero(edge)
+        self._frontier = np.flatnonzero(self._costs == FRONTIER_ARC)
         self._hopeful = np.where(known == UNKNOWN, FRONTIER_ARC, self.costs).astype(np.int32)
         self._weights = reversed_weights(self._hopeful)
         self._lent = None
