@@ -117,8 +117,8 @@ def search(
 ) -> Path | None:
     """Shortest path on a Graph (or a grid of entry costs in tenths, 0 = not a node).
 
-    `who` names the robot searching (its index in the team): with `auto` on a graph with
-    guides, its guide to `goal` is used, or made when `auto` would have chosen scipy."""
+    `who` names the robot searching (its index in the team): with `auto` on a large graph
+    with guides, the search goes as `_on_guides` says."""
     if not isinstance(graph, Graph):
         graph = Graph(graph)
     for name, cell in (("start", start), ("goal", goal)):

@@ -365,8 +365,8 @@ class Referee:
         count = int(np.count_nonzero(team.known != UNKNOWN))
         gamma = redundancy_percent(step, count - self.explored, len(team.observers))
         self.explored = count
-        if team.state is not None and team.state.shape == team.known.shape:
-            frontier = team.state.frontier()  # kept up to date by the step's planning
+        if team.state is not None:
+            frontier = team.state.frontier()  # brought to this map by the step's planning
         else:
             frontier = np.argwhere(frontier_mask(team.known))
         self.bus.publish(

@@ -28,6 +28,7 @@ import argparse
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ from base.messages import KnownMap, encode
 from base.policy import Policy
 from base.scenario import Scenario
 from coordinator.incremental import INCREMENTAL_CELLS
+from coordinator.step import Team
 from seeingeye.commands.bench_auction import _launch, _percentile, measure
 from seeingeye.paths import ROOT
 from sim.worlds import tiled
@@ -75,18 +77,25 @@ def _world(side: int) -> np.ndarray:
 
 
 def _step_walls(
-    robots: int, side: int, steps: int, incremental: bool
+    robots: int,
+    side: int,
+    steps: int,
+    incremental: bool = True,
+    watch: Callable[[int, Team], None] | None = None,
 ) -> tuple[list[float], str, float]:
-    """One exploration in the step simulator: each step's wall time, the status, the total."""
+    """One exploration in the step simulator: each step's wall time, the status, the total.
+    `watch` sees each step's team, outside the steps' times."""
     from sim.stepsim import run
 
     truth = _world(side)
     walls: list[float] = []
     left = [time.perf_counter()]
 
-    def on_step(step: int, _team: object, _plan: object) -> None:
-        if step > 0:
+    def on_step(step: int, team: Team, _plan: object) -> None:
+        if step > 0:  # step 0 is the start: no step was simulated before it
             walls.append(time.perf_counter() - left[0])
+        if watch is not None:
+            watch(step, team)
         left[0] = time.perf_counter()
 
     began = time.perf_counter()
@@ -115,21 +124,14 @@ def whole_mission(robots: int, side: int, incremental: bool = True) -> dict[str,
 
 def simulated(robots: int, side: int, steps: int) -> dict[str, float]:
     """The first `steps` steps of one exploration in the step simulator."""
-    from sim.stepsim import run
-
-    truth = _world(side)
     stream = MapStream("bench")
-    walls: list[float] = []
     whole: list[int] = []
     deltas: list[int] = []
     changed: list[int] = []  # cells in each delta
     keyframes: list[bool] = []
-    left = [time.perf_counter()]
 
-    def on_step(step: int, team: object, _plan: object) -> None:
-        if step > 0:  # step 0 is the start: no step was simulated before it
-            walls.append(time.perf_counter() - left[0])
-        known = team.known  # type: ignore[attr-defined]
+    def watch(step: int, team: Team) -> None:
+        known = team.known
         message = stream.message(step, known)
         deltas.append(len(encode(message)))
         keyframes.append(message.keyframe)
@@ -138,11 +140,8 @@ def simulated(robots: int, side: int, steps: int) -> dict[str, float]:
         rows, cols = known.shape
         keyframe = KnownMap(step, "bench", 0, rows, cols, True, [], "?" * known.size)
         whole.append(len(encode(keyframe)))
-        left[0] = time.perf_counter()
 
-    run(
-        Scenario(truth, starts(truth, robots), None, None), POLICY, max_steps=steps, on_step=on_step
-    )
+    walls, _, _ = _step_walls(robots, side, steps, watch=watch)
     scratch, _, _ = _step_walls(robots, side, steps, incremental=False)
     return {
         "steps": len(walls),
