@@ -49,8 +49,10 @@ from coordinator.step import (
     actor_route,
     cp_ground,
     frontier_of,
+    kept_targets,
     observer_graph,
 )
+from coordinator.tours import tour_row, tour_targets
 
 #: A CP row's "no way there", on the wire (a message's numbers are finite).
 _NO_WAY = 1e9
@@ -131,17 +133,26 @@ def cp_rows(
     exchange: Exchange, team: Team, ground: CpGround, me: int | None
 ) -> tuple[list[Cell | None], list[float]]:
     """CP's targets and their path costs as the bids tell them: our own row offered (the
-    actor offers none), every observer's read; a robot whose row is missing gets no target."""
+    actor offers none), every observer's read; a robot whose row is missing gets no target.
+    With tours the rows are the costs to the viewpoints, else to the clusters."""
     n = len(team.observers)
-    kept = committed(team.commitment, team.known, ground.candidates, ground.graph, team.observers)
-    groups = [] if kept is not None else clusters(ground.candidates)
-    width = 1 if kept is not None else len(groups)
+    tour = ground.tour
+    kept = None
+    if tour is None:
+        kept = committed(
+            team.commitment, team.known, ground.candidates, ground.graph, team.observers
+        )
+    groups = [] if kept is not None or tour is not None else clusters(ground.candidates)
+    width = 1 if kept is not None else len(tour.points) if tour is not None else len(groups)
     if width == 0:
         return [None] * n, [float("inf")] * n
     rows: dict[int, Row] = {}
     if me is not None:
-        costs = path_costs(ground.graph, [team.observers[me]])[0]
-        mine = rows[me] = row(costs, groups, kept[me] if kept is not None else None)
+        costs = path_costs(ground.moving, [team.observers[me]])[0]
+        if tour is not None:
+            mine = rows[me] = tour_row(costs, tour)
+        else:
+            mine = rows[me] = row(costs, groups, kept[me] if kept is not None else None)
         if kept is not None:
             exchange.offer([kept[me] or team.observers[me]], [_wire(mine.kept)])
         else:
@@ -161,6 +172,8 @@ def cp_rows(
     if kept is not None:
         return kept, [rows[o].kept if kept[o] is not None else float("inf") for o in range(n)]
     ordered = [rows[o] for o in range(n)]
+    if tour is not None:
+        return tour_targets(ordered, tour, kept_targets(team))
     return choose(ordered, worths(groups, team.known.shape, ground.scout))
 
 
@@ -191,7 +204,7 @@ def peer_plan_step(
     route = actor_route(team, policy)
     if planning and policy.algorithm == "CP":
         ground = cp_ground(team, frontier, route)
-        graph, count = ground.graph, ground.frontier
+        graph, count = ground.moving, ground.frontier
         chosen, keys = cp_rows(exchange, team, ground, me)
         targets, order = lead(graph, observers, chosen, keys, method=policy.method)
     elif planning and policy.algorithm == "EB":

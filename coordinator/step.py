@@ -10,10 +10,18 @@ import numpy as np
 from base.grid import FREE, OBSTACLE, Cell, unknown_neighbours
 from base.policy import Policy
 from coordinator.actor import actor_move, optimistic_move, optimistic_route
-from coordinator.cp import Commitment, cp_moves, cp_targets, reachable, route_weights
+from coordinator.cp import (
+    Commitment,
+    cp_moves,
+    cp_targets,
+    path_costs,
+    reachable,
+    route_weights,
+)
 from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
 from coordinator.incremental import PlanState
 from coordinator.planning import Graph, Path, arc_costs, search
+from coordinator.tours import Tour, tour_ground, tour_row, tour_targets
 
 
 class Team(NamedTuple):
@@ -136,13 +144,20 @@ class CpGround(NamedTuple):
     frontier: int  # |F| as far as CP goes: the frontier cells some observer can reach
     others: list[Cell]  # robots planned elsewhere (the actor)
     scout: np.ndarray | None  # with OA: the weights of the actor's route's unknown cells
+    tour: Tour | None  # without an actor, on a small map: coverage tours instead of clusters
+
+    @property
+    def moving(self) -> Graph:
+        """The graph observers plan their moves on: the optimistic one with tours."""
+        return self.graph if self.tour is None else self.tour.graph
 
 
 def cp_ground(team: Team, frontier: Frontier, route: Path | None) -> CpGround:
     """A frontier cell seen across a wall is no frontier CP waits on (exploration is
     complete when no observer can reach one). The actor's cell is blocked (no target, no
     way, though it counts as reachable: the actor moves on); with OA the targets weigh the
-    actor's optimistic `route` (scouting)."""
+    actor's optimistic `route` (scouting). Without an actor, on a small map, the observers
+    cover the floor by tours (`coordinator.tours`)."""
     graph = observer_graph(team, frontier)
     candidates = np.zeros(team.known.shape, dtype=bool)
     candidates[tuple(frontier.cells.T)] = True
@@ -150,12 +165,23 @@ def cp_ground(team: Team, frontier: Frontier, route: Path | None) -> CpGround:
     count = int(np.count_nonzero(candidates))
     others = []
     scout = None
+    tour = None
     if team.actor is not None:
         graph.block(team.actor)
         candidates[team.actor] = False
         others = [team.actor]
         scout = route_weights(team.known, route)
-    return CpGround(graph, candidates, count, others, scout)
+    elif count:
+        tour = tour_ground(graph, team.known, team.observers)
+    return CpGround(graph, candidates, count, others, scout, tour)
+
+
+def kept_targets(team: Team) -> list[Cell | None]:
+    """The last step's targets, for tours to keep first (none at the start)."""
+    commitment = team.commitment
+    if commitment is None or len(commitment.targets) != len(team.observers):
+        return [None] * len(team.observers)
+    return list(commitment.targets)
 
 
 def cp_phase(
@@ -163,11 +189,16 @@ def cp_phase(
 ) -> tuple[list[Cell | None], list[Cell], list[Path | None], int]:
     """CP's targets, moves and paths, and |F| as far as CP goes."""
     g = cp_ground(team, frontier, route)
-    chosen, keys = cp_targets(
-        g.graph, team.known, g.candidates, team.observers, team.commitment, g.scout
-    )
+    if g.tour is not None:
+        costs = path_costs(g.tour.graph, team.observers)
+        rows = [tour_row(c, g.tour) for c in costs]
+        chosen, keys = tour_targets(rows, g.tour, kept_targets(team))
+    else:
+        chosen, keys = cp_targets(
+            g.graph, team.known, g.candidates, team.observers, team.commitment, g.scout
+        )
     targets, moves, paths = cp_moves(
-        g.graph, team.observers, chosen, keys, g.others, method=policy.method
+        g.moving, team.observers, chosen, keys, g.others, method=policy.method
     )
     return targets, moves, paths, g.frontier
 

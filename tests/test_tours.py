@@ -1,0 +1,112 @@
+"""CP's coverage tours: viewpoints that see every unknown cell, tours that visit each once and
+keep their first, and the sweep they make on an open floor against the counting bound."""
+
+import itertools
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from base.grid import FREE, OBSTACLE, UNKNOWN
+from base.policy import Policy
+from base.scenario import Scenario
+from coordinator.tours import _two_opt, lattice, split, viewpoints
+from sim.stepsim import EXPLORED, run
+
+
+def test_the_lattice_is_three_cells_apart_and_sees_every_line():
+    assert lattice(20) == [1, 4, 7, 10, 13, 16, 19]
+    assert lattice(22) == [1, 4, 7, 10, 13, 16, 19, 21]  # 19 sees up to 20: 21 needs its own
+    assert lattice(2) == [1] and lattice(1) == [0]
+    for size in range(1, 40):
+        seen = {line + d for line in lattice(size) for d in (-1, 0, 1)}
+        assert set(range(size)) <= seen, size
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(4, 14), st.integers(4, 14), st.integers(0, 2**32 - 1))
+def test_viewpoints_see_every_unknown_cell_a_standing_cell_sees(rows, cols, seed):
+    rng = np.random.default_rng(seed)
+    known = rng.choice([FREE, OBSTACLE, UNKNOWN], size=(rows, cols), p=[0.3, 0.2, 0.5])
+    standing = (known != OBSTACLE) & (rng.random((rows, cols)) < 0.8)
+    points = viewpoints(known.astype(np.int8), standing)
+    assert all(standing[tuple(p)] for p in points)
+    seen = np.zeros((rows, cols), dtype=bool)
+    for r, c in points:
+        seen[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = True
+    for r, c in np.argwhere(known == UNKNOWN):
+        near = standing[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2].any()
+        assert seen[r, c] or not near, (r, c)
+
+
+def test_an_unknown_open_floor_gets_the_lattice_and_no_more():
+    known = np.full((20, 27), UNKNOWN, dtype=np.int8)
+    points = viewpoints(known, np.ones(known.shape, dtype=bool))
+    assert len(points) == 7 * 9  # ⌈20 / 3⌉ × ⌈27 / 3⌉: none fewer can see 540 cells
+
+
+def _length(start, between, tour):
+    if not tour:
+        return 0.0
+    return start[tour[0]] + sum(between[a, b] for a, b in itertools.pairwise(tour))
+
+
+def _line(points):
+    """Viewpoints on a line: the costs between them and from an observer at 0."""
+    x = np.asarray(points, dtype=float)
+    return np.abs(x[:, None] - x[None, :])
+
+
+def test_one_observer_on_a_line_sweeps_it_in_order():
+    x = [5, 1, 9, 3, 7]
+    between = _line(x)
+    start = np.abs(np.asarray(x, dtype=float))[None, :]
+    (tour,) = split(start, between, [None])
+    assert [x[v] for v in tour] == [1, 3, 5, 7, 9]
+
+
+def test_two_observers_share_a_line_so_the_longer_tour_is_short():
+    x = [-6, -4, -2, 2, 4, 6]
+    between = _line(x)
+    start = np.array([np.abs(np.asarray(x) - 0.0), np.abs(np.asarray(x) - 0.5)])
+    tours = split(start, between, [None, None])
+    assert sorted(v for t in tours for v in t) == list(range(len(x)))
+    longest = max(_length(start[o], between, t) for o, t in enumerate(tours))
+    assert longest <= 6.5  # one goes left, one right; either alone would walk 18
+
+
+def test_a_kept_first_viewpoint_stays_first_and_the_unreachable_are_left_out():
+    x = [1, 2, 3, 8]
+    between = _line(x)
+    start = np.abs(np.asarray(x, dtype=float))[None, :].copy()
+    start[0, 3] = math.inf  # the observer cannot reach 8 (and so nothing behind it)
+    between[3, :] = between[:, 3] = math.inf
+    between[3, 3] = 0
+    (tour,) = split(start, between, [2])
+    assert tour[0] == 2 and sorted(tour) == [0, 1, 2]
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 20), st.integers(0, 20)), min_size=3, max_size=9))
+def test_two_opt_keeps_the_viewpoints_and_never_lengthens_a_tour(points):
+    p = np.asarray(points, dtype=float)
+    between = np.abs(p[:, None, :] - p[None, :, :]).sum(axis=2)
+    start = np.abs(p).sum(axis=1)
+    tour = list(range(len(points)))
+    better = _two_opt(start, between, tour, 0)
+    assert sorted(better) == tour
+    assert _length(start, between, better) <= _length(start, between, tour) + 1e-9
+    kept = _two_opt(start, between, tour, 1)
+    assert kept[0] == 0
+
+
+def test_one_observer_sweeps_an_open_floor_near_the_counting_bound():
+    """With a 3 × 3 radar each move sees at most 3 new cells: ⌈(540 − 9) / 3⌉ = 177 steps at
+    least. Lanes three cells apart come within 10 %; the paper's rules take over twice that
+    (NC 445, C α = 30 488 steps, measured)."""
+    truth = np.zeros((20, 27), dtype=np.int8)
+    result = run(Scenario(truth, ((3, 1),)), Policy(algorithm="CP", method="bidir-heap"))
+    bound = math.ceil((truth.size - 9) / 3)
+    assert result.status == EXPLORED
+    assert result.steps <= 1.1 * bound, result.steps
