@@ -1,6 +1,9 @@
 """CP, beyond the paper: observers go to frontier clusters by true path costs, assigned
 optimally for the step, and keep their targets until something new is seen.
 
+Without an actor, on maps of up to 10⁴ cells, the targets come from coverage tours instead
+of steps 2–3 (`coordinator.tours`); the moves and the leader rule below are the same.
+
 Targets, chosen again whenever the known map changed since the last choice (else the last
 ones stand: the commitment):
 1. One Dijkstra per observer over the observers' graph (scipy's csgraph from every
