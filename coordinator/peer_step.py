@@ -49,10 +49,10 @@ from coordinator.step import (
     actor_route,
     cp_ground,
     frontier_of,
-    kept_targets,
     observer_graph,
+    tour_choice,
 )
-from coordinator.tours import tour_row, tour_targets
+from coordinator.tours import tour_row
 
 #: A CP row's "no way there", on the wire (a message's numbers are finite).
 _NO_WAY = 1e9
@@ -173,7 +173,7 @@ def cp_rows(
         return kept, [rows[o].kept if kept[o] is not None else float("inf") for o in range(n)]
     ordered = [rows[o] for o in range(n)]
     if tour is not None:
-        return tour_targets(ordered, tour, kept_targets(team))
+        return tour_choice(team, ordered, tour)
     return choose(ordered, worths(groups, team.known.shape, ground.scout))
 
 

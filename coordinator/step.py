@@ -7,11 +7,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from base.grid import FREE, OBSTACLE, Cell, unknown_neighbours
+from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, unknown_neighbours
 from base.policy import Policy
 from coordinator.actor import actor_move, optimistic_move, optimistic_route
 from coordinator.cp import (
     Commitment,
+    Row,
     cp_moves,
     cp_targets,
     path_costs,
@@ -176,12 +177,17 @@ def cp_ground(team: Team, frontier: Frontier, route: Path | None) -> CpGround:
     return CpGround(graph, candidates, count, others, scout, tour)
 
 
-def kept_targets(team: Team) -> list[Cell | None]:
-    """The last step's targets, for tours to keep first (none at the start)."""
+def tour_choice(team: Team, rows: list[Row], tour: Tour) -> tuple[list[Cell | None], list[float]]:
+    """The tours' targets from every observer's row, the last step's targets kept first
+    (none at the start) while they stand (`tours.tour_targets`)."""
     commitment = team.commitment
     if commitment is None or len(commitment.targets) != len(team.observers):
-        return [None] * len(team.observers)
-    return list(commitment.targets)
+        kept: list[Cell | None] = [None] * len(team.observers)
+        seen = True
+    else:
+        kept = list(commitment.targets)
+        seen = commitment.unknown != int(np.count_nonzero(team.known == UNKNOWN))
+    return tour_targets(rows, tour, team.observers, kept, seen)
 
 
 def cp_phase(
@@ -191,8 +197,7 @@ def cp_phase(
     g = cp_ground(team, frontier, route)
     if g.tour is not None:
         costs = path_costs(g.tour.graph, team.observers)
-        rows = [tour_row(c, g.tour) for c in costs]
-        chosen, keys = tour_targets(rows, g.tour, kept_targets(team))
+        chosen, keys = tour_choice(team, [tour_row(c, g.tour) for c in costs], g.tour)
     else:
         chosen, keys = cp_targets(
             g.graph, team.known, g.candidates, team.observers, team.commitment, g.scout

@@ -14,17 +14,20 @@ floor is to sweep it in lanes three cells apart. Tours plan that sweep, optimist
    of the viewpoint whose cheapest insertion leaves the longest tour shortest (the step ends
    when the last cell is seen: the longest tour is what counts), then 2-opt within each tour.
    Each observer's first viewpoint of the last step, while it still sees an unknown cell,
-   stays first in its tour (the commitment: no swapping back and forth).
+   stays first in its tour (the commitment: no swapping back and forth), unless what was
+   seen since makes the way there more than DETOUR cells longer than the straight one (a
+   wall found in the way: holding on then cost a quarter more steps on the rooms arenas).
 4. Each observer's target is its tour's first viewpoint; moves then follow CP's own rules
    (`cp.cp_moves`: the leader rule, then the moves cheapest first with reservations) on the
    optimistic graph. The first cell of every such path is a known free cell: an observer has
    sensed all four cells beside it.
 
 No livelock, as CP's argument: in a step that reveals nothing, every target stays a viewpoint
-and stays first; the leader rule leaves the leader a free next cell, one cell nearer its
-target; standing on its viewpoint, an observer sees an unknown cell. Each observer's costs to
-the viewpoints are its own bid (`cp.Row`); the viewpoints and the costs between them are the
-known map's, so in auction mode every peer computes the same tours from the same bids.
+and stays first (the detour rule applies only after something was seen); the leader rule
+leaves the leader a free next cell, one cell nearer its target; standing on its viewpoint,
+an observer sees an unknown cell. Each observer's costs to the viewpoints are its own bid
+(`cp.Row`); the viewpoints and the costs between them are the known map's, so in auction
+mode every peer computes the same tours from the same bids.
 
 Tours are for small maps: past TOUR_WORK cell visits (viewpoints × cells, the searches
 between viewpoints), CP assigns clusters instead.
@@ -48,6 +51,9 @@ TOUR_WORK = 2_000_000
 TOUR_CELLS = 10_000
 #: 2-opt passes per tour, at most (each pass applies the best reversal from one place).
 TWO_OPT_PASSES = 200
+#: A kept target is given up when something seen makes the way there longer than the
+#: straight (Manhattan) way by more than this many cells.
+DETOUR = 4.0
 
 _SV = np.ones((3, 3), dtype=np.int32)
 
@@ -204,13 +210,23 @@ def _two_opt(start: np.ndarray, between: np.ndarray, tour: list[int], fixed: int
 
 
 def tour_targets(
-    rows: list[Row], tour: Tour, kept: list[Cell | None]
+    rows: list[Row],
+    tour: Tour,
+    observers: list[Cell],
+    kept: list[Cell | None],
+    seen: bool,
 ) -> tuple[list[Cell | None], list[float]]:
-    """Every observer's target (its tour's first viewpoint) and its path cost to it; `kept`
-    are the targets of the last step (those still viewpoints stay first)."""
+    """Every observer's target (its tour's first viewpoint) and its path cost to it. `kept`
+    are the targets of the last step: those still viewpoints stay first, unless something
+    was `seen` since and the way there is now a detour."""
     index = {(int(r), int(c)): v for v, (r, c) in enumerate(tour.points)}
     firsts = [None if k is None else index.get(k) for k in kept]
     start = np.array([r.near for r in rows])
+    for o, (first, target) in enumerate(zip(firsts, kept, strict=True)):
+        if seen and first is not None and target is not None:
+            (r, c), (tr, tc) = observers[o], target
+            if start[o, first] > abs(r - tr) + abs(c - tc) + DETOUR:
+                firsts[o] = None
     tours = split(start, tour.between, firsts)
     targets: list[Cell | None] = [None] * len(rows)
     keys = [math.inf] * len(rows)

@@ -11,7 +11,9 @@ from hypothesis import strategies as st
 from base.grid import FREE, OBSTACLE, UNKNOWN
 from base.policy import Policy
 from base.scenario import Scenario
-from coordinator.tours import _two_opt, lattice, split, viewpoints
+from coordinator.cp import Row
+from coordinator.planning import Graph
+from coordinator.tours import DETOUR, Tour, _two_opt, lattice, split, tour_targets, viewpoints
 from sim.stepsim import EXPLORED, run
 
 
@@ -110,3 +112,19 @@ def test_one_observer_sweeps_an_open_floor_near_the_counting_bound():
     bound = math.ceil((truth.size - 9) / 3)
     assert result.status == EXPLORED
     assert result.steps <= 1.1 * bound, result.steps
+
+
+def _two_points(to_far: float) -> tuple[list[Row], Tour]:
+    """An observer at (0, 5) between viewpoints (0, 0) and (0, 10); its way to the far one."""
+    points = np.array([[0, 0], [0, 10]])
+    tour = Tour(Graph(np.ones((1, 11))), points, np.array([[0.0, 10.0], [10.0, 0.0]]))
+    row = Row(np.array([5.0, to_far]), [(0, 0), (0, 10)], math.inf)
+    return [row], tour
+
+
+def test_a_kept_target_stands_unless_what_was_seen_made_the_way_there_a_detour():
+    kept = [(0, 10)]
+    assert tour_targets(*_two_points(15.0), [(0, 5)], kept, seen=False)[0] == [(0, 10)]
+    assert tour_targets(*_two_points(5.0 + DETOUR), [(0, 5)], kept, seen=True)[0] == [(0, 10)]
+    assert tour_targets(*_two_points(15.0), [(0, 5)], kept, seen=True)[0] == [(0, 0)]
+    assert tour_targets(*_two_points(15.0), [(0, 5)], [None], seen=True)[0] == [(0, 0)]
