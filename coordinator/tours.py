@@ -163,20 +163,17 @@ def _insertion(
     fixed: int | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each pending viewpoint's cheapest insertion into one open tour: the added cost and the
-    place (never before a kept first viewpoint)."""
-    options = []
-    for at in range(len(tour) + 1):
-        before = start[pending] if at == 0 else between[tour[at - 1], pending]
-        if at == len(tour):
-            options.append(before)
-            continue
-        after = tour[at]
-        old = start[after] if at == 0 else between[tour[at - 1], after]
-        added = before + between[pending, after] - old
-        if at == 0 and fixed is not None and fixed == after:
-            added = np.full(len(pending), np.inf)
-        options.append(added)
-    table = np.array(options)
+    place (never before a kept first viewpoint). Row k of the table is the insertion before
+    tour[k]; the last row, after the tour's end."""
+    if not tour:
+        return start[pending], np.zeros(len(pending), dtype=np.intp)
+    t = np.asarray(tour)
+    into = np.vstack([start[pending][None, :], between[np.ix_(t, pending)]])
+    out = np.vstack([between[np.ix_(pending, t)].T, np.zeros((1, len(pending)))])
+    old = np.concatenate([[start[t[0]]], between[t[:-1], t[1:]], [0.0]])
+    table = into + out - old[:, None]
+    if fixed is not None and fixed == tour[0]:
+        table[0] = np.inf
     where = table.argmin(axis=0)
     return table[where, np.arange(len(pending))], where
 
