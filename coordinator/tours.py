@@ -46,7 +46,7 @@ from coordinator.cp import Row, path_costs
 from coordinator.planning import TENTHS, Graph
 
 #: Tours only while viewpoints × cells stays below this (the searches between viewpoints).
-TOUR_WORK = 2_000_000
+TOUR_WORK = 500_000
 #: Maps of more cells than this never get tours (the viewpoints alone would cost too much).
 TOUR_CELLS = 10_000
 #: 2-opt passes per tour, at most (each pass applies the best reversal from one place).
