@@ -42,7 +42,7 @@ import numpy as np
 from scipy.ndimage import convolve
 
 from base.grid import UNKNOWN, Cell
-from coordinator.cp import Row, path_costs
+from coordinator.cp import Row, path_costs, reachable
 from coordinator.planning import TENTHS, Graph
 
 #: Tours only while viewpoints × cells stays below this (the searches between viewpoints).
@@ -108,8 +108,7 @@ def tour_ground(graph: Graph, known: np.ndarray, observers: list[Cell]) -> Tour 
     for cell in observers:
         costs[cell] = int(TENTHS)
     optimistic = Graph(costs)
-    reach = np.isfinite(path_costs(optimistic, observers)).any(axis=0)
-    points = viewpoints(known, reach)
+    points = viewpoints(known, reachable(costs > 0, observers))
     if len(points) == 0 or len(points) * cells > TOUR_WORK:
         return None
     between = path_costs(optimistic, [(int(r), int(c)) for r, c in points])
