@@ -83,11 +83,14 @@ def navlab_recording(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def camera_mission(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
-    """The whole navlab mission with the lab loop closed (the rendered camera, physics), the
-    camera blind for three steps from step 10, recorded: the slowest mission of the suite,
-    run once for the tests of the loop, of a blind camera and of the camera's views."""
+    """The navlab mission with the lab loop closed (the rendered camera, physics), to a
+    nearer goal (⟨5, 17⟩: about 40 steps, half the shipped mission's), the camera blind for
+    three steps from step 10, recorded: the slowest mission of the suite, run once for the
+    tests of the loop, of a blind camera and of the camera's views."""
     out = tmp_path_factory.mktemp("camera") / "camera.mcap"
-    text = shipped("navlab-camera.toml") + "\n[[fault]]\nat_step = 10\nblind = 3\n"
+    text = shipped("navlab-camera.toml").replace("goal = [9, 15]", "goal = [5, 17]")
+    assert "goal = [5, 17]" in text
+    text += "\n[[fault]]\nat_step = 10\nblind = 3\n"
     path = out.with_suffix(".toml")
     path.write_text(text)
     done = launch(str(path), "--record", str(out), timeout=400)
