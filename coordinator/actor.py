@@ -10,9 +10,12 @@ from functools import lru_cache
 import numpy as np
 from scipy.ndimage import label
 
-from base.grid import ADJACENT, FREE, OBSTACLE, Cell, inside
+from base.grid import ADJACENT, FREE, OBSTACLE, UNKNOWN, Cell, frontier_mask, inside
 from base.policy import POLICIES
 from coordinator.planning import INTERIOR_ARC, Graph, Path, search
+
+#: OA's route: an unknown cell costs this many tenths to enter, an explored one INTERIOR_ARC.
+UNKNOWN_ARC = 20
 
 _FOUR_CONNECTED = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
 
@@ -84,9 +87,12 @@ def actor_move(
 
 
 def optimistic_graph(known: np.ndarray, blocked: list[Cell]) -> Graph:
-    """The actor's graph with unknown cells taken as free (D* Lite's optimism): every cell
-    not known to be an obstacle costs one cell to enter; `blocked` cells are removed."""
-    graph = Graph(np.where(known != OBSTACLE, INTERIOR_ARC, 0))
+    """The actor's graph with unknown cells taken as free (D* Lite's optimism), though
+    dearer: an explored free cell costs one cell to enter, an unknown one UNKNOWN_ARC
+    tenths (the actor keeps to what is seen unless the unseen way is much shorter);
+    `blocked` cells are removed."""
+    costs = np.where(known == UNKNOWN, UNKNOWN_ARC, INTERIOR_ARC)
+    graph = Graph(np.where(known == OBSTACLE, 0, costs))
     for cell in blocked:
         graph.block(cell)
     return graph
@@ -116,10 +122,12 @@ def optimistic_move(
     `route` is `optimistic_route`'s; when a robot holds its next cell, the actor plans
     around the observers' current and next cells. The actor is blind: it takes the route's
     first cell only when that cell is explored and free, and not one an observer is about
-    to walk through (`ahead`: one backing out of a dead end passes first). Nor does it cork
-    the way to what it needs seen next: it does not step onto a cell that would cut every
-    observer off from the cells that see its route's first unknown cell, and it steps back
-    off one (or, with no such cell beside it, walks on along its route, out of the
+    to walk through (`ahead`: one backing out of a dead end passes first). Nor does it cork:
+    it does not step onto a cell that would cut every observer off from the cells that see
+    its route's first unknown cell, or shut an observer in (cut it off from every frontier
+    cell, as in a dead end it followed the observer into). Standing on such a cell, it walks
+    the shortest way over explored free cells to the nearest one where it corks nothing
+    (among the RETREAT nearest; with none there, it walks on along its route, out of the
     corridor). Otherwise it waits, unless it stands on a cell to `avoid` (an observer's
     path): then it steps onto an explored free adjacent cell off those paths, as MA and NMA do."""
     graph = optimistic_graph(known, [*observers, *moves])
@@ -127,6 +135,11 @@ def optimistic_move(
         return None, None, actor
     if route is not None and len(route.cells) > 1 and not graph.costs[route.next_cell]:
         route = search(graph, actor, goal, method=method)  # a robot in the way: around it
+    shuts = _shuts_in(known, observers, goal)
+    if shuts(actor):  # an observer it shuts in from every frontier cell goes first
+        way_out = _uncorked(known, graph, actor, shuts)
+        if way_out is not None:
+            return goal, route, way_out
     if route is None:
         return None, None, _aside(known, graph, actor, avoid) or actor
     unseen = next((c for c in route.cells if known[c] != FREE), None)
@@ -137,16 +150,47 @@ def optimistic_move(
         lookout[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = True
         lookout &= known == FREE
         lookout[goal] = False
-    corks = _corks(known, observers, lookout)
+    lookout_corks = _corks(known, observers, lookout, goal)
+
+    def corks(cell: Cell) -> bool:
+        return lookout_corks(cell) or shuts(cell)
+
     step = route.next_cell
-    in_their_way = ahead is not None and bool(ahead[step])
-    if known[step] == FREE and not in_their_way and (not corks(step) or corks(actor)):
-        return goal, route, step  # (corking already: walk on, out of the corridor)
+    open_step = known[step] == FREE and not (ahead is not None and bool(ahead[step]))
+    if open_step and not corks(step):
+        return goal, route, step
     if corks(actor):
-        for n in _adjacent_free(known, graph, actor):
-            if not corks(n):
-                return goal, route, n
+        way_out = _uncorked(known, graph, actor, corks)
+        if way_out is not None:
+            return goal, route, way_out
+        if open_step:
+            return goal, route, step  # no way out near: walk on, out of the corridor
     return goal, route, _aside(known, graph, actor, avoid) or actor
+
+
+#: How many explored cells a corking actor looks through for one where it corks nothing.
+RETREAT = 32
+
+
+def _uncorked(
+    known: np.ndarray, graph: Graph, actor: Cell, corks: Callable[[Cell], bool]
+) -> Cell | None:
+    """The first step of the shortest walk over explored free cells to the nearest cell where
+    the actor corks nothing, among the RETREAT nearest (None: none there). In a dead-end
+    corridor one cell wide that is a walk back out, cells before the mouth corking too."""
+    queue = deque((n, n) for n in _adjacent_free(known, graph, actor))
+    seen = {actor, *(n for n, _ in queue)}
+    looked = 0
+    while queue and looked < RETREAT:
+        cell, step = queue.popleft()
+        looked += 1
+        if not corks(cell):
+            return step
+        for n in _adjacent_free(known, graph, cell):
+            if n not in seen:
+                seen.add(n)
+                queue.append((n, step))
+    return None
 
 
 def _adjacent_free(known: np.ndarray, graph: Graph, cell: Cell) -> list[Cell]:
@@ -167,15 +211,45 @@ def _aside(known: np.ndarray, graph: Graph, actor: Cell, avoid: np.ndarray | Non
     return next((n for n in _adjacent_free(known, graph, actor) if not avoid[n]), None)
 
 
+def _observer_floor(known: np.ndarray, goal: Cell) -> np.ndarray:
+    """The cells observers walk on: explored free ones, never the goal (it is the actor's)."""
+    free = known == FREE
+    free[goal] = False
+    return free
+
+
+def _shuts_in(known: np.ndarray, observers: list[Cell], goal: Cell) -> Callable[[Cell], bool]:
+    """Whether the actor standing on a cell would shut some observer in: cut it off from
+    every frontier cell over the observers' floor, when it is not cut off with the actor
+    out of the way (an observer gone into a dead end, the actor come in after it)."""
+    free = _observer_floor(known, goal)
+    frontier = frontier_mask(known) & free
+    if not observers or not frontier.any():
+        return lambda _cell: False
+
+    def out(blocked: Cell | None) -> set[Cell]:
+        passable = free.copy()
+        if blocked is not None:
+            passable[blocked] = False
+        labels, _ = label(passable, structure=_FOUR_CONNECTED)
+        open_ = set(np.unique(labels[frontier]).tolist()) - {0}
+        return {o for o in observers if labels[o] in open_}
+
+    free_anyway = out(None)
+    if not free_anyway:
+        return lambda _cell: False
+    return lambda cell: not free_anyway <= out(cell)
+
+
 def _corks(
-    known: np.ndarray, observers: list[Cell], lookout: np.ndarray | None
+    known: np.ndarray, observers: list[Cell], lookout: np.ndarray | None, goal: Cell
 ) -> Callable[[Cell], bool]:
     """Whether the actor standing on a cell would cut every observer off from the `lookout`
     cells (those that see the route's first unknown cell), when they are not cut off
     already with the actor out of the way."""
     if lookout is None or not observers or not lookout.any():
         return lambda _cell: False
-    free = known == FREE
+    free = _observer_floor(known, goal)
 
     def reach(blocked: Cell | None) -> bool:
         passable = free.copy()

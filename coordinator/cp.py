@@ -103,7 +103,24 @@ def reachable(passable: np.ndarray, observers: list[Cell]) -> np.ndarray:
     return np.isin(labels, list(mine))
 
 
-def clusters(candidates: np.ndarray) -> list[np.ndarray]:
+def clusters(candidates: np.ndarray, scout: np.ndarray | None = None) -> list[np.ndarray]:
+    """`pieces` of the candidate cells; with a route to scout, the cells that see one of
+    its unknown cells are cut apart from those that do not, so that an observer's target in
+    a scouting cluster (its nearest cell of it) sees what the actor needs."""
+    if scout is None:
+        return pieces(candidates)
+    seers = np.zeros(candidates.shape, dtype=bool)
+    wanted = np.argwhere(scout > 0)
+    rows, cols = candidates.shape
+    for dr, dc in _SV:
+        r, c = wanted[:, 0] + dr, wanted[:, 1] + dc
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        seers[r[inside], c[inside]] = True
+    seers &= candidates
+    return pieces(seers) + pieces(candidates & ~seers)
+
+
+def pieces(candidates: np.ndarray) -> list[np.ndarray]:
     """The candidate cells' 8-connected pieces, each cut into chunks of at most CHUNK cells
     around seeds spread by farthest-point sampling; each an (k, 2) array in row order."""
     labels, count = label(candidates, structure=_EIGHT)
@@ -256,7 +273,7 @@ def cp_targets(
     kept = committed(commitment, known, candidates, graph, observers)
     if kept is not None:
         return kept, [row(costs[o], [], t).kept for o, t in enumerate(kept)]
-    groups = clusters(candidates)
+    groups = clusters(candidates, scout)
     if not groups:
         return [None] * len(observers), [math.inf] * len(observers)
     rows = [row(costs[o], groups, None) for o in range(len(observers))]

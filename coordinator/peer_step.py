@@ -142,7 +142,9 @@ def cp_rows(
         kept = committed(
             team.commitment, team.known, ground.candidates, ground.graph, team.observers
         )
-    groups = [] if kept is not None or tour is not None else clusters(ground.candidates)
+    groups = []
+    if kept is None and tour is None:
+        groups = clusters(ground.candidates, ground.scout)
     width = 1 if kept is not None else len(tour.points) if tour is not None else len(groups)
     if width == 0:
         return [None] * n, [float("inf")] * n
