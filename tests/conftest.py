@@ -64,6 +64,29 @@ def grid(text: str) -> np.ndarray:
     return parse_map("\n".join(lines), "<test>")
 
 
+def tours_text() -> str:
+    """`navlab-cp.toml` without its actor and goal: CP explores by coverage tours (the
+    shipped launch files all have an actor)."""
+    text = shipped("navlab-cp.toml")
+    for line in ("goal = [9, 15]\n", 'actor = "OA"\n'):
+        assert line in text
+        text = text.replace(line, "")
+    actor = text.index('[[robot]]\nid = "actor"')
+    assert "[[robot]]" not in text[actor + 1 :]
+    return text[:actor]
+
+
+@pytest.fixture(scope="session")
+def tours_recording(tmp_path_factory) -> Path:
+    """A tours mission (CP, no actor; grid motion, fast), recorded once."""
+    folder = tmp_path_factory.mktemp("tours")
+    (folder / "tours.toml").write_text(tours_text())
+    out = folder / "run.mcap"
+    done = launch(str(folder / "tours.toml"), *FAST, "--record", str(out))
+    assert done.returncode == 0 and "mission explored" in done.stdout, done.stdout[-2000:]
+    return out
+
+
 @pytest.fixture
 def navlab() -> np.ndarray:
     from base.mapfile import read_map

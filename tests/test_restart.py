@@ -13,7 +13,7 @@ import sys
 import time
 
 import pytest
-from conftest import ROOT, launch, shipped
+from conftest import ROOT, launch, shipped, tours_text
 from test_processes import FAST, LAUNCH, capped, start
 
 
@@ -56,6 +56,28 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
     calm_run, killed_run = json.loads(calm.read_text()), json.loads(out.read_text())
     for key in ("status", "N", "PA", "NA", "steps", "eta", "known"):
         assert killed_run[key] == calm_run[key], key  # as if nothing had happened
+
+
+KILLS = "".join(f'\n[[fault]]\nat_step = {step}\nkill = "coordinator"\n' for step in (12, 30))
+
+
+def test_a_tours_mission_whose_coordinator_is_killed_twice_ends_the_same(tmp_path):
+    """CP's tours keep last step's targets first (the commitment): a coordinator restarted
+    from its checkpoint, twice, must pick them up and end the mission step for step as an
+    undisturbed one does."""
+    runs = {}
+    for name, faults in (("calm", ""), ("killed", KILLS)):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(tours_text() + faults)
+        out = tmp_path / f"{name}.json"
+        done = launch(str(path), *FAST, "--json", str(out))
+        assert done.returncode == 0 and "mission explored" in done.stdout, done.stdout[-2000:]
+        runs[name] = json.loads(out.read_text()), done.stdout
+    (calm, _), (killed, text) = runs["calm"], runs["killed"]
+    assert text.count("restart: the coordinator exited with status -9") == 2, text[-3000:]
+    assert len(re.findall(r"resuming from the checkpoint before step \d+", text)) == 2
+    for key in ("status", "N", "steps", "eta", "known"):
+        assert killed[key] == calm[key], key
 
 
 def test_a_short_soak_draws_faults_and_tabulates_the_mission(tmp_path):

@@ -79,7 +79,11 @@ def fits(schemas: dict[str, jsonschema.protocols.Validator], schema, data: bytes
     schemas[schema.name].validate(json.loads(data))
 
 
-def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navlab_recording):
+@pytest.mark.parametrize("recording", ["navlab_recording", "tours_recording"])
+def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(recording, request):
+    """The navlab mission, and a mission of CP's tours (no actor; targets and paths may lie
+    on unknown cells)."""
+    navlab_recording = request.getfixturevalue(recording)
     counts: Counter[str] = Counter()
     schemas: dict[str, jsonschema.protocols.Validator] = {}
     known_maps: dict[int, list[str]] = {}
@@ -120,7 +124,8 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(navla
             assert occupancy == {-1: -1, 0: 0, 1: 100}[int(state)]
     last = known_maps[max(known_maps)]
     colours = {data[i : i + 3] for i in range(0, len(data), grid.cell_stride)}
-    assert len(colours) == 3, last  # unknown, free and obstacle each have their colour
+    states = set("".join(last))  # unknown, free and obstacle each have their colour (a
+    assert len(colours) == len(states) >= 2, last  # finished exploration has no unknown)
 
 
 def posed(scene) -> bool:
