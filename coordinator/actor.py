@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 from scipy.ndimage import label
@@ -135,7 +135,7 @@ def optimistic_move(
         return None, None, actor
     if route is not None and len(route.cells) > 1 and not graph.costs[route.next_cell]:
         route = search(graph, actor, goal, method=method)  # a robot in the way: around it
-    shuts = _shuts_in(known, observers, goal)
+    shuts = cache(_shuts_in(known, observers, goal))
     if shuts(actor):  # an observer it shuts in from every frontier cell goes first
         way_out = _uncorked(known, graph, actor, shuts)
         if way_out is not None:
@@ -152,6 +152,7 @@ def optimistic_move(
         lookout[goal] = False
     lookout_corks = _corks(known, observers, lookout, goal)
 
+    @cache
     def corks(cell: Cell) -> bool:
         return lookout_corks(cell) or shuts(cell)
 
@@ -218,6 +219,14 @@ def _observer_floor(known: np.ndarray, goal: Cell) -> np.ndarray:
     return free
 
 
+def _pieces(floor: np.ndarray, blocked: Cell | None) -> np.ndarray:
+    """The 4-connected pieces of `floor` with the `blocked` cell (the actor's) taken out."""
+    passable = floor.copy()
+    if blocked is not None:
+        passable[blocked] = False
+    return label(passable, structure=_FOUR_CONNECTED)[0]
+
+
 def _shuts_in(known: np.ndarray, observers: list[Cell], goal: Cell) -> Callable[[Cell], bool]:
     """Whether the actor standing on a cell would shut some observer in: cut it off from
     every frontier cell over the observers' floor, when it is not cut off with the actor
@@ -228,10 +237,7 @@ def _shuts_in(known: np.ndarray, observers: list[Cell], goal: Cell) -> Callable[
         return lambda _cell: False
 
     def out(blocked: Cell | None) -> set[Cell]:
-        passable = free.copy()
-        if blocked is not None:
-            passable[blocked] = False
-        labels, _ = label(passable, structure=_FOUR_CONNECTED)
+        labels = _pieces(free, blocked)
         open_ = set(np.unique(labels[frontier]).tolist()) - {0}
         return {o for o in observers if labels[o] in open_}
 
@@ -252,10 +258,7 @@ def _corks(
     free = _observer_floor(known, goal)
 
     def reach(blocked: Cell | None) -> bool:
-        passable = free.copy()
-        if blocked is not None:
-            passable[blocked] = False
-        labels, _ = label(passable, structure=_FOUR_CONNECTED)
+        labels = _pieces(free, blocked)
         mine = {int(labels[o]) for o in observers} - {0}
         return bool(np.isin(labels[lookout], list(mine)).any())
 

@@ -110,12 +110,7 @@ def clusters(candidates: np.ndarray, scout: np.ndarray | None = None) -> list[np
     if scout is None:
         return pieces(candidates)
     seers = np.zeros(candidates.shape, dtype=bool)
-    wanted = np.argwhere(scout > 0)
-    rows, cols = candidates.shape
-    for dr, dc in _SV:
-        r, c = wanted[:, 0] + dr, wanted[:, 1] + dc
-        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        seers[r[inside], c[inside]] = True
+    seers.flat[covered(np.argwhere(scout > 0), candidates.shape)] = True  # an SV is symmetric
     seers &= candidates
     return pieces(seers) + pieces(candidates & ~seers)
 
