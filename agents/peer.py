@@ -4,7 +4,7 @@ Each agent runs `coordinator.mission.run_mission`, the coordinator's own loop, o
 known map, built from every robot's reports (repeated until the next step, so a lost one is a
 delay). The rules that turn reports into a step's outcome are the coordinator's
 (`coordinator.referee`); only the planning is spread over the robots, each deciding for itself
-in `coordinator.peer_step` (bids, reservations in the team's order, the actor last).
+in `coordinator.peer_step` (sealed bids, first claims settled by one rule, the actor last).
 This module is the talk: each robot's `Bids` state on `robot/<id>/bids`.
 
 A report that has not come a little after its step is asked for from its robot's agent
@@ -37,16 +37,17 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
+import numpy as np
 import zenoh
 
 from base.bus import Bus
-from base.grid import Cell
+from base.grid import Cell, cells_of, moves_of
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.messages import Bids, Checkpoint, Command, Mission, Report, encode
 from base.policy import Policy
 from coordinator.mission import Outcome, Progress, Run, run_mission
-from coordinator.peer_step import Claim, peer_plan_step
+from coordinator.peer_step import Claim, Offer, peer_plan_step
 from coordinator.referee import Referee, Reports, first_reports
 from coordinator.step import StepPlan, Team
 
@@ -78,6 +79,7 @@ class Ledger:
     def __init__(self, me: str, faults: float = 0.0, seed: int = 0) -> None:
         self.me = me
         self.states: dict[tuple[str, int], Bids] = {}
+        self.newest: dict[str, int] = {}  # each peer's latest step heard of
         self.changed = threading.Condition()
         # a fault for tests: this share of arriving states is thrown away, and as many are
         # delivered again 20–80 ms later, out of order with what came since
@@ -108,6 +110,7 @@ class Ledger:
             old = self.states.get(key)
             if old is None or _progress(bids) >= _progress(old):
                 self.states[key] = bids
+            self.newest[bids.robot] = max(self.newest.get(bids.robot, -1), bids.step)
             for robot, step in list(self.states):
                 if step < bids.step - 2:
                     del self.states[(robot, step)]
@@ -127,9 +130,10 @@ class Ledger:
             self.changed.notify_all()
 
 
-def _progress(bids: Bids) -> tuple[int, bool, int]:
-    """States of one step only grow: more bids, then the reservation, then more heard."""
-    return len(bids.rounds), bids.reserved, len(bids.heard)
+def _progress(bids: Bids) -> tuple[bool, bool, bool, bool, int]:
+    """States of one step only grow: the bid, the first claim, the path planned again, done,
+    then more heard."""
+    return bids.offered, bids.claimed, bids.settled, bids.done, len(bids.heard)
 
 
 class Peer:
@@ -153,7 +157,8 @@ class Peer:
         self.order = [r.id for r in config.robots]
         self.reports = Reports(config.truth().shape)
         self.ledger = Ledger(me, config.auction_faults, seed=sum(map(ord, me)))
-        self.mine = Bids(me, -1, [], [], [])
+        self.mine = Bids(me, -1)
+        self.sent: Bids | None = None  # the state we last published
         self.lock = threading.Lock()
         self.wait_bound = config.report_timeout
         self.referee: Referee | None = None
@@ -195,22 +200,11 @@ class Peer:
         self.ledger.poke()
 
     def _heard(self, key: str, bids: Bids) -> None:
-        if not self.ledger.on_bids(key, bids):
-            return  # dropped (the fault): not heard, so not acknowledged
-        with self.lock:
-            state = self.mine
-            if bids.step != state.step or bids.robot == self.me or bids.robot in state.heard:
-                return
-            if not bids.reserved:
-                return
-            self.mine = state = replace(state, heard=sorted({*state.heard, bids.robot}))
-        # acknowledge once we hold every live peer's reservation (one message, not one per
-        # peer); until then our repeats carry the partial set
-        if state.reserved and set(state.heard) >= set(self.members()) - {self.me}:
-            self._publish()
+        self.ledger.on_bids(key, bids)  # dropped (the fault): not heard, so not acknowledged
 
     def _publish(self) -> None:
-        self.bus.publish(f"robot/{self.me}/bids", self.mine)
+        self.sent = state = self.mine
+        self.bus.publish(f"robot/{self.me}/bids", state)
 
     def _resend(self) -> None:
         """Repeat our state while a live peer of the step has not acknowledged it: RESEND
@@ -226,14 +220,21 @@ class Peer:
                 seen, gap, due = state, RESEND, now + RESEND
             if now < due:
                 continue
-            peers = [r for r in self.members() if r != self.me]
+            # a peer already at a later step needs nothing more of this one
+            waiting = [
+                r
+                for r in self.members()
+                if r != self.me and self.ledger.newest.get(r, -1) <= state.step
+            ]
             acked = all(
                 (s := self.ledger.state(r, state.step)) is not None and self.me in s.heard
-                for r in peers
+                for r in waiting
             )
-            if not (state.reserved and acked):
+            if not (state.done and acked):
                 self._publish()
                 gap = min(2 * gap, RESEND_MOST)
+            elif waiting and self.sent is not state:
+                self._publish()  # our acknowledgement, to peers still repeating theirs
             due = now + gap
 
     def members(self) -> list[str]:
@@ -470,7 +471,7 @@ class Peer:
     def plan(self, step: int, team: Team, ids: list[str], policy: Policy) -> StepPlan:
         """Step `step`'s plan as this robot learns and makes its part of it."""
         with self.lock:
-            self.mine = Bids(self.me, step, [], [], [])  # sent with our first bid or claim
+            self.mine = Bids(self.me, step)  # sent with our bid, claim or end
         me = ids.index(self.me) if self.me in ids else None
         plan, targets = peer_plan_step(Talk(self, step, ids, team), team, policy, me)
         self.targets = dict(zip(ids, targets, strict=True))
@@ -478,8 +479,9 @@ class Peer:
 
 
 class Talk:
-    """A peer's `Exchange` of one step, over the bus: our `Bids` state grows with each bid and
-    the reservation; the others' are read from the ledger, waiting at most the peer's bound."""
+    """A peer's `Exchange` of one step, over the bus: our `Bids` state grows with the bid, the
+    claim, the path planned again and the end; the others' are read from the ledger, waiting
+    at most the peer's bound."""
 
     def __init__(self, peer: Peer, step: int, ids: list[str], team: Team) -> None:
         self.peer = peer
@@ -487,77 +489,72 @@ class Talk:
         self.ids = ids
         self.team = team
 
-    def bid(self, round_: int, cell: Cell, value: float) -> None:
+    def _wait(self, robot: str, has: Callable[[Bids], bool], what: str) -> Bids | None:
+        """The robot's state once it `has` what we wait for (None: gone, or silent)."""
         peer = self.peer
-        with peer.lock:
-            state = peer.mine
-            peer.mine = replace(
-                state,
-                rounds=[*state.rounds, round_],
-                cells=[*state.cells, cell],
-                values=[*state.values, value],
-            )
-        peer._publish()
 
-    def offer(self, cells: list[Cell], values: list[float]) -> None:
-        peer = self.peer
-        with peer.lock:
-            peer.mine = replace(
-                peer.mine, rounds=list(range(len(cells))), cells=list(cells), values=list(values)
-            )
-        peer._publish()
+        def got() -> Bids | None:
+            state = peer.ledger.state(robot, self.step)
+            return state if state is not None and has(state) else None
 
-    def _bid_of(self, robot: str, round_: int) -> tuple[float, Cell] | None:
-        state = self.peer.ledger.state(robot, self.step)
-        if state is None or round_ not in state.rounds:
-            return None
-        k = state.rounds.index(round_)
-        cell = state.cells[k]
-        return state.values[k], (int(cell[0]), int(cell[1]))
+        peer.ledger.wait(lambda: got() is not None or peer.gone(robot), peer.wait_bound)
+        state = got()
+        if state is None and not peer.gone(robot):
+            log.warning("step %d: no %s from %s", self.step, what, robot)
+        return state
 
-    def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
-        peer, robots = self.peer, [self.ids[o] for o in others]
-        peer.ledger.wait(
-            lambda: all(self._bid_of(r, round_) is not None or peer.gone(r) for r in robots),
-            peer.wait_bound,
-        )
+    def offer(self, offer: Offer) -> None:
+        row = np.asarray(offer.values, dtype="<f8").tobytes()
+        self.peer._set(offered=True, row=row, cells=offer.cells, key=offer.key)
+
+    def offers(self, others: list[int]) -> dict[int, Offer]:
         heard = {}
-        for o, robot in zip(others, robots, strict=True):
-            got = self._bid_of(robot, round_)
-            if got is not None:
-                heard[o] = got
-            elif not peer.gone(robot):
-                log.warning("step %d: no bid from %s in round %d", self.step, robot, round_)
+        for o in others:  # one wait each, but all were sent at once: the first is the long one
+            state = self._wait(self.ids[o], lambda s: s.offered, "bid")
+            if state is None:
+                continue
+            values = np.frombuffer(state.row, dtype="<f8") if len(state.row) % 8 == 0 else None
+            if values is None or not np.isfinite(values).all():
+                log.warning(
+                    "step %d: %s bid a row that is no row of numbers", self.step, state.robot
+                )
+                continue
+            heard[o] = Offer(list(state.cells), values, state.key)
         return heard
 
-    def claim(self, robot: int) -> Claim | None:
-        """The robot's reservation (None: gone, or silent past the bound, or a move that is no
-        move: not its cell nor one beside it)."""
-        peer, name, cell = self.peer, self.ids[robot], self.team.observers[robot]
-        shape = self.team.known.shape
+    def claim(self, claim: Claim) -> None:
+        path = moves_of(claim.path) if claim.path else None
+        self.peer._set(claimed=True, target=claim.target, won=claim.won, path=path)
 
-        def reserved() -> Bids | None:
-            state = peer.ledger.state(name, self.step)
-            return state if state is not None and state.reserved else None
-
-        peer.ledger.wait(lambda: reserved() is not None or peer.gone(name), peer.wait_bound)
-        got = reserved()
-        if got is None:
-            if not peer.gone(name):
-                log.warning("step %d: no reservation from %s", self.step, name)
+    def claim_of(self, robot: int) -> Claim | None:
+        state = self._wait(self.ids[robot], lambda s: s.claimed, "claim")
+        if state is None:
             return None
-        move = got.move or cell
-        if abs(move[0] - cell[0]) + abs(move[1] - cell[1]) > 1 or not (
-            0 <= move[0] < shape[0] and 0 <= move[1] < shape[1]
-        ):
-            log.warning("step %d: %s reserved %s from %s: refused", self.step, name, move, cell)
-            return None
-        return Claim(move, got.target, got.won, list(got.path))
+        return Claim(state.target, state.won, self._cells(robot, state.path))
 
-    def reserve(self, claim: Claim) -> None:
-        self.peer._set(
-            reserved=True, target=claim.target, won=claim.won, move=claim.move, path=claim.path
-        )
+    def settle(self, path: list[Cell]) -> None:
+        self.peer._set(settled=True, again=moves_of(path) if path else None)
+
+    def settled(self, robot: int) -> list[Cell] | None:
+        state = self._wait(self.ids[robot], lambda s: s.settled, "path planned again")
+        return None if state is None else self._cells(robot, state.again)
+
+    def _cells(self, robot: int, moves: str | None) -> list[Cell]:
+        """A path told as moves from the robot's cell; [] for none, or for moves off the map."""
+        if moves is None:
+            return []
+        cells = cells_of(self.team.observers[robot], moves, self.team.known.shape)
+        if cells is None:
+            log.warning("step %d: %s claimed a path off the map", self.step, self.ids[robot])
+        return cells or []
+
+    def done(self) -> None:
+        """Every live peer's state we needed is in: our acknowledgement of them all, sent
+        with our next repeat (`Peer._resend`) if a peer still waits for it then."""
+        peer = self.peer
+        heard = sorted(set(peer.members()) - {peer.me})
+        with peer.lock:
+            peer.mine = replace(peer.mine, done=True, heard=heard)
 
     def conflict(self, round_: int) -> None:
         self.peer.conflicts += 1

@@ -7,6 +7,7 @@ People read cells 1-based as ⟨k, j⟩: `parse_cell` and `cell_label` convert a
 from __future__ import annotations
 
 import re
+from itertools import pairwise
 
 import numpy as np
 
@@ -20,6 +21,32 @@ Cell = tuple[int, int]
 
 #: SA, the four adjacent cells, in the fixed order every rule uses to break ties.
 ADJACENT: tuple[Cell, ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+#: The letter of each move of ADJACENT: up a row, down a row, left, right.
+MOVES = "UDLR"
+
+
+def moves_of(cells: list[Cell]) -> str:
+    """A chain of adjacent cells as its moves from the first, a letter each."""
+    step = {d: m for d, m in zip(ADJACENT, MOVES, strict=True)}
+    return "".join(step[(b[0] - a[0], b[1] - a[1])] for a, b in pairwise(cells))
+
+
+def cells_of(start: Cell, moves: str, shape: tuple[int, int]) -> list[Cell] | None:
+    """The cells a chain of moves walks from `start`, or None when a letter is no move or
+    the walk leaves the map."""
+    way = {m: d for d, m in zip(ADJACENT, MOVES, strict=True)}
+    cells = [start]
+    for letter in moves:
+        d = way.get(letter)
+        if d is None:
+            return None
+        cell = (cells[-1][0] + d[0], cells[-1][1] + d[1])
+        if not inside(shape, cell):
+            return None
+        cells.append(cell)
+    return cells
 
 
 def parse_cell(text: str) -> Cell:

@@ -85,24 +85,32 @@ class Report:
 
 @dataclass(frozen=True)
 class Bids:
-    """A robot's part in one step's auction (coordination = "auction"), re-sent until the
-    step's commands are out, so a lost copy costs a repeat and a duplicate changes nothing:
-    every bid it made (the round, the frontier cell, U − αV) and, once its turn came, its
-    reservation — its target, the round it won it in (−1: none), its next cell and path; and
-    whose reservations it holds (its acknowledgement: their repeats stop)."""
+    """A robot's part in one step's auction (coordination = "auction"), one cumulative state
+    re-sent until every live peer has acknowledged it, so a lost copy costs a repeat and a
+    duplicate changes nothing. It grows: its sealed bid (`offered`: its row, float64 values
+    packed little-endian, and the cells they are for; `key` names the frontier a C / NC row
+    is over), its first claim (`claimed`: its target, the round it won it in, −1: none, its
+    path planned before any reservation), its path planned again when the first crossed an
+    earlier robot's move (`settled`: `again`), and, once its part of the step is made
+    (`done`), whose states it holds (`heard`: their repeats stop). A path is its moves from
+    the robot's cell, one letter each (U, D, L, R: up a row, down, left, right; "" for the
+    cell alone; None: no path)."""
 
     KIND: ClassVar[str] = "bids"
     robot: str
     step: int
-    rounds: list[int]
-    cells: list[Cell]
-    values: list[float]
-    reserved: bool = False
+    offered: bool = False
+    row: bytes = b""
+    cells: list[Cell] = dataclasses.field(default_factory=list)
+    key: int = 0
+    claimed: bool = False
     target: Cell | None = None
     won: int = -1
-    move: Cell | None = None
-    path: list[Cell] = dataclasses.field(default_factory=list)
-    heard: list[str] = dataclasses.field(default_factory=list)  # peers whose reservation we hold
+    path: str | None = None
+    settled: bool = False
+    again: str | None = None
+    done: bool = False
+    heard: list[str] = dataclasses.field(default_factory=list)
 
 
 @dataclass(frozen=True)

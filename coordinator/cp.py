@@ -23,7 +23,7 @@ ones stand: the commitment):
    own, and every peer solves the same assignment from the same bids.
 
 Moves: observers plan in the order of their path cost to their target, cheapest (the
-leader) first, with reservations (`exploration.observer_move`). Before that, while the
+leader) first, with reservations (`exploration.settle`). Before that, while the
 leader's next cell holds another observer, the two swap targets.
 
 No livelock, by construction (exploration without an actor). Let Φ be the pair (unknown
@@ -58,7 +58,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from base.assignment import assign
 from base.grid import UNKNOWN, Cell
-from coordinator.exploration import observer_move
+from coordinator.exploration import first_paths, settle_moves
 from coordinator.planning import TENTHS, Graph, Path, search
 
 #: A cluster has at most this many frontier cells.
@@ -320,11 +320,6 @@ def cp_moves(
     """The targets after the leader rule, and every observer's next cell and path, planned
     leader first with reservations; `others` are robots planned elsewhere (the actor)."""
     targets, order = lead(graph, observers, targets, keys, method=method)
-    occupied = {*observers, *others}
-    moves = list(observers)
-    paths: list[Path | None] = [None] * len(observers)
-    for o in order:
-        moves[o], paths[o] = observer_move(
-            graph, observers[o], targets[o], occupied, method=method, who=o
-        )
+    first = first_paths(graph, observers, targets, method=method)
+    moves, paths = settle_moves(graph, observers, targets, first, order, others, method=method)
     return targets, moves, paths

@@ -1,7 +1,10 @@
 """The observers' exploration rules of SPEC §4.1–4.3: C, NC and EB.
 
 C and NC pick a frontier target per observer (`frontier_targets`), then every observer takes
-the first cell of its path in turn, with reservations (`observer_moves`). EB moves each
+the first cell of its path in turn, with reservations (`observer_moves`): each plans its path
+before anyone reserves (`first_paths`), and plans again, around the earlier reservations,
+only when that path enters one (`settle`) — a shortest path around them either way, as SPEC
+§4.2 step 5 asks, and one an auction peer can plan on its own at once. EB moves each
 observer to its adjacent cell of least potential (`brute_moves`).
 """
 
@@ -20,19 +23,20 @@ class Auction:
     """C's (or NC's) assignment as rounds of bids, for one step (SPEC §4.2 step 4).
 
     V is the squared distance in cells over r² + c² of the map `shape`; `frontier` is an
-    (F, 2) array of frontier cells, `unknown_count` their unknown SV cells. In each round every
-    observer without a target bids its best U − αV (`bid`: ties go to the frontier cell first
-    in row order); the best bid wins (ties to the observer first in the team's order), and
-    `award` shrinks U around the winner's cell. NC is C with U ≡ 0. The coordinator runs the
-    rounds in one loop (`frontier_targets`); the observers run them over the bus, each bidding
-    for itself, and reach the same targets.
+    (F, 2) array of frontier cells, `unknown_count` their unknown SV cells, and `squared`
+    (observers × F) each observer's squared distances to them (`squared_distances`: an
+    observer's row is its bid, in auction mode). In each round every observer without a target
+    bids its best U − αV (`bid`: ties go to the frontier cell first in row order); the best bid
+    wins (ties to the observer first in the team's order), and `award` shrinks U around the
+    winner's cell (`rounds`). NC is C with U ≡ 0. The coordinator and every auction peer run
+    the same rounds on the same rows, so they reach the same targets.
     """
 
     def __init__(
         self,
         frontier: np.ndarray,
         unknown_count: np.ndarray,
-        observers: list[Cell],
+        squared: np.ndarray,
         shape: tuple[int, int],
         *,
         alpha: float,
@@ -41,8 +45,7 @@ class Auction:
         self.frontier = frontier
         self.cells = frontier.astype(np.float64)
         self.norm = float(shape[0] ** 2 + shape[1] ** 2)  # V ≤ 1
-        positions = np.asarray(observers, dtype=np.float64).reshape(-1, 2)
-        self.cost = ((positions[:, None, :] - self.cells[None, :, :]) ** 2).sum(axis=2) / self.norm
+        self.cost = np.asarray(squared, dtype=np.float64).reshape(-1, len(frontier)) / self.norm
         self.alpha = alpha
         self.utility: np.ndarray | None = None
         if collaborative:
@@ -65,6 +68,27 @@ class Auction:
             )
         return int(self.frontier[f, 0]), int(self.frontier[f, 1])
 
+    def rounds(self, bidders: list[int]) -> tuple[list[Cell | None], list[int]]:
+        """Every round among `bidders` (team indices; the others get nothing): each one's
+        target and the round it won it in (None and −1 for the rest)."""
+        targets: list[Cell | None] = [None] * len(self.cost)
+        won = [-1] * len(self.cost)
+        waiting = set(bidders)
+        round_ = 0
+        while waiting:
+            bids = {o: self.bid(o) for o in waiting}
+            o = winner(bids)
+            targets[o], won[o] = self.award(bids[o][1]), round_
+            waiting.discard(o)
+            round_ += 1
+        return targets, won
+
+
+def squared_distances(observers: list[Cell], frontier: np.ndarray) -> np.ndarray:
+    """Each observer's squared distance in cells to each frontier cell (observers × F)."""
+    positions = np.asarray(observers, dtype=np.int64).reshape(-1, 2)
+    return ((positions[:, None, :] - frontier[None, :, :].astype(np.int64)) ** 2).sum(axis=2)
+
 
 def winner(bids: dict[int, tuple[float, int]]) -> int:
     """The round's winner among observer index → (value, frontier index): the best value,
@@ -86,17 +110,11 @@ def frontier_targets(
     order."""
     if len(frontier) == 0:
         return [None] * len(observers)
+    squared = squared_distances(observers, frontier)
     auction = Auction(
-        frontier, unknown_count, observers, shape, alpha=alpha, collaborative=collaborative
+        frontier, unknown_count, squared, shape, alpha=alpha, collaborative=collaborative
     )
-    targets: list[Cell | None] = [None] * len(observers)
-    waiting = set(range(len(observers)))
-    while waiting:
-        bids = {o: auction.bid(o) for o in waiting}
-        o = winner(bids)
-        targets[o] = auction.award(bids[o][1])
-        waiting.discard(o)
-    return targets
+    return auction.rounds(list(range(len(observers))))[0]
 
 
 def observer_moves(
@@ -114,35 +132,85 @@ def observer_moves(
     held by a robot (`others` are robots planned elsewhere, such as the actor) makes the
     observer stay; a move reserves its next cell, blocking it in `graph` itself.
     """
+    return settle_moves(
+        graph,
+        observers,
+        targets,
+        first_paths(graph, observers, targets, method=method),
+        list(range(len(observers))),
+        others,
+        method=method,
+    )
+
+
+def first_paths(
+    graph: Graph, observers: list[Cell], targets: list[Cell | None], *, method: str
+) -> list[Path | None]:
+    """Every observer's path to its target before anyone has reserved a cell: what each
+    plans at once, on its own (`settle`)."""
+    return [
+        None if target is None else search(graph, cell, target, method=method, who=who)
+        for who, (cell, target) in enumerate(zip(observers, targets, strict=True))
+    ]
+
+
+def settle_moves(
+    graph: Graph,
+    observers: list[Cell],
+    targets: list[Cell | None],
+    first: list[Path | None],
+    order: list[int],
+    others: list[Cell],
+    *,
+    method: str,
+) -> tuple[list[Cell], list[Path | None]]:
+    """The observers' moves in `order`, each from its `first` path (`settle`)."""
     occupied = {*observers, *others}
-    moves: list[Cell] = []
-    paths: list[Path | None] = []
-    for who, (cell, target) in enumerate(zip(observers, targets, strict=True)):
-        move, path = observer_move(graph, cell, target, occupied, method=method, who=who)
-        moves.append(move)
-        paths.append(path)
+    moves = list(observers)
+    paths: list[Path | None] = [None] * len(observers)
+    for who in order:
+        moves[who], paths[who] = settle(
+            graph, observers[who], targets[who], first[who], occupied, method=method, who=who
+        )
     return moves, paths
 
 
-def observer_move(
+def crosses(graph: Graph, path: Path | None) -> bool:
+    """Whether a path planned before this step's reservations enters a cell one of them
+    has blocked since (a blocked cell is no node)."""
+    return path is not None and any(graph.costs[cell] == 0 for cell in path.cells[1:])
+
+
+def settle(
     graph: Graph,
     cell: Cell,
     target: Cell | None,
+    first: Path | None,
     occupied: set[Cell],
     *,
     method: str,
     who: int | None = None,
 ) -> tuple[Cell, Path | None]:
-    """One observer's turn in step 5 (`who`: its index in the team): its path to `target` and
-    its next cell, or its own cell when the next one is `occupied` (a robot, or an earlier
-    observer's reservation). A move reserves its cell: blocked in `graph`, added to
-    `occupied`."""
-    path = None if target is None else search(graph, cell, target, method=method, who=who)
+    """One observer's turn in step 5 (`who`: its index in the team), from the path it
+    planned before any reservation (`first`): that path stands unless it enters a cell an
+    earlier observer has reserved since — then it is planned again, around the
+    reservations (SPEC §4.2 step 5: reserved cells are obstacles). Either way it is a
+    shortest path around them. The next cell, or the observer's own when the next one is
+    `occupied` (a robot, or a reservation); a move reserves its cell: blocked in `graph`,
+    added to `occupied`."""
+    path = first
+    if target is not None and crosses(graph, first):
+        path = search(graph, cell, target, method=method, who=who)
+    return step_of(graph, cell, path, occupied), path
+
+
+def step_of(graph: Graph, cell: Cell, path: Path | None, occupied: set[Cell]) -> Cell:
+    """The path's next cell, reserved, or the observer's own cell when that one is taken."""
     step = cell if path is None else path.next_cell
     if step != cell and step not in occupied:
         reserve(graph, occupied, step)
-        return step, path
-    return cell, path
+        return step
+    return cell
 
 
 def reserve(graph: Graph, occupied: set[Cell], cell: Cell) -> None:
@@ -205,6 +273,16 @@ def brute_move(choice: np.ndarray, cell: Cell) -> Cell:
         if inside(choice.shape, n) and choice[n] < best_value:
             best, best_value = n, choice[n]
     return best
+
+
+def ranking(choice: np.ndarray, cell: Cell) -> list[Cell]:
+    """An observer's EB preferences: its adjacent cells it may enter, least potential first
+    (ties in `ADJACENT`'s order). Its move is the first no earlier observer has taken, or its
+    own cell: `brute_move`'s, told as a bid."""
+    r, c = cell
+    near = [(r + dr, c + dc) for dr, dc in ADJACENT]
+    open_ = [n for n in near if inside(choice.shape, n) and np.isfinite(choice[n])]
+    return sorted(open_, key=lambda n: float(choice[n]))
 
 
 def give_way(

@@ -1,45 +1,55 @@
 """One robot's share of a step's plan in auction mode: `plan_step` spread over the peers.
 
-The same pure functions `plan_step` composes, in the order the peers can agree on them:
+The same pure functions `plan_step` composes, in an order that needs as few message hops as
+the rules allow — two in a step, where the paper's rounds and turns would take one per
+observer each:
 
-1. C / NC: rounds of bids. In each round every observer without a target offers its best
-   U − αV; once it holds every live bidder's bid of the round, each peer applies the same rule
-   (`winner`: the best value, ties to the observer first in the team's order) and the same
-   utility discount. An observer stops bidding once it has won. EB needs no auction.
-2. Reservations, in the team's order: an observer waits for every earlier observer's
-   reservation (its next cell), plans its own move around them and makes its own. A robot
-   that lacks an earlier reservation stays: it cannot know which cell is taken, and staying
-   never collides, since every robot's current cell is closed to the others. A reservation
-   claiming a round an earlier one already won (two peers that saw different bids) loses its
-   target: no round is won twice.
-   CP: every observer offers its own row, its path costs to every frontier cluster (or, while
-   the last targets stand, to its own); every peer solves the same assignment and the same
-   leader rule from the same rows, and reservations go in the leader rule's order.
-3. Once every reservation is in, `actor_phase` (give-way, the actor last). A peer missing a
-   reservation neither gives way nor, as the actor, moves.
+1. **Sealed bids, all rounds in one message.** Every observer offers its own row (`Offer`):
+   C / NC its squared distance to every frontier cell (V's numerator), CP its path costs to
+   every cluster or viewpoint (or, while last step's targets stand, to its own), EB its
+   adjacent cells by potential. Once it holds every live observer's row, each peer runs the
+   same rule on the same rows: C's rounds (`Auction.rounds`: the best U − αV, ties to the
+   observer first in the team's order, the utility discount), CP's assignment and leader rule,
+   EB's turns. So each learns every target without planning for anyone.
+2. **First claims, all at once.** Every observer plans its own path to its target before any
+   reservation and claims it (`Claim`: target, round won, path). Then every peer settles the
+   moves by the same rule, in the team's order (CP: the leader rule's): a claimed path stands
+   unless it enters a cell an earlier observer's move took — then that observer alone plans
+   again around the moves before it and says so (`settle`), and the peers wait for just that
+   (`exploration.settle`, which the coordinator applies too). A move is the path's next cell,
+   or the robot's own cell when that one is a robot's or taken. So a step costs a chain of
+   messages only where paths cross, not one hop per observer. A claim that claims a round an
+   earlier one already won (two peers that saw different rows) loses its target.
+3. **The actor last:** once every claim is in, `actor_phase` (give-way, the actor's move).
+
+A robot whose row or claim never comes is out of the step: a peer missing an earlier claim
+stays put (every robot's current cell is closed to the others, so staying never collides),
+neither gives way nor, as the actor, moves.
 
 What travels between the peers is the `Exchange`'s business (`agents.peer`: the bus).
 """
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass, field
+from itertools import pairwise
 from typing import Protocol
 
 import numpy as np
 
-from base.grid import Cell
+from base.grid import Cell, adjacent, inside
 from base.policy import Policy
 from coordinator.cp import Row, choose, clusters, committed, lead, path_costs, row, worths
 from coordinator.exploration import (
     Auction,
     brute_choice,
-    brute_move,
-    observer_move,
-    reserve,
-    winner,
+    crosses,
+    ranking,
+    squared_distances,
+    step_of,
 )
-from coordinator.planning import Graph, Path
+from coordinator.planning import Graph, Path, search
 from coordinator.step import (
     CpGround,
     Frontier,
@@ -59,10 +69,20 @@ _NO_WAY = 1e9
 
 
 @dataclass(frozen=True)
-class Claim:
-    """A robot's reservation: its next cell, its target, the round it won (−1: none), its path."""
+class Offer:
+    """An observer's sealed bid for the step: a row of values and the cells they are for
+    (C / NC: none, the frontier's order, which `key` names)."""
 
-    move: Cell | None
+    cells: list[Cell]
+    values: np.ndarray  # float64
+    key: int = 0
+
+
+@dataclass(frozen=True)
+class Claim:
+    """An observer's first claim: its target, the round it won it in (−1: none) and its path
+    to it, planned before any reservation (empty: none)."""
+
     target: Cell | None = None
     won: int = -1
     path: list[Cell] = field(default_factory=list)
@@ -71,62 +91,66 @@ class Claim:
 class Exchange(Protocol):
     """What a peer's planning says to the others and hears from them, robots by team index."""
 
-    def bid(self, round_: int, cell: Cell, value: float) -> None:
-        """Offer our bid of a round."""
+    def offer(self, offer: Offer) -> None:
+        """Make our sealed bid."""
 
-    def offer(self, cells: list[Cell], values: list[float]) -> None:
-        """Offer all our bids at once, rounds 0, 1, … (CP's row)."""
-
-    def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
-        """The others' bids of a round (value, frontier cell), once in or given up on: a robot
-        missing from the answer is out of the step's auction."""
+    def offers(self, others: list[int]) -> dict[int, Offer]:
+        """The others' bids, once in or given up on: a robot missing from the answer is out
+        of the step's auction."""
         ...
 
-    def claim(self, robot: int) -> Claim | None:
-        """An earlier robot's reservation, once in (None: gone or silent past the bound)."""
+    def claim(self, claim: Claim) -> None:
+        """Make our first claim."""
+
+    def claim_of(self, robot: int) -> Claim | None:
+        """An observer's first claim, once in (None: gone, or silent past the bound)."""
         ...
 
-    def reserve(self, claim: Claim) -> None:
-        """Make our reservation."""
+    def settle(self, path: list[Cell]) -> None:
+        """Our path planned again around the earlier moves (empty: none), our first one having
+        crossed one."""
+
+    def settled(self, robot: int) -> list[Cell] | None:
+        """An observer's path planned again, once in (None: gone or silent)."""
+        ...
+
+    def done(self) -> None:
+        """Our part of the step is made: we hold what we needed of every peer."""
 
     def conflict(self, round_: int) -> None:
         """We won a round an earlier robot had already won: we go without a target."""
 
 
-def auction_target(
-    exchange: Exchange, team: Team, frontier: Frontier, policy: Policy, me: int
-) -> tuple[Cell | None, int]:
-    """The rounds of C / NC until we win one: our target and the round (None, −1: none)."""
-    n = len(team.observers)
+def frontier_key(frontier: np.ndarray) -> int:
+    """What names a frontier's cells and their order (a C / NC row is over them)."""
+    return zlib.crc32(np.ascontiguousarray(frontier, dtype=np.int64).tobytes())
+
+
+def c_targets(
+    exchange: Exchange, team: Team, frontier: Frontier, policy: Policy, me: int | None
+) -> tuple[list[Cell | None], list[int]]:
+    """C's (NC's) targets and rounds won, from every observer's row of squared distances."""
+    n, cells = len(team.observers), frontier.cells
+    key = frontier_key(cells)
+    squared = np.zeros((n, len(cells)), dtype=np.int64)
+    bidders = []
+    if me is not None:
+        squared[me] = squared_distances([team.observers[me]], cells)[0]
+        exchange.offer(Offer([], squared[me].astype(np.float64), key))
+        bidders.append(me)
+    for o, offer in exchange.offers([o for o in range(n) if o != me]).items():
+        if offer.key == key and len(offer.values) == len(cells):
+            squared[o] = np.asarray(offer.values, dtype=np.int64)
+            bidders.append(o)
     auction = Auction(
-        frontier.cells,
+        cells,
         frontier.counts,
-        team.observers,
+        squared,
         team.known.shape,
         alpha=policy.alpha,
         collaborative=policy.algorithm == "C",
     )
-    index = {(int(r), int(c)): f for f, (r, c) in enumerate(frontier.cells)}
-    waiting = list(range(n))
-    for round_ in range(n):
-        value, f = auction.bid(me)
-        exchange.bid(round_, (int(frontier.cells[f, 0]), int(frontier.cells[f, 1])), value)
-        bids = {me: (value, f)}
-        others = [o for o in waiting if o != me]
-        heard = exchange.bids(round_, others)
-        for o in others:
-            got = heard.get(o)
-            f_o = None if got is None else index.get((int(got[1][0]), int(got[1][1])))
-            if got is None or f_o is None:  # out of this step's auction
-                waiting.remove(o)
-            else:
-                bids[o] = (got[0], f_o)
-        w = winner(bids)
-        awarded = auction.award(bids[w][1])
-        if w == me:
-            return awarded, round_
-        waiting.remove(w)
-    return None, -1
+    return auction.rounds(sorted(bidders))
 
 
 def cp_rows(
@@ -156,21 +180,24 @@ def cp_rows(
         else:
             mine = rows[me] = row(costs, groups, kept[me] if kept is not None else None)
         if kept is not None:
-            exchange.offer([kept[me] or team.observers[me]], [_wire(mine.kept)])
+            exchange.offer(Offer([kept[me] or team.observers[me]], np.array([_wire(mine.kept)])))
         else:
-            exchange.offer(mine.cells, [_wire(v) for v in mine.near])
-    others = [o for o in range(n) if o != me]
-    heard: dict[int, list[tuple[float, Cell]]] = {o: [] for o in others}
-    for round_ in range(width):
-        got = exchange.bids(round_, [o for o in others if len(heard[o]) == round_])
-        for o, bid in got.items():
-            heard[o].append(bid)
-    for o in others:
-        values = [v if v < _NO_WAY else float("inf") for v, _ in heard[o]]
-        if len(values) < width:
-            values = [float("inf")] * width
-        cells = [c for _, c in heard[o]] or [team.observers[o]] * width
-        rows[o] = Row(np.asarray(values), cells, values[0])
+            exchange.offer(Offer(mine.cells, np.minimum(mine.near, _NO_WAY)))
+    heard = exchange.offers([o for o in range(n) if o != me])
+    for o in range(n):
+        if o == me:
+            continue
+        offer = heard.get(o)
+        if (
+            offer is None
+            or len(offer.values) != width
+            or len(offer.cells) != width
+            or not all(inside(team.known.shape, c) for c in offer.cells)
+        ):
+            rows[o] = Row(np.full(width, np.inf), [team.observers[o]] * width, float("inf"))
+            continue
+        values = [v if v < _NO_WAY else float("inf") for v in offer.values]
+        rows[o] = Row(np.asarray(values), list(offer.cells), values[0])
     if kept is not None:
         return kept, [rows[o].kept if kept[o] is not None else float("inf") for o in range(n)]
     ordered = [rows[o] for o in range(n)]
@@ -181,6 +208,106 @@ def cp_rows(
 
 def _wire(value: float) -> float:
     return value if value < _NO_WAY else _NO_WAY
+
+
+def eb_moves(
+    exchange: Exchange, choice: np.ndarray, observers: list[Cell], me: int | None
+) -> tuple[list[Cell], bool]:
+    """EB's moves from every observer's ranking of its adjacent cells (its bid), taken in the
+    team's order: each takes its first cell no earlier one took. Whether every ranking came
+    (a robot after a missing one stays)."""
+    n = len(observers)
+    rankings: dict[int, list[Cell]] = {}
+    if me is not None:
+        rankings[me] = ranking(choice, observers[me])
+        exchange.offer(Offer(rankings[me], np.array([choice[c] for c in rankings[me]], float)))
+    for o, offer in exchange.offers([o for o in range(n) if o != me]).items():
+        near = set(adjacent(choice.shape, observers[o]))
+        rankings[o] = [c for c in offer.cells if c in near]
+    moves = list(observers)
+    taken: set[Cell] = set()
+    for j in range(n):
+        if j not in rankings:
+            return moves, False
+        moves[j] = next((c for c in rankings[j] if c not in taken), observers[j])
+        taken.add(moves[j])
+    return moves, True
+
+
+def settle_claims(
+    exchange: Exchange,
+    team: Team,
+    graph: Graph,
+    order: list[int],
+    targets: list[Cell | None],
+    won: list[int],
+    mine: Path | None,
+    me: int | None,
+    method: str,
+) -> tuple[list[Cell], list[Path | None], bool]:
+    """Every observer's move from the claims, in `order` (`exploration.settle`'s rule, as the
+    coordinator applies it); `targets` and `won` become the claimed ones. Whether every claim
+    came: after a missing one, every later robot stays."""
+    observers, actor = team.observers, team.actor
+    occupied = {*observers, *([actor] if actor is not None else [])}
+    moves = list(observers)
+    paths: list[Path | None] = [None] * len(observers)
+    rounds: set[int] = set()
+    for j in order:
+        if j == me:
+            path = mine
+        else:
+            claim = exchange.claim_of(j)
+            if claim is None:
+                return _stay(targets, won, me, moves, paths, order, j)
+            target = claim.target
+            targets[j] = (
+                target if target is not None and inside(graph.costs.shape, target) else None
+            )
+            won[j] = claim.won
+            path = _path(claim.path, observers[j], graph.costs.shape)
+        if won[j] >= 0 and won[j] in rounds:
+            if j == me:
+                exchange.conflict(won[j])
+            targets[j], won[j], path = None, -1, None
+        rounds.add(won[j])
+        target = targets[j]
+        if target is not None and crosses(graph, path):
+            if j == me:
+                path = search(graph, observers[j], target, method=method, who=j)
+                exchange.settle(list(path.cells) if path is not None else [])
+            else:
+                again = exchange.settled(j)
+                if again is None:
+                    return _stay(targets, won, me, moves, paths, order, j)
+                path = _path(again, observers[j], graph.costs.shape)
+        moves[j], paths[j] = step_of(graph, observers[j], path, occupied), path
+    return moves, paths, True
+
+
+def _stay(
+    targets: list[Cell | None],
+    won: list[int],
+    me: int | None,
+    moves: list[Cell],
+    paths: list[Path | None],
+    order: list[int],
+    missing: int,
+) -> tuple[list[Cell], list[Path | None], bool]:
+    """A claim is missing: we, if after it, stay without a target (its move is unknown)."""
+    if me is not None and order.index(me) > order.index(missing):
+        targets[me], won[me] = None, -1
+    return moves, paths, False
+
+
+def _path(cells: list[Cell], start: Cell, shape: tuple[int, int]) -> Path | None:
+    """A claimed path, or None when there is none or it is none: not from the robot's cell,
+    not a chain of adjacent cells, or off the map (the robot stays)."""
+    if not cells or cells[0] != start or not all(inside(shape, c) for c in cells):
+        return None
+    if any(abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1 for a, b in pairwise(cells)):
+        return None
+    return Path(list(cells), float(len(cells) - 1))
 
 
 def peer_plan_step(
@@ -196,75 +323,45 @@ def peer_plan_step(
     paths: list[Path | None] = [None] * n
     moves = list(observers)
     planning = frontier.count > 0
-    if policy.algorithm == "EB" and potential is None:
-        potential = np.zeros(known.shape)
-    choice: np.ndarray | None = None
-    graph: Graph | None = None
     lasting = potential  # EB's potential after the step; the others keep theirs
-    order = list(range(n))
     count = frontier.count
+    complete = True  # every bid and claim the step needed is in
     route = actor_route(team, policy)
-    if planning and policy.algorithm == "CP":
-        ground = cp_ground(team, frontier, route)
-        graph, count = ground.moving, ground.frontier
-        chosen, keys = cp_rows(exchange, team, ground, me)
-        targets, order = lead(graph, observers, chosen, keys, method=policy.method)
-    elif planning and policy.algorithm == "EB":
+    if policy.algorithm == "EB" and potential is None:
+        potential = lasting = np.zeros(known.shape)
+    if planning and policy.algorithm == "EB":
         assert potential is not None
         choice, lasting = brute_choice(
             potential, known, observers, frontier.forbidden, penalty=policy.penalty
         )
+        moves, complete = eb_moves(exchange, choice, observers, me)
     elif planning:
-        graph = observer_graph(team, frontier)
-        if me is not None:
-            targets[me], won[me] = auction_target(exchange, team, frontier, policy, me)
-    occupied = {*observers, *([actor] if actor is not None else [])}
-    complete = True  # every reservation so far is in
-    reserved = False
-    for j in order if planning else []:
-        if j == me:
-            if not complete:
-                targets[j], won[j] = None, -1  # an earlier robot's move is unknown: stay
-            elif any(won[k] == won[j] >= 0 for k in range(j)):
-                exchange.conflict(won[j])
-                targets[j], won[j] = None, -1
-            if choice is not None:
-                moves[j] = brute_move(choice, observers[j]) if complete else observers[j]
-            elif targets[j] is not None:
-                assert graph is not None
-                moves[j], paths[j] = observer_move(
-                    graph, observers[j], targets[j], occupied, method=policy.method, who=j
-                )
+        order = list(range(n))
+        if policy.algorithm == "CP":
+            ground = cp_ground(team, frontier, route)
+            graph, count = ground.moving, ground.frontier
+            chosen, keys = cp_rows(exchange, team, ground, me)
+            targets, order = lead(graph, observers, chosen, keys, method=policy.method)
         else:
-            claim = exchange.claim(j)
-            if claim is None:
-                complete = False
-                continue
-            moves[j], targets[j], won[j] = claim.move or observers[j], claim.target, claim.won
-            if claim.path:
-                paths[j] = Path(list(claim.path), float(len(claim.path) - 1))
-            if graph is not None and moves[j] != observers[j] and moves[j] not in occupied:
-                reserve(graph, occupied, moves[j])
-        if choice is not None:
-            choice[moves[j]] = np.inf
-        if j == me:
-            path = paths[j]
-            cells = list(path.cells) if path is not None else []
-            exchange.reserve(Claim(moves[j], targets[j], won[j], cells))
-            reserved = True
+            graph = observer_graph(team, frontier)
+            targets, won = c_targets(exchange, team, frontier, policy, me)
+        mine = None
+        if me is not None:
+            target = targets[me]
+            if target is not None:
+                mine = search(graph, observers[me], target, method=policy.method, who=me)
+            exchange.claim(Claim(target, won[me], list(mine.cells) if mine is not None else []))
+        moves, paths, complete = settle_claims(
+            exchange, team, graph, order, targets, won, mine, me, policy.method
+        )
     final = list(moves)
     actor_next = destination = actor_path = None
     if complete:
         final, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths, route)
     elif actor is not None:
-        actor_next = actor  # a reservation is missing: the actor waits, nobody gives way
+        actor_next = actor  # a claim is missing: the actor waits, nobody gives way
     if me is not None and not complete:
         final[me] = moves[me]  # nor do we give way, not knowing where the others go
-    if not reserved:  # the actor, and everyone when there was nothing to plan
-        if me is None:
-            cells = list(actor_path.cells) if actor_path is not None else []
-            exchange.reserve(Claim(actor_next, path=cells))
-        else:
-            exchange.reserve(Claim(final[me]))
+    exchange.done()
     plan = StepPlan(final, targets, paths, actor_next, destination, actor_path, count, lasting)
     return plan, targets

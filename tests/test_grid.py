@@ -7,8 +7,10 @@ from base.grid import (
     FREE,
     UNKNOWN,
     cell_label,
+    cells_of,
     explored_percent,
     frontier_mask,
+    moves_of,
     parse_cell,
     parse_cells,
     redundancy_percent,
@@ -71,3 +73,13 @@ def test_metrics_eta_and_gamma():
     assert redundancy_percent(2, 9, 3) == pytest.approx(0.0)
     assert redundancy_percent(2, 3, 3) == pytest.approx(100 * (1 - 3 / 9))
     assert redundancy_percent(5, 0, 2) == pytest.approx(100.0)
+
+
+def test_a_path_told_as_moves_walks_back_to_the_same_cells_and_bad_moves_are_refused():
+    path = [(2, 2), (1, 2), (1, 3), (2, 3), (2, 2), (2, 1)]
+    assert moves_of(path) == "URDLL"
+    assert cells_of((2, 2), "URDLL", (4, 4)) == path
+    assert cells_of((2, 2), "", (4, 4)) == [(2, 2)]
+    assert cells_of((2, 2), "UX", (4, 4)) is None  # no such move
+    assert cells_of((0, 0), "U", (4, 4)) is None  # off the map
+    assert cells_of((3, 3), "DR", (4, 4)) is None

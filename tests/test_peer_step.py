@@ -12,19 +12,21 @@ from hypothesis import strategies as st
 from base.grid import UNKNOWN, Cell
 from base.policy import Policy
 from coordinator.cp import Commitment
-from coordinator.peer_step import Claim, peer_plan_step
+from coordinator.peer_step import Claim, Offer, peer_plan_step
 from coordinator.step import StepPlan, Team, plan_step
 
 WAIT = 30.0  # seconds a peer waits for another: only a deadlock would reach it
 
 
 class Table:
-    """What the peers have said, shared among them: bids by (robot, round), claims by robot."""
+    """What the peers have said, shared among them: offers, first claims and paths planned
+    again, by robot."""
 
     def __init__(self) -> None:
         self.changed = threading.Condition()
-        self.bids: dict[tuple[int, int], tuple[float, Cell]] = {}
-        self.claims: dict[int, Claim] = {}
+        self.offers: dict[int, Offer] = {}
+        self.claims: dict[int, Claim | None] = {}
+        self.again: dict[int, list[Cell]] = {}
 
 
 class Said:
@@ -33,34 +35,39 @@ class Said:
     def __init__(self, table: Table, me: int) -> None:
         self.table, self.me = table, me
         self.conflicts = 0
+        self.settles = 0
 
-    def bid(self, round_: int, cell: Cell, value: float) -> None:
+    def _put(self, where: dict, value: object) -> None:
         with self.table.changed:
-            self.table.bids[(self.me, round_)] = (value, cell)
+            where[self.me] = value
             self.table.changed.notify_all()
 
-    def offer(self, cells: list[Cell], values: list[float]) -> None:
+    def _get(self, where: dict, robot: int):
         with self.table.changed:
-            for round_, (cell, value) in enumerate(zip(cells, values, strict=True)):
-                self.table.bids[(self.me, round_)] = (value, cell)
-            self.table.changed.notify_all()
+            assert self.table.changed.wait_for(lambda: robot in where, WAIT)
+            return where[robot]
 
-    def bids(self, round_: int, others: list[int]) -> dict[int, tuple[float, Cell]]:
-        with self.table.changed:
-            assert self.table.changed.wait_for(
-                lambda: all((o, round_) in self.table.bids for o in others), WAIT
-            )
-            return {o: self.table.bids[(o, round_)] for o in others}
+    def offer(self, offer: Offer) -> None:
+        self._put(self.table.offers, offer)
 
-    def claim(self, robot: int) -> Claim | None:
-        with self.table.changed:
-            assert self.table.changed.wait_for(lambda: robot in self.table.claims, WAIT)
-            return self.table.claims[robot]
+    def offers(self, others: list[int]) -> dict[int, Offer]:
+        return {o: self._get(self.table.offers, o) for o in others}
 
-    def reserve(self, claim: Claim) -> None:
-        with self.table.changed:
-            self.table.claims[self.me] = claim
-            self.table.changed.notify_all()
+    def claim(self, claim: Claim) -> None:
+        self._put(self.table.claims, claim)
+
+    def claim_of(self, robot: int) -> Claim | None:
+        return self._get(self.table.claims, robot)
+
+    def settle(self, path: list[Cell]) -> None:
+        self.settles += 1
+        self._put(self.table.again, path)
+
+    def settled(self, robot: int) -> list[Cell] | None:
+        return self._get(self.table.again, robot)
+
+    def done(self) -> None:
+        pass
 
     def conflict(self, round_: int) -> None:
         self.conflicts += 1
@@ -125,26 +132,66 @@ def test_peers_that_only_talk_make_the_coordinators_plan(case):
     moves, actor_next, plans = spread(team, policy)
     assert moves == list(whole.observers_next)
     assert actor_next == whole.actor_next
+    assert all(p.observers_next == whole.observers_next for p in plans)  # one view for all
     if policy.algorithm == "CP":  # every peer solves the same assignment from the same rows
         assert all(p.targets == whole.targets for p in plans)
         assert all(p.frontier == whole.frontier for p in plans)
 
 
-def test_a_peer_missing_an_earlier_reservation_stays_and_the_actor_waits():
+def test_a_peer_missing_an_earlier_claim_stays_and_the_actor_waits():
     known = np.zeros((5, 5), dtype=np.int8)
     known[:, 3:] = UNKNOWN
     team = Team(known, [(0, 0), (4, 0)], (2, 0), (2, 2))
     table = Table()
-    table.claims[0] = None  # type: ignore[assignment]  # observer 0 is silent: no claim comes
 
     class Silent(Said):
-        def bids(self, round_, others):
+        def offers(self, others):
             return {}  # nobody else bids: observer 1 wins the first round alone
 
-        def claim(self, robot):
-            return None
+        def claim_of(self, robot):
+            return None  # observer 0 is silent: no claim comes
 
     plan, targets = peer_plan_step(Silent(table, 1), team, Policy(algorithm="C"), 1)
     assert plan.observers_next[1] == (4, 0) and targets[1] is None  # stays, and gives up its target
     actor_plan, _ = peer_plan_step(Silent(table, -1), team, Policy(algorithm="C"), None)
     assert actor_plan.actor_next == (2, 0)  # the actor waits
+
+
+def test_a_claimed_path_that_is_no_path_is_refused_and_its_robot_stays():
+    known = np.zeros((5, 5), dtype=np.int8)
+    known[:, 3:] = UNKNOWN
+    team = Team(known, [(0, 0), (4, 0)])
+    for bad in ([(0, 0), (0, 2)], [(1, 0), (1, 1)], [(0, 0), (-1, 0)], [(0, 0), (0, 99)]):
+        table = Table()
+        table.offers[0] = Offer([], np.zeros(10), 0)  # a row over another frontier: not a bid
+        table.claims[0] = Claim((0, 2), 0, bad)
+
+        class Liar(Said):
+            def offer(self, offer):  # observer 0 never bids: its claim is all it says
+                pass
+
+        plan, _ = peer_plan_step(Liar(table, 1), team, Policy(algorithm="C"), 1)
+        assert plan.observers_next[0] == (0, 0), bad  # in our view it stays
+        assert plan.paths[0] is None
+
+
+def test_peers_plan_again_only_where_a_first_path_crosses_an_earlier_move():
+    """Two observers in a corridor, the second behind the first: the first's move is the
+    cell the second's first path enters, so the second plans again; apart, nobody does."""
+    known = np.zeros((3, 8), dtype=np.int8)
+    known[0, :] = known[2, :] = 1  # walls: a corridor along row 1
+    known[1, 6:] = UNKNOWN
+    behind = Team(known, [(1, 3), (1, 2)])
+    table = Table()
+    saids = [Said(table, 0), Said(table, 1)]
+    threads = [
+        threading.Thread(target=peer_plan_step, args=(saids[i], behind, Policy(algorithm="NC"), i))
+        for i in range(2)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(WAIT)
+    assert [s.settles for s in saids] == [0, 1]
+    assert table.again[1] == []  # the only way is through the first's next cell: no path
+    assert plan_step(behind, Policy(algorithm="NC")).observers_next == [(1, 4), (1, 2)]
