@@ -170,7 +170,8 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
     with Bus.of_process(args, args.id) as bus:
         logging.getLogger().addHandler(bus.log_handler(args.id))
         bus.subscribe(f"robot/{args.id}/pose", Pose, agent.on_pose)
-        bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)
+        if config.coordination != "auction":  # there our own peer hands us our commands
+            bus.subscribe(f"robot/{args.id}/cmd", Command, agent.on_command)
         bus.subscribe("mission", Mission, agent.on_mission)
         deadline = time.monotonic() + START_TIMEOUT
         world = None

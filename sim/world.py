@@ -9,8 +9,10 @@ With `world = "grid"` (`GridWorld` below) an agent's `Goto` moves its robot from
 to cell centre, arriving one step time T later (in wall time, T / speed); a move into an
 obstacle, out of the map or onto another robot leaves the robot where it is, and from then
 on the robot's poses carry that step (`Pose.moved`): the agent reports when the world is done,
-however late a busy machine makes that. Either way, every Tc it publishes each robot's pose as a
-camera would.
+however late a busy machine makes that. With physics, every Tc it publishes each robot's pose as
+a camera would; on the grid, where a robot only moves once a step, a robot's pose goes out as
+soon as it changes, and otherwise every `HEARTBEAT` (a pose every Tc of a robot standing still
+was 19 a step for each robot at speed 300, decoded by its agent and recorded, and nothing new).
 """
 
 from __future__ import annotations
@@ -138,16 +140,25 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+#: Wall seconds between poses of a grid robot whose pose has not changed.
+HEARTBEAT = 0.1
+
+
 def grid_loop(bus: Bus, world: GridWorld, period: float, ended: threading.Event) -> None:
     bus.subscribe("robot/*/goto", Goto, lambda _k, m: world.goto(m, time.monotonic()))
     bus.token("world")
     log.info("grid motion on %s × %s cells, %d robots", *world.truth.shape, len(world.cells))
     watch_end(bus, ended)
+    said: dict[str, tuple[tuple[float, float, float, int], float]] = {}  # what, and when
     while not ended.is_set():
         now = time.monotonic()
         world.advance(now)
         for pose in world.poses(time.time()):  # wall-clock stamps compare across processes
-            bus.publish(f"robot/{pose.robot}/pose", pose, block=False)
+            what = (pose.x, pose.y, pose.theta, pose.moved)
+            last = said.get(pose.robot)
+            if last is None or last[0] != what or now - last[1] >= HEARTBEAT:
+                bus.publish(f"robot/{pose.robot}/pose", pose, block=False)
+                said[pose.robot] = what, now
         time.sleep(period)
 
 
