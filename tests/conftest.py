@@ -65,9 +65,9 @@ def grid(text: str) -> np.ndarray:
 
 
 def tours_text() -> str:
-    """`navlab-cp.toml` without its actor and goal: CP explores by coverage tours (the
+    """`navlab.toml` without its actor and goal: CP explores by coverage tours (the
     shipped launch files all have an actor)."""
-    text = shipped("navlab-cp.toml")
+    text = shipped("navlab.toml")
     for line in ("goal = [9, 15]\n", 'actor = "OA"\n'):
         assert line in text
         text = text.replace(line, "")
@@ -99,7 +99,7 @@ def navlab_recording(tmp_path_factory) -> Path:
     """The navlab mission (grid motion, fast) recorded once for every test that reads a
     recording."""
     out = tmp_path_factory.mktemp("recording") / "run.mcap"
-    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
+    done = launch(str(LAUNCH / "navlab-paper.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     return out
 

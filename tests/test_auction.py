@@ -47,7 +47,7 @@ def variant(text: str, name: str) -> str:
 def coordinated(tmp_path_factory):
     """The coordinator's run of the navlab mission, recorded, the reference."""
     out = tmp_path_factory.mktemp("coordinator") / "run.mcap"
-    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
+    done = launch(str(LAUNCH / "navlab-paper.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
     return recorded(out)
 
@@ -177,7 +177,7 @@ def test_cp_and_oa_in_auction_mode_give_the_coordinators_commands_step_by_step(t
     for mode in ("coordinator", "auction"):
         out = tmp_path / f"{mode}.mcap"
         done = launch(
-            str(LAUNCH / "navlab-cp.toml"), *FAST, "--coordination", mode, "--record", str(out)
+            str(LAUNCH / "navlab.toml"), *FAST, "--coordination", mode, "--record", str(out)
         )
         assert done.returncode == 0, done.stdout[-2000:]
         assert ("started coordinator" in done.stdout) == (mode == "coordinator")

@@ -150,7 +150,7 @@ def test_an_empty_frame_taken_with_the_robots_on_their_starts_still_gives_the_ma
     from seeingeye.commands.lab import check_floor
     from seeingeye.paths import LAUNCH
 
-    starts = [robot.start for robot in load(LAUNCH / "navlab.toml").robots]
+    starts = [robot.start for robot in load(LAUNCH / "navlab-paper.toml").robots]
     optics = Optics(NAVLAB, CONDITIONS["nominal"].setup(NAVLAB), seed=1)
     camera, _ = calibrated(FLOOR, optics.clicked(8, 0.3), height=optics.height, nadir=optics.nadir)
     empty = optics.frame([Seen(*centre(s), 0.0, (False, False, False)) for s in starts])

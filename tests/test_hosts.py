@@ -29,7 +29,7 @@ def lab():
 def launch_file(tmp_path, lab: Lab, router: bool = False, auction: bool = False):
     """navlab on three hosts: peers meeting at the world's listener, or with `router` every
     process a client of a router on lab1; with `auction`, no coordinator."""
-    text = shipped("navlab-auction.toml" if auction else "navlab.toml")
+    text = shipped("navlab-auction.toml" if auction else "navlab-paper.toml")
     text = text.replace('world = "physics"', 'world = "grid"')
     path = tmp_path / "hosts.toml"
     placed = lab.placed(text, {"obs1": 2, "obs2": 2, "obs3": 3, "actor": 3})

@@ -73,7 +73,7 @@ def test_plot_draws_each_robot_in_its_role_colour_at_its_recorded_cell(recording
     for ns, key, m in messages:
         if isinstance(m, Pose) and key.endswith("/pose") and ns <= map_ns:
             poses[m.robot] = m
-    roles = {r.id: r.role for r in load(LAUNCH / "navlab.toml").robots}
+    roles = {r.id: r.role for r in load(LAUNCH / "navlab-paper.toml").robots}
     assert set(poses) == set(roles)
     colours = {"observer": picture.OBSERVER_COLOUR, "actor": picture.ACTOR_COLOUR}
     cells = {}

@@ -74,8 +74,8 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, ours, tmp_p
     carries from step to step."""
     out = tmp_path / "run.json"
     steps = 400 if world == "grid" else 40
-    path = tmp_path / "navlab.toml"
-    text = shipped("navlab.toml").replace("max_steps = 400", f"max_steps = {steps}")
+    path = tmp_path / "navlab-paper.toml"
+    text = shipped("navlab-paper.toml").replace("max_steps = 400", f"max_steps = {steps}")
     if ours:
         text = text.replace('algorithm = "C"', 'algorithm = "CP"')
         text = text.replace('actor = "MA"', 'actor = "OA"')
@@ -137,7 +137,7 @@ def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
 
 
 def test_kill_minus_9_from_outside_mid_mission():
-    proc = start(str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "150")
+    proc = start(str(LAUNCH / "navlab-paper.toml"), "--world", "grid", "--speed", "150")
     lines: list[str] = []
     try:
         pid = None
@@ -159,7 +159,7 @@ def test_kill_minus_9_from_outside_mid_mission():
 
 
 def test_garbage_on_every_key_never_stops_the_mission():
-    proc = start(str(LAUNCH / "navlab.toml"), *FAST)
+    proc = start(str(LAUNCH / "navlab-paper.toml"), *FAST)
     stop = threading.Event()
     sent = [0]
     try:
@@ -328,7 +328,7 @@ def test_the_shipped_launch_files_load():
 def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
     out = tmp_path / "cut.mcap"
     proc = start(
-        str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "100", "--record", str(out)
+        str(LAUNCH / "navlab-paper.toml"), "--world", "grid", "--speed", "100", "--record", str(out)
     )
     try:
         pid = None
@@ -373,7 +373,7 @@ def test_a_recorder_killed_mid_mission_leaves_a_readable_file(tmp_path):
 def test_sigterm_to_the_launcher_stops_every_process_and_every_robot():
     """Mid-mission, with physics: the agents stop their robots on SIGTERM before the world
     goes, so no virtual e-puck is left driving."""
-    proc = start(str(LAUNCH / "navlab.toml"))
+    proc = start(str(LAUNCH / "navlab-paper.toml"))
     pids = []
     try:
         for line in proc.stdout:

@@ -19,13 +19,13 @@ from test_processes import FAST, LAUNCH, capped, start
 
 def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_same(tmp_path):
     calm = tmp_path / "calm.json"
-    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--json", str(calm))
+    done = launch(str(LAUNCH / "navlab-paper.toml"), *FAST, "--json", str(calm))
     assert done.returncode == 0, done.stdout[-2000:]
     rnd = random.Random(7)
     out = tmp_path / "killed.json"
     # 0.1 s of wall time a step: the kills land in the middle of the mission
     proc = start(
-        str(LAUNCH / "navlab.toml"), "--world", "grid", "--speed", "60", "--json", str(out)
+        str(LAUNCH / "navlab-paper.toml"), "--world", "grid", "--speed", "60", "--json", str(out)
     )
     lines, pid, kills = [], None, 0
     try:
@@ -120,7 +120,7 @@ def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
     for seed in range(300):
         rnd = random.Random(seed)
         for mission, observers in (
-            ("navlab.toml", ["obs1", "obs2", "obs3"]),
+            ("navlab-paper.toml", ["obs1", "obs2", "obs3"]),
             ("navlab-1.toml", ["obs1"]),
             ("navlab-auction.toml", ["obs1", "obs2", "obs3"]),
         ):
@@ -135,9 +135,12 @@ def test_the_soak_draws_cut_links_only_where_the_mission_can_survive_them():
             hosts.add(host)
             assert step in (10, 20, 30) and 2.0 <= seconds <= 5.0
             assert "garbage" not in names and names[-1].startswith(f"cut lab{host} ")
-        assert _faults(random.Random(seed), "navlab.toml", ["obs1", "obs2"], cuts=False)[2] is None
+        assert (
+            _faults(random.Random(seed), "navlab-paper.toml", ["obs1", "obs2"], cuts=False)[2]
+            is None
+        )
     assert drawn > 30 and hosts == {2, 3}
-    assert missions == {"navlab.toml", "navlab-auction.toml"}  # the auction's peers too
+    assert missions == {"navlab-paper.toml", "navlab-auction.toml"}  # the auction's peers too
 
 
 def test_a_coordinator_that_ended_the_mission_is_not_restarted_even_if_its_last_words_were_lost(
@@ -205,7 +208,7 @@ def test_a_router_sigkilled_mid_mission_is_restarted_and_every_client_comes_back
 
 def test_a_dead_world_ends_the_mission_in_one_line_with_its_own_status(tmp_path):
     path = tmp_path / "world.toml"
-    path.write_text(shipped("navlab.toml") + '\n[[fault]]\nat_step = 10\nkill = "world"\n')
+    path.write_text(shipped("navlab-paper.toml") + '\n[[fault]]\nat_step = 10\nkill = "world"\n')
     done = launch(str(path), *FAST, timeout=300)
     assert done.returncode == 3, done.stdout[-3000:]
     assert "launch: the world exited with status -9: the mission cannot go on" in done.stdout
@@ -218,7 +221,9 @@ def test_a_kill_of_a_process_the_mission_does_not_run_is_refused(tmp_path):
 
     for kill, why in [("camera", "runs no camera process"), ("router", "starts a router only")]:
         path = tmp_path / f"{kill}.toml"
-        path.write_text(shipped("navlab.toml") + f'\n[[fault]]\nat_step = 3\nkill = "{kill}"\n')
+        path.write_text(
+            shipped("navlab-paper.toml") + f'\n[[fault]]\nat_step = 3\nkill = "{kill}"\n'
+        )
         with pytest.raises(InputError, match=why):
             load(path)
 
@@ -230,13 +235,13 @@ def test_the_soak_kills_a_service_only_where_the_mission_runs_it_and_times_its_r
 
     services = {}
     for seed in range(200):
-        for mission in ("navlab.toml", "navlab-secure.toml", "navlab-camera.toml"):
+        for mission in ("navlab-paper.toml", "navlab-secure.toml", "navlab-camera.toml"):
             names, tables, cut = _faults(random.Random(seed), mission, ["obs1", "obs2"], True)
             for service in ("camera", "router"):
                 if any(n.startswith(f"kill {service}") for n in names):
                     services.setdefault(service, set()).add(mission)
                     assert f'kill = "{service}"' in tables
-            if mission != "navlab.toml":
+            if mission != "navlab-paper.toml":
                 assert cut is None  # their own topology stays
             assert names, (seed, mission)  # every mission has a fault
     assert services == {"camera": {"navlab-camera.toml"}, "router": {"navlab-secure.toml"}}
@@ -254,7 +259,7 @@ def test_the_soak_kills_a_service_only_where_the_mission_runs_it_and_times_its_r
     assert result.status == "reached" and result.steps == 85 and result.lost == []
     # an auction peer killed counts as a "peer" and is back when a live peer takes it back;
     # an observer killed under a coordinator is no service: it does not come back
-    for mission, back in (("navlab-auction.toml", ["peer"]), ("navlab.toml", [])):
+    for mission, back in (("navlab-auction.toml", ["peer"]), ("navlab-paper.toml", [])):
         result = Result(mission, ["kill obs1 at 5"])
         watch = Watch(result, frozenset())
         for line in [

@@ -31,7 +31,7 @@ def test_processes_meet_at_a_router_that_was_already_running(tmp_path):
     )
     try:
         assert "listening on" in router.stdout.readline()
-        text = shipped("navlab.toml")
+        text = shipped("navlab-paper.toml")
         mission = tmp_path / "mission.toml"
         mission.write_text(text + f'\n[router]\nendpoint = "tcp/127.0.0.1:{port}"\n')
         done = launch(str(mission), *FAST)
@@ -99,7 +99,7 @@ def test_the_router_table_names_routers_running_or_how_many_to_start(tmp_path):
     from base.launchfile import load
     from base.security import role_of, team_names
 
-    text = shipped("navlab.toml")
+    text = shipped("navlab-paper.toml")
     cases = {
         "[router]\ncount = 3\n": ("start", 3),
         '[router]\nendpoint = ["tcp/10.0.0.1:7447", "tcp/10.0.0.2:7447"]\n': (

@@ -203,14 +203,14 @@ def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path, coordinatio
     their own robots and announce the map, the plan and the mission)."""
     out = tmp_path / "tls.json"
     done = launch(
-        "launch/navlab.toml",
+        "launch/navlab-paper.toml",
         *("--world", "grid", "--speed", "300", "--tls", "--json", str(out)),
         *("--coordination", coordination),
     )
     assert done.returncode == 0, done.stdout[-3000:]
     assert "endpoint tls/127.0.0.1:" in done.stdout
     over_tls = json.loads(out.read_text())
-    config = load(ROOT / "launch" / "navlab.toml")
+    config = load(ROOT / "launch" / "navlab-paper.toml")
     scenario = Scenario(
         config.truth(),
         tuple(r.start for r in config.observers),
@@ -225,7 +225,15 @@ def test_the_mission_over_tls_reaches_the_goal_as_over_tcp(tmp_path, coordinatio
 def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line(tmp_path):
     folder = tmp_path / "team"
     made = subprocess.run(
-        [sys.executable, "-m", "seeingeye", "certs", str(folder), "--launch", "launch/navlab.toml"],
+        [
+            sys.executable,
+            "-m",
+            "seeingeye",
+            "certs",
+            str(folder),
+            "--launch",
+            "launch/navlab-paper.toml",
+        ],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -233,7 +241,7 @@ def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line
     )
     assert made.returncode == 0, made.stderr
     assert "certificates for launcher, world, coordinator, router, recorder, obs1" in made.stdout
-    text = shipped("navlab.toml")
+    text = shipped("navlab-paper.toml")
     mission = tmp_path / "mission.toml"
     mission.write_text(text + f'\n[security]\ncerts = "{folder}"\n')
     (folder / "obs3.pem").unlink()
@@ -263,7 +271,7 @@ def test_certs_for_a_launch_file_serve_its_mission_and_a_missing_one_is_one_line
     ],
 )
 def test_a_bad_security_or_router_table_is_refused(tmp_path, table, message):
-    text = shipped("navlab.toml")
+    text = shipped("navlab-paper.toml")
     mission = tmp_path / "mission.toml"
     mission.write_text(text + "\n" + table)
     with pytest.raises(InputError, match=message.replace("[", r"\[").replace(".", r"\.")):

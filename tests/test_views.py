@@ -161,7 +161,7 @@ def test_every_robot_has_a_pose_a_heading_a_label_and_a_frame(navlab_recording):
 
 
 def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab_recording):
-    config = load(LAUNCH / "navlab.toml")
+    config = load(LAUNCH / "navlab-paper.toml")
     with navlab_recording.open("rb") as f:
         reader = make_reader(f)
         header = reader.get_header()
@@ -173,11 +173,11 @@ def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab_recordi
             assert message.publish_time == int(sent * 1e9)
             late.append(message.log_time - message.publish_time)
     assert header.profile == "seeingeye" and header.library.startswith("seeingeye ")
-    assert meta.metadata["launch_file"] == str((LAUNCH / "navlab.toml").resolve())
+    assert meta.metadata["launch_file"] == str((LAUNCH / "navlab-paper.toml").resolve())
     assert meta.metadata["algorithm"] == "C" and meta.metadata["map"] == config.map
     assert meta.metadata["robots"] == "obs1:observer,obs2:observer,obs3:observer,actor:actor"
     assert len(meta.metadata["git_commit"]) >= 7
-    assert attached["navlab.toml"] == (LAUNCH / "navlab.toml").read_bytes()
+    assert attached["navlab-paper.toml"] == (LAUNCH / "navlab-paper.toml").read_bytes()
     assert parse_map(attached["navlab.txt"].decode(), "map").shape == config.truth().shape
     assert json.loads(attached["run.json"])["name"] == config.name
     assert min(late) >= 0 and max(late) < 5e9  # received after it was sent, not long after
@@ -185,8 +185,8 @@ def test_the_file_describes_its_run_and_stamps_messages_when_sent(navlab_recordi
     assert shown.returncode == 0, shown.stderr
     assert re.search(r"\n  duration \d+\.\d s, from 20\d\d-\d\d-\d\dT", shown.stdout)
     assert re.search(r"\n  size [\d.]+ KiB; \d+ chunks, zstd, ", shown.stdout)
-    assert "run: navlab (" in shown.stdout and "map navlab.txt, C + MA" in shown.stdout
-    assert "attached: navlab.toml, navlab.txt, run.json" in shown.stdout
+    assert "run: navlab-paper (" in shown.stdout and "map navlab.txt, C + MA" in shown.stdout
+    assert "attached: navlab-paper.toml, navlab.txt, run.json" in shown.stdout
 
 
 def test_a_camera_mission_shows_frames_marks_and_true_poses(camera):

@@ -28,7 +28,7 @@ from mcap.reader import make_reader
 from base.files import write_json
 from seeingeye.paths import ROOT
 
-TEAMS = {1: "navlab-1.toml", 3: "navlab.toml", 6: "navlab-6.toml"}
+TEAMS = {1: "navlab-1.toml", 3: "navlab-paper.toml", 6: "navlab-6.toml"}
 PROTOCOL = ("robot/*/cmd", "robot/*/report", "robot/*/bids")
 ANNOUNCEMENTS = ("map", "plan", "mission")
 

@@ -81,7 +81,7 @@ def bench_mission(args: argparse.Namespace) -> int:
             "-m",
             "seeingeye",
             "launch",
-            str(ROOT / "launch" / "navlab.toml"),
+            str(ROOT / "launch" / "navlab-paper.toml"),
             "--record",
             str(record),
             "--json",

@@ -147,7 +147,7 @@ def bench_motion(args: argparse.Namespace) -> int:
     figures: dict[str, object] = {}
     with tempfile.TemporaryDirectory(prefix="bench-motion-") as tmp:
         folder = Path(tmp)
-        navlab = ROOT / "launch" / "navlab.toml"
+        navlab = ROOT / "launch" / "navlab-paper.toml"
         runs = {}
         for label, noise in (("perfect camera", 0.0), (f"±{1e3 * NOISE:g} mm poses", NOISE)):
             toml = _variant(navlab, folder, f"navlab-{noise}", pose_noise=noise, speed=args.speed)

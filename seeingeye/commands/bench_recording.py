@@ -1,12 +1,12 @@
 """`seeingeye bench recording [--against REV]`: what recording a mission costs, and what
 drawing one takes.
 
-Runs the demo's mission (`launch/navlab.toml`, physics, ×30) with `--record`, watching the
-recorder's CPU time in /proc while it runs, then reports: the mission's wall time, the file's
-size per mission minute, the recorder's CPU share of one core, the bytes by kind of channel
-(raw msgpack, JSON, views) before compression, and `record plot` / `record video` times on the
-file. With `--against REV` the same mission also runs from a git worktree of REV, in the same
-run, and the table shows both side by side (the figures before and after a change).
+Runs the paper's navlab mission (`launch/navlab-paper.toml`, physics, ×30) with `--record`,
+watching the recorder's CPU time in /proc while it runs, then reports: the mission's wall time,
+the file's size per mission minute, the recorder's CPU share of one core, the bytes by kind of
+channel (raw msgpack, JSON, views) before compression, and `record plot` / `record video`
+times on the file. With `--against REV` the same mission also runs from a git worktree of REV,
+in the same run, and the table shows both side by side (the figures before and after a change).
 """
 
 from __future__ import annotations
@@ -44,7 +44,10 @@ def _mission(checkout: Path, out: Path) -> dict[str, float]:
     """One recorded navlab mission launched from `checkout`; its wall time and the recorder's
     CPU seconds (the last reading before it exited)."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
-    launch = [sys.executable, "-m", "seeingeye", "launch", str(checkout / "launch" / "navlab.toml")]
+    paper = checkout / "launch" / "navlab-paper.toml"
+    if not paper.exists():  # a revision from before it was named so: the paper's was navlab.toml
+        paper = checkout / "launch" / "navlab.toml"
+    launch = [sys.executable, "-m", "seeingeye", "launch", str(paper)]
     started = time.monotonic()
     proc = subprocess.Popen(
         [*launch, "--record", str(out)],

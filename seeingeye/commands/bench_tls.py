@@ -101,7 +101,7 @@ def round_trips(folder: Path, transport: str, count: int) -> list[float]:
 
 
 def mission(folder: Path, transport: str, router: bool) -> dict[str, float]:
-    text = relocated(ROOT / "launch" / "navlab.toml")
+    text = relocated(ROOT / "launch" / "navlab-paper.toml")
     if transport != "tcp":
         text += f"\n[security]\nacl = {'true' if transport == 'tls+acl' else 'false'}\n"
     if router:

@@ -41,7 +41,7 @@ from seeingeye.paths import ROOT
 from sim.netns import Lab, available
 
 MISSIONS = (
-    "navlab.toml",
+    "navlab-paper.toml",
     "navlab-1.toml",
     "navlab-6.toml",
     "navlab-auction.toml",
