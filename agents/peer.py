@@ -130,6 +130,20 @@ class Ledger:
             self.changed.notify_all()
 
 
+def owing(me: str, state: Bids, sent: Bids | None, peers: list[str], ledger: Ledger) -> str | None:
+    """What our state still owes the live `peers` still at its step (one at a later step needs
+    nothing more of it): "repeat" while one of them has not acknowledged it or it is not done,
+    "ack" once it is done and acknowledged but our own acknowledgement (in `heard`, sent with
+    it) has not gone out yet, None when nothing is owed."""
+    waiting = [r for r in peers if ledger.newest.get(r, -1) <= state.step]
+    if not waiting:
+        return None
+    acked = all((s := ledger.state(r, state.step)) is not None and me in s.heard for r in waiting)
+    if not (state.done and acked):
+        return "repeat"
+    return "ack" if sent is not state else None
+
+
 def _progress(bids: Bids) -> tuple[bool, bool, bool, bool, int]:
     """States of one step only grow: the bid, the first claim, the path planned again, done,
     then more heard."""
@@ -220,21 +234,12 @@ class Peer:
                 seen, gap, due = state, RESEND, now + RESEND
             if now < due:
                 continue
-            # a peer already at a later step needs nothing more of this one
-            waiting = [
-                r
-                for r in self.members()
-                if r != self.me and self.ledger.newest.get(r, -1) <= state.step
-            ]
-            acked = all(
-                (s := self.ledger.state(r, state.step)) is not None and self.me in s.heard
-                for r in waiting
-            )
-            if not (state.done and acked):
+            peers = [r for r in self.members() if r != self.me]
+            owed = owing(self.me, state, self.sent, peers, self.ledger)
+            if owed is not None:
                 self._publish()
+            if owed == "repeat":
                 gap = min(2 * gap, RESEND_MOST)
-            elif waiting and self.sent is not state:
-                self._publish()  # our acknowledgement, to peers still repeating theirs
             due = now + gap
 
     def members(self) -> list[str]:
@@ -508,10 +513,22 @@ class Talk:
         self.peer._set(offered=True, row=row, cells=offer.cells, key=offer.key)
 
     def offers(self, others: list[int]) -> dict[int, Offer]:
+        peer = self.peer
+        names = [self.ids[o] for o in others]
+
+        def offered(robot: str) -> Bids | None:
+            state = peer.ledger.state(robot, self.step)
+            return state if state is not None and state.offered else None
+
+        peer.ledger.wait(  # one bound for all: they bid at once
+            lambda: all(offered(r) is not None or peer.gone(r) for r in names), peer.wait_bound
+        )
         heard = {}
-        for o in others:  # one wait each, but all were sent at once: the first is the long one
-            state = self._wait(self.ids[o], lambda s: s.offered, "bid")
+        for o, robot in zip(others, names, strict=True):
+            state = offered(robot)
             if state is None:
+                if not peer.gone(robot):
+                    log.warning("step %d: no bid from %s", self.step, robot)
                 continue
             values = np.frombuffer(state.row, dtype="<f8") if len(state.row) % 8 == 0 else None
             if values is None or not np.isfinite(values).all():
