@@ -200,7 +200,7 @@ def settle(
     added to `occupied`."""
     path = first
     if target is not None and crosses(graph, first):
-        path = search(graph, cell, target, method=method, who=who)
+        path = search(graph, cell, target, method=method, who=who, keep=True)
     return step_of(graph, cell, path, occupied), path
 
 

@@ -274,7 +274,7 @@ def settle_claims(
         target = targets[j]
         if target is not None and crosses(graph, path):
             if j == me:
-                path = search(graph, observers[j], target, method=method, who=j)
+                path = search(graph, observers[j], target, method=method, who=j, keep=True)
                 exchange.settle(list(path.cells) if path is not None else [])
             else:
                 again = exchange.settled(j)

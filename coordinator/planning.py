@@ -114,11 +114,14 @@ def search(
     *,
     method: str = "auto",
     who: int | None = None,
+    keep: bool = False,
 ) -> Path | None:
     """Shortest path on a Graph (or a grid of entry costs in tenths, 0 = not a node).
 
     `who` names the robot searching (its index in the team): with `auto` on a large graph
-    with guides, the search goes as `_on_guides` says."""
+    with guides, the search goes as `_on_guides` says. With `keep` a guide that proves poor
+    is kept all the same: the search goes around cells blocked for this step only (a path
+    planned again around reservations), and the guide is good again next step."""
     if not isinstance(graph, Graph):
         graph = Graph(graph)
     for name, cell in (("start", start), ("goal", goal)):
@@ -139,12 +142,19 @@ def search(
         return Path([start], 0.0)
     if guides is not None:
         assert who is not None
-        return _on_guides(graph, start, goal, guides, who, planner)
+        return _on_guides(graph, start, goal, guides, who, planner, keep=keep)
     return planner(graph, start, goal)
 
 
 def _on_guides(
-    g: Graph, start: Cell, goal: Cell, guides: Guides, who: int, planner: Planner
+    g: Graph,
+    start: Cell,
+    goal: Cell,
+    guides: Guides,
+    who: int,
+    planner: Planner,
+    *,
+    keep: bool = False,
 ) -> Path | None:
     """`auto` on a large map with guides: the robot's guide if it has one, or a new one if
     the way looks long; else bidirectional within a budget, and past it (a goal near as the
@@ -163,7 +173,8 @@ def _on_guides(
     found = _guided(g, start, goal, guide)
     if found is not False:
         return found
-    guides.drop(who, goal)
+    if not keep:
+        guides.drop(who, goal)
     return planner(g, start, goal)
 
 
