@@ -429,6 +429,8 @@ def _checker(hint: Any) -> Check:
         return _string
     if hint is bytes:
         return _bytes
+    if origin is tuple and all(h is int for h in typing.get_args(hint)):
+        return _ints(len(typing.get_args(hint)))
     if origin is tuple:
         items = [_checker(h) for h in typing.get_args(hint)]
 
@@ -448,6 +450,20 @@ def _checker(hint: Any) -> Check:
 
         return some_list
     raise TypeError(f"no check for {hint!r}")  # a programming error in this module
+
+
+def _ints(n: int) -> Check:
+    """A tuple of `n` integers (cells, sensed triples): the commonest item, checked in one
+    pass (the general path cost 4 µs a cell)."""
+
+    def ints(value: Any) -> tuple[int, ...]:
+        if type(value) not in (list, tuple) or len(value) != n:
+            raise MessageError(f"expected {n} items, got {value!r}")
+        if not all(type(v) is int for v in value):  # bools are no integers here
+            return tuple(_integer(v) for v in value)  # raises, naming the bad one
+        return tuple(value)
+
+    return ints
 
 
 def _boolean(value: Any) -> bool:
