@@ -187,8 +187,11 @@ class PlanState:
 
     # --- guides -----------------------------------------------------------------------------
 
-    def guide(self, who: int, start: Cell, goal: Cell, *, make: bool) -> Guide | None:
-        """`planning.Guides`: robot `who`'s guide to `goal`, made now if `make`."""
+    def guide(
+        self, who: int, start: Cell, goal: Cell, *, make: bool, own: bool = False
+    ) -> Guide | None:
+        """`planning.Guides`: robot `who`'s guide to `goal`, made now if `make` (with `own`,
+        a field of the goal's own, not one of a goal nearby, shifted)."""
         kept = self._guides.setdefault(who, OrderedDict())
         guide = kept.get(goal)
         if guide is not None:
@@ -198,7 +201,7 @@ class PlanState:
             return None
         width = self._known.shape[1]
         there = (goal[0] + 1) * width + goal[1] + 1
-        for near in list(kept.values())[::-1]:
+        for near in [] if own else list(kept.values())[::-1]:
             apart = near.costs.get(there)
             if near.shift == 0 and apart is not None and apart <= SHIFT_MOST:
                 guide = near._replace(shift=apart)

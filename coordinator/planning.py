@@ -159,8 +159,9 @@ def _on_guides(
     """`auto` on a large map with guides: the robot's guide if it has one, or a new one if
     the way looks long; else bidirectional within a budget, and past it (a goal near as the
     crow flies, far on the map) a new guide. A guided search past its budget (the guide
-    poor there: made far away, or the goal walled off since) drops the guide and leaves the
-    search to `planner`, `auto`'s choice without guides."""
+    poor there: made far away, or the goal walled off since) drops the guide; when it was a
+    nearby goal's field, shifted, the search goes on with a field of the goal's own, else it
+    is left to `planner`, `auto`'s choice without guides."""
     expected = python_us(g.costs.size, start, goal)
     guide = guides.guide(who, start, goal, make=expected >= GUIDE_US)
     if guide is None:
@@ -175,6 +176,11 @@ def _on_guides(
         return found
     if not keep:
         guides.drop(who, goal)
+        if guide.shift:  # a nearby goal's field, shifted: the goal's own is worth making
+            own = guides.guide(who, start, goal, make=True, own=True)
+            found = False if own is None else _guided(g, start, goal, own)
+            if found is not False:
+                return found
     return planner(g, start, goal)
 
 
@@ -201,9 +207,12 @@ def choose_method(cells: int, start: Cell, goal: Cell) -> str:
 class Guides(Protocol):
     """Distance fields to goals, for guided searches (`coordinator.incremental.PlanState`)."""
 
-    def guide(self, who: int, start: Cell, goal: Cell, *, make: bool) -> Guide | None:
+    def guide(
+        self, who: int, start: Cell, goal: Cell, *, make: bool, own: bool = False
+    ) -> Guide | None:
         """Robot `who`'s guide to `goal`, made now (reaching `start`) if `make` and none is
-        kept; None otherwise."""
+        kept; None otherwise. With `own`, a field made for this goal, never one of a goal
+        nearby shifted to serve it."""
 
     def drop(self, who: int, goal: Cell) -> None:
         """Forget robot `who`'s guide to `goal` (it proved poor)."""
