@@ -494,41 +494,36 @@ class Talk:
         self.ids = ids
         self.team = team
 
-    def _wait(self, robot: str, has: Callable[[Bids], bool], what: str) -> Bids | None:
-        """The robot's state once it `has` what we wait for (None: gone, or silent)."""
+    def _wait(self, robots: list[str], has: Callable[[Bids], bool], what: str) -> dict[str, Bids]:
+        """The robots' states once each `has` what we wait for, or is gone, or the peer's bound
+        has passed (one bound for all: they say it at once); a robot missing is gone or silent."""
         peer = self.peer
 
-        def got() -> Bids | None:
+        def got(robot: str) -> Bids | None:
             state = peer.ledger.state(robot, self.step)
             return state if state is not None and has(state) else None
 
-        peer.ledger.wait(lambda: got() is not None or peer.gone(robot), peer.wait_bound)
-        state = got()
-        if state is None and not peer.gone(robot):
-            log.warning("step %d: no %s from %s", self.step, what, robot)
-        return state
+        peer.ledger.wait(
+            lambda: all(got(r) is not None or peer.gone(r) for r in robots), peer.wait_bound
+        )
+        states = {}
+        for robot in robots:
+            if (state := got(robot)) is not None:
+                states[robot] = state
+            elif not peer.gone(robot):
+                log.warning("step %d: no %s from %s", self.step, what, robot)
+        return states
 
     def offer(self, offer: Offer) -> None:
         row = np.asarray(offer.values, dtype="<f8").tobytes()
         self.peer._set(offered=True, row=row, cells=offer.cells, key=offer.key)
 
     def offers(self, others: list[int]) -> dict[int, Offer]:
-        peer = self.peer
-        names = [self.ids[o] for o in others]
-
-        def offered(robot: str) -> Bids | None:
-            state = peer.ledger.state(robot, self.step)
-            return state if state is not None and state.offered else None
-
-        peer.ledger.wait(  # one bound for all: they bid at once
-            lambda: all(offered(r) is not None or peer.gone(r) for r in names), peer.wait_bound
-        )
+        states = self._wait([self.ids[o] for o in others], lambda s: s.offered, "bid")
         heard = {}
-        for o, robot in zip(others, names, strict=True):
-            state = offered(robot)
+        for o in others:
+            state = states.get(self.ids[o])
             if state is None:
-                if not peer.gone(robot):
-                    log.warning("step %d: no bid from %s", self.step, robot)
                 continue
             values = np.frombuffer(state.row, dtype="<f8") if len(state.row) % 8 == 0 else None
             if values is None or not np.isfinite(values).all():
@@ -544,7 +539,8 @@ class Talk:
         self.peer._set(claimed=True, target=claim.target, won=claim.won, path=path)
 
     def claim_of(self, robot: int) -> Claim | None:
-        state = self._wait(self.ids[robot], lambda s: s.claimed, "claim")
+        name = self.ids[robot]
+        state = self._wait([name], lambda s: s.claimed, "claim").get(name)
         if state is None:
             return None
         return Claim(state.target, state.won, self._cells(robot, state.path))
@@ -553,7 +549,8 @@ class Talk:
         self.peer._set(settled=True, again=moves_of(path) if path else None)
 
     def settled(self, robot: int) -> list[Cell] | None:
-        state = self._wait(self.ids[robot], lambda s: s.settled, "path planned again")
+        name = self.ids[robot]
+        state = self._wait([name], lambda s: s.settled, "path planned again").get(name)
         return None if state is None else self._cells(robot, state.again)
 
     def _cells(self, robot: int, moves: str | None) -> list[Cell]:

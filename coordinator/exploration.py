@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from base.grid import ADJACENT, OBSTACLE, UNKNOWN, Cell, inside
+from base.grid import ADJACENT, OBSTACLE, UNKNOWN, Cell, adjacent, inside
 from coordinator.planning import Graph, Path, search
 
 #: A frontier cell has at most this many unknown cells in its SV (SPEC §4.2), so U ≤ 1.
@@ -234,12 +234,7 @@ def brute_moves(
     penalty on each observer's current cell remains (the paper's tmp / restore dance).
     """
     choice, lasting = brute_choice(potential, known, observers, forbidden, penalty=penalty)
-    moves: list[Cell] = []
-    for cell in observers:
-        best = brute_move(choice, cell)
-        choice[best] = np.inf
-        moves.append(best)
-    return moves, lasting
+    return brute_turns(observers, [ranking(choice, cell) for cell in observers]), lasting
 
 
 def brute_choice(
@@ -263,26 +258,23 @@ def brute_choice(
     return choice, lasting
 
 
-def brute_move(choice: np.ndarray, cell: Cell) -> Cell:
-    """One observer's EB move: its adjacent cell of least potential, or its own cell; the
-    caller marks the chosen cell ∞ for the observers after it."""
-    r, c = cell
-    best, best_value = cell, np.inf
-    for dr, dc in ADJACENT:
-        n = (r + dr, c + dc)
-        if inside(choice.shape, n) and choice[n] < best_value:
-            best, best_value = n, choice[n]
-    return best
-
-
 def ranking(choice: np.ndarray, cell: Cell) -> list[Cell]:
-    """An observer's EB preferences: its adjacent cells it may enter, least potential first
-    (ties in `ADJACENT`'s order). Its move is the first no earlier observer has taken, or its
-    own cell: `brute_move`'s, told as a bid."""
-    r, c = cell
-    near = [(r + dr, c + dc) for dr, dc in ADJACENT]
-    open_ = [n for n in near if inside(choice.shape, n) and np.isfinite(choice[n])]
+    """An observer's EB preferences: the adjacent cells it may enter, least potential first
+    (ties in `ADJACENT`'s order). In auction mode it is the observer's bid."""
+    open_ = [n for n in adjacent(choice.shape, cell) if np.isfinite(choice[n])]
     return sorted(open_, key=lambda n: float(choice[n]))
+
+
+def brute_turns(observers: list[Cell], rankings: list[list[Cell]]) -> list[Cell]:
+    """EB's turns, in the team's order: each observer takes the first cell of its `ranking`
+    no earlier one has taken, or stays (the paper's cells set to ∞ as they are chosen)."""
+    taken: set[Cell] = set()
+    moves = []
+    for cell, ranked in zip(observers, rankings, strict=True):
+        move = next((c for c in ranked if c not in taken), cell)
+        taken.add(move)
+        moves.append(move)
+    return moves
 
 
 def give_way(

@@ -44,6 +44,7 @@ from coordinator.cp import Row, choose, clusters, committed, lead, path_costs, r
 from coordinator.exploration import (
     Auction,
     brute_choice,
+    brute_turns,
     crosses,
     ranking,
     squared_distances,
@@ -224,14 +225,9 @@ def eb_moves(
     for o, offer in exchange.offers([o for o in range(n) if o != me]).items():
         near = set(adjacent(choice.shape, observers[o]))
         rankings[o] = [c for c in offer.cells if c in near]
-    moves = list(observers)
-    taken: set[Cell] = set()
-    for j in range(n):
-        if j not in rankings:
-            return moves, False
-        moves[j] = next((c for c in rankings[j] if c not in taken), observers[j])
-        taken.add(moves[j])
-    return moves, True
+    heard = next((j for j in range(n) if j not in rankings), n)  # those after a gap stay
+    moves = brute_turns(observers[:heard], [rankings[j] for j in range(heard)])
+    return moves + observers[heard:], heard == n
 
 
 def settle_claims(
