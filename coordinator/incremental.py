@@ -32,7 +32,6 @@ from coordinator.planning import (
     FRONTIER_ARC,
     GUIDED_CELLS,
     INTERIOR_ARC,
-    NO_WAY,
     Graph,
     Guide,
     arc_costs,
@@ -202,8 +201,8 @@ class PlanState:
         width = self._known.shape[1]
         there = (goal[0] + 1) * width + goal[1] + 1
         for near in [] if own else list(kept.values())[::-1]:
-            apart = near.costs.get(there)
-            if near.shift == 0 and apart is not None and apart <= SHIFT_MOST:
+            apart = near.costs[there]
+            if near.shift == 0 and apart <= SHIFT_MOST and near.reached(there):
                 guide = near._replace(shift=apart)
                 break
         else:
@@ -212,13 +211,13 @@ class PlanState:
             reach = (start[0] + 1) * width + start[1] + 1
             reached = -1
             while True:
-                guide = Guide(reversed_field(self._weights, self.shape, goal, cap), cap)
-                if reach in guide.costs:
+                guide = reversed_field(self._weights, self.shape, goal, cap)
+                if guide.reached(reach):
                     break
-                if len(guide.costs) == reached:  # all there is: nothing else reaches the goal
-                    guide = guide._replace(cap=NO_WAY)
+                if guide.count == reached:  # all there is: nothing else reaches the goal
+                    guide = guide.closed()
                     break
-                reached = len(guide.costs)
+                reached = guide.count
                 cap = max(int(cap * GUIDE_GROWTH), cap + INTERIOR_ARC + 1)  # past the next ring
         kept[goal] = guide
         while len(kept) > GUIDES_PER_ROBOT:

@@ -430,17 +430,35 @@ def _astar(g: Graph, start: Cell, goal: Cell) -> Path | None:
 
 class Guide(NamedTuple):
     """A distance field to a goal: `costs` of the cells (padded flat indices) within `cap` of
-    it, and `cap` for every other cell (none is nearer; when the field reached every cell
-    that can reach the goal, `cap` is `NO_WAY`); less `shift` when it serves a goal that far
-    from its own (the triangle inequality). It never overestimates."""
+    it, packed over the padded map, and `cap` for every other cell (none is nearer; when the
+    field reached every cell that can reach the goal, `NO_WAY`); less `shift` when it serves
+    a goal that far from its own (the triangle inequality). It never overestimates. `count`
+    cells were reached; `at_cap` are those reached at exactly `cap`."""
 
-    costs: dict[int, int]
+    costs: memoryview  # int32
     cap: int
+    count: int
+    at_cap: frozenset[int] = frozenset()
     shift: int = 0
 
+    def reached(self, index: int) -> bool:
+        """Whether the field reached the cell (padded flat index)."""
+        cost = self.costs[index]
+        return cost < self.cap or (cost == self.cap and index in self.at_cap)
 
-#: A guide's cap when no other cell can reach its goal at all.
-NO_WAY = 1 << 40
+    def closed(self) -> Guide:
+        """The same field once it holds every cell that can reach the goal: the others read
+        `NO_WAY`."""
+        costs = np.frombuffer(self.costs, dtype=np.int32).copy()
+        outside = costs == self.cap
+        outside[list(self.at_cap)] = False
+        costs[outside] = NO_WAY
+        return self._replace(costs=memoryview(costs), cap=NO_WAY)
+
+
+#: A guide's cost at the cells that cannot reach its goal at all (a cost in tenths is far
+#: below it: 10⁷ at 10⁶ cells).
+NO_WAY = (1 << 31) - 1
 
 
 def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[False] | None:
@@ -449,10 +467,10 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[F
     settled more than `GUIDE_BUDGET` times the cells the guide foresees."""
     cost, w = g.flat, g.width
     s, t = g.index(start), g.index(goal)
-    near, cap, shift = guide.costs.get, guide.cap, guide.shift
+    near, shift = guide.costs, guide.shift
     dist = {s: 0}
     pred = {s: -1}
-    h0 = max(near(s, cap) - shift, 0)
+    h0 = max(near[s] - shift, 0)
     if h0 >= NO_WAY - shift:
         return None  # the goal's guide reached every cell that can reach it, not this one
     left = GUIDE_BUDGET * (h0 // INTERIOR_ARC + 100)
@@ -471,7 +489,7 @@ def _guided(g: Graph, start: Cell, goal: Cell, guide: Guide) -> Path | Literal[F
         for v in (u - w, u + w, u - 1, u + 1):
             c = cost[v]
             if c and d + c < dist.get(v, 1 << 60):
-                hv = near(v, cap) - shift
+                hv = near[v] - shift
                 if hv < 0:
                     hv = 0
                 elif hv >= NO_WAY - shift:
@@ -523,19 +541,22 @@ def reversed_weights(costs: np.ndarray, cells: np.ndarray | None = None) -> np.n
     return weights.reshape(-1, 4)
 
 
-def reversed_field(
-    weights: np.ndarray, shape: tuple[int, int], goal: Cell, cap: int
-) -> dict[int, int]:
-    """Every cell's least cost to `goal` (padded flat index → tenths), for the cells within
-    `cap` of it, on the reversed graph `weights` describes: scipy's Dijkstra from the goal,
-    stopped at `cap`, so it works through those cells only."""
+def reversed_field(weights: np.ndarray, shape: tuple[int, int], goal: Cell, cap: int) -> Guide:
+    """Every cell's least cost to `goal` in tenths, for the cells within `cap` of it, on the
+    reversed graph `weights` describes: scipy's Dijkstra from the goal, stopped at `cap`, so
+    it works through those cells only. Packed over the padded map (`cap` elsewhere): a search
+    reads a cell's cost by its index, and making the field costs no Python per cell."""
     rows, cols = shape
     heads, pointers, _ = _reversed_layout(rows, cols)
     matrix = csr_array((weights.ravel(), heads, pointers), shape=(rows * cols, rows * cols))
     dist = dijkstra(matrix, directed=True, indices=goal[0] * cols + goal[1], limit=cap)
-    near = np.flatnonzero(np.isfinite(dist))
-    padded = near + cols + 3 + 2 * (near // cols)
-    return dict(zip(padded.tolist(), np.rint(dist[near]).astype(np.int64).tolist(), strict=True))
+    reached = np.flatnonzero(np.isfinite(dist))
+    values = np.rint(dist[reached]).astype(np.int32)
+    padded = reached + cols + 3 + 2 * (reached // cols)
+    costs = np.full((rows + 2) * (cols + 2), cap, dtype=np.int32)
+    costs[padded] = values
+    at_cap = frozenset(padded[values == cap].tolist())  # unlike the rest at the cap: reached
+    return Guide(memoryview(costs), cap, len(reached), at_cap)
 
 
 def csgraph_matrix(costs: np.ndarray) -> csr_array:

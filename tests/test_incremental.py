@@ -15,7 +15,14 @@ from base.mapfile import read_map
 from base.policy import Policy
 from base.scenario import Scenario
 from coordinator.incremental import PlanState
-from coordinator.planning import FRONTIER_ARC, arc_costs, reversed_weights, search
+from coordinator.planning import (
+    FRONTIER_ARC,
+    NO_WAY,
+    arc_costs,
+    reversed_field,
+    reversed_weights,
+    search,
+)
 from seeingeye.commands.bench_scale import starts
 from seeingeye.paths import MAPS
 from sim.stepsim import run
@@ -111,6 +118,58 @@ def guided(seed: int, later: int) -> None:
             assert found.cells[0] == start and found.cells[-1] == goal
             for a, b in zip(found.cells, found.cells[1:], strict=False):
                 assert reference.has_edge(a, b)
+
+
+def hopeful_oracle(known: np.ndarray) -> nx.DiGraph:
+    """The guides' graph from the module's words: every cell not an obstacle, unknown ones
+    taken as frontier cells; entering a frontier cell costs 0.3, an interior one 1."""
+    rows, cols = known.shape
+    frontier = frontier_mask(known)
+    graph = nx.DiGraph()
+    for r in range(rows):
+        for c in range(cols):
+            if known[r, c] == OBSTACLE:
+                continue
+            graph.add_node((r, c))
+            for a, b in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+                if 0 <= a < rows and 0 <= b < cols and known[a, b] != OBSTACLE:
+                    cheap = known[a, b] == UNKNOWN or frontier[a, b]
+                    graph.add_edge((r, c), (a, b), weight=0.3 if cheap else 1.0)
+    return graph
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([0.25, 0.5, 1.0]))
+def test_a_guide_holds_every_cells_cost_to_its_goal_up_to_its_cap(seed, share):
+    """A guide's field against networkx's distances to the goal: the cost of every cell
+    within the cap (those exactly at it too), the cap for the rest; once it holds every
+    cell that can reach the goal, the others read `NO_WAY`."""
+    truth = world(seed)
+    rng = np.random.default_rng(seed)
+    known = np.where(rng.random(truth.shape) < 0.3, UNKNOWN, truth).astype(np.int8)
+    free = np.argwhere(known == FREE)
+    if len(free) == 0:
+        return
+    goal = tuple(int(v) for v in free[rng.integers(len(free))])
+    far = nx.single_source_dijkstra_path_length(hopeful_oracle(known).reverse(), goal)
+    tenths = {cell: round(10 * d) for cell, d in far.items()}
+    cap = sorted(tenths.values())[int(share * (len(tenths) - 1))]  # some cells right at it
+    hopeful = np.where(known == UNKNOWN, FRONTIER_ARC, arc_costs(known, "observer"))
+    guide = reversed_field(reversed_weights(hopeful), known.shape, goal, cap)
+    rows, cols = known.shape
+    index = {(r, c): (r + 1) * (cols + 2) + c + 1 for r in range(rows) for c in range(cols)}
+    for cell, at in index.items():
+        cost = tenths.get(cell)
+        if cost is not None and cost <= cap:
+            assert guide.costs[at] == cost and guide.reached(at), cell
+        else:
+            assert guide.costs[at] == cap and not guide.reached(at), cell
+    assert guide.count == sum(cost <= cap for cost in tenths.values())
+    if share == 1.0:  # it reached all there is
+        closed = guide.closed()
+        for cell, at in index.items():
+            assert closed.costs[at] == tenths.get(cell, NO_WAY), cell
+            assert closed.reached(at) == (cell in tenths)
 
 
 def test_a_known_cell_that_changes_drops_the_guides():
