@@ -163,7 +163,8 @@ def _on_guides(
     nearby goal's field, shifted, the search goes on with a field of the goal's own, else it
     is left to `planner`, `auto`'s choice without guides."""
     expected = python_us(g.costs.size, start, goal)
-    guide = guides.guide(who, start, goal, make=expected >= GUIDE_US)
+    kept = guides.guide(who, start, goal, make=False)
+    guide = kept or guides.guide(who, start, goal, make=expected >= GUIDE_US)
     if guide is None:
         budget = int(GUIDE_BUDGET * expected / PY_US_PER_NODE) + BIDIR_SLACK
         found = _bidirectional(g, start, goal, True, budget)
@@ -176,7 +177,8 @@ def _on_guides(
         return found
     if not keep:
         guides.drop(who, goal)
-        if guide.shift:  # a nearby goal's field, shifted: the goal's own is worth making
+        if guide.shift or guide is kept:  # another goal's field, or one made on an older
+            # map: one of the goal's own, made now, is worth it
             own = guides.guide(who, start, goal, make=True, own=True)
             found = False if own is None else _guided(g, start, goal, own)
             if found is not False:
