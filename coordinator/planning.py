@@ -551,7 +551,10 @@ def reversed_field(weights: np.ndarray, shape: tuple[int, int], goal: Cell, cap:
     rows, cols = shape
     heads, pointers, _ = _reversed_layout(rows, cols)
     matrix = csr_array((weights.ravel(), heads, pointers), shape=(rows * cols, rows * cols))
-    dist = dijkstra(matrix, directed=True, indices=goal[0] * cols + goal[1], limit=cap)
+    # one source as a list of one, min_only: scipy's quicker way to the same distances
+    dist = dijkstra(
+        matrix, directed=True, indices=[goal[0] * cols + goal[1]], limit=cap, min_only=True
+    )
     reached = np.flatnonzero(np.isfinite(dist))
     values = np.rint(dist[reached]).astype(np.int32)
     padded = reached + cols + 3 + 2 * (reached // cols)
