@@ -51,7 +51,7 @@ REBUILD_SHARE = 0.05
 GUIDE_REACH = 1.25
 GUIDE_GROWTH = 1.5
 #: A goal this near (in tenths) another goal of the robot's is served by that goal's guide.
-SHIFT_MOST = 12 * INTERIOR_ARC
+SHIFT_MOST = 6 * INTERIOR_ARC
 
 
 class PlanState:
