@@ -214,10 +214,10 @@ class PlanState:
                 guide = reversed_field(self._weights, self.shape, goal, cap)
                 if guide.reached(reach):
                     break
-                if guide.count == reached:  # all there is: nothing else reaches the goal
+                if guide.cells == reached:  # all there is: nothing else reaches the goal
                     guide = guide.closed()
                     break
-                reached = guide.count
+                reached = guide.cells
                 cap = max(int(cap * GUIDE_GROWTH), cap + INTERIOR_ARC + 1)  # past the next ring
         kept[goal] = guide
         while len(kept) > GUIDES_PER_ROBOT:

@@ -434,12 +434,12 @@ class Guide(NamedTuple):
     """A distance field to a goal: `costs` of the cells (padded flat indices) within `cap` of
     it, packed over the padded map, and `cap` for every other cell (none is nearer; when the
     field reached every cell that can reach the goal, `NO_WAY`); less `shift` when it serves
-    a goal that far from its own (the triangle inequality). It never overestimates. `count`
-    cells were reached; `at_cap` are those reached at exactly `cap`."""
+    a goal that far from its own (the triangle inequality). It never overestimates. `cells`
+    were reached; `at_cap` are those reached at exactly `cap`."""
 
     costs: memoryview  # int32
     cap: int
-    count: int
+    cells: int
     at_cap: frozenset[int] = frozenset()
     shift: int = 0
 
@@ -455,7 +455,7 @@ class Guide(NamedTuple):
         outside = costs == self.cap
         outside[list(self.at_cap)] = False
         costs[outside] = NO_WAY
-        return self._replace(costs=memoryview(costs), cap=NO_WAY)
+        return self._replace(costs=costs.data, cap=NO_WAY)
 
 
 #: A guide's cost at the cells that cannot reach its goal at all (a cost in tenths is far
@@ -561,7 +561,7 @@ def reversed_field(weights: np.ndarray, shape: tuple[int, int], goal: Cell, cap:
     costs = np.full((rows + 2) * (cols + 2), cap, dtype=np.int32)
     costs[padded] = values
     at_cap = frozenset(padded[values == cap].tolist())  # unlike the rest at the cap: reached
-    return Guide(memoryview(costs), cap, len(reached), at_cap)
+    return Guide(costs.data, cap, len(reached), at_cap)
 
 
 def csgraph_matrix(costs: np.ndarray) -> csr_array:

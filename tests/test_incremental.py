@@ -164,7 +164,7 @@ def test_a_guide_holds_every_cells_cost_to_its_goal_up_to_its_cap(seed, share):
             assert guide.costs[at] == cost and guide.reached(at), cell
         else:
             assert guide.costs[at] == cap and not guide.reached(at), cell
-    assert guide.count == sum(cost <= cap for cost in tenths.values())
+    assert guide.cells == sum(cost <= cap for cost in tenths.values())
     if share == 1.0:  # it reached all there is
         closed = guide.closed()
         for cell, at in index.items():
