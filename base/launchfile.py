@@ -2,9 +2,9 @@
 
     map = "../maps/navlab.txt"        # relative to the launch file
     goal = [9, 15]                    # ⟨k, j⟩, 1-based; leave out for pure exploration
-    algorithm = "C"                   # C, NC or EB
+    algorithm = "C"                   # C, NC, EB (the paper's) or CP (ours)
     alpha = 30.0
-    actor = "MA"                      # MA or NMA
+    actor = "MA"                      # MA, NMA (the paper's) or OA (ours)
     escape = true                     # a cycle of C / NC's plan: EB until a new cell (default)
     step_time = 6.0                   # T, seconds of world time per step
     speed = 30.0                      # world time runs this many times faster than the wall
@@ -809,6 +809,20 @@ def relocated(path: str | Path) -> str:
     files)."""
     path = Path(path)
     return path.read_text(encoding="utf-8").replace('"../maps/', f'"{path.parent.parent}/maps/')
+
+
+def with_settings(path: str | Path, **settings: object) -> str:
+    """A launch file's text (`relocated`) with top-level settings set: each key's line before
+    the first table goes, and the new values come first (numbers, strings, booleans)."""
+    lines = relocated(path).splitlines()
+    first = next((i for i, line in enumerate(lines) if line.lstrip().startswith("[")), len(lines))
+    kept = [
+        line
+        for i, line in enumerate(lines)
+        if i >= first or line.split("=")[0].strip() not in settings
+    ]
+    head = [f"{key} = {json.dumps(value)}" for key, value in settings.items()]
+    return "\n".join(head + kept) + "\n"
 
 
 def describe(config: LaunchConfig) -> str:

@@ -43,13 +43,21 @@ def variant(text: str, name: str) -> str:
     return str(path)
 
 
+def paper_auction(more: str = "") -> str:
+    """The paper's mission (85 steps, navlab-paper.toml) in auction mode: long enough for a
+    killed peer to come back in before the end."""
+    text = (LAUNCH / "navlab-paper.toml").read_text()
+    text = text.replace("[[robot]]", 'coordination = "auction"\n\n[[robot]]', 1) + more
+    return variant(text, "paper-auction" + ("-more" if more else ""))
+
+
 @pytest.fixture(scope="module")
 def coordinated(tmp_path_factory):
     """The coordinator's run of the navlab mission, recorded, the reference."""
     out = tmp_path_factory.mktemp("coordinator") / "run.mcap"
-    done = launch(str(LAUNCH / "navlab-paper.toml"), *FAST, "--record", str(out))
+    done = launch(str(LAUNCH / "navlab.toml"), *FAST, "--record", str(out))
     assert done.returncode == 0, done.stdout[-2000:]
-    return recorded(out)
+    return (*recorded(out), re.search(r"mission reached: .*", done.stdout).group(0))
 
 
 @pytest.mark.parametrize(
@@ -68,9 +76,12 @@ def test_the_auction_gives_the_coordinators_commands_step_by_step(coordinated, d
     assert commands == coordinated[0]  # every target and next cell, every step
     after = {step: where for step, where in cells.items() if step > 0}
     assert after == {s: w for s, w in coordinated[1].items() if s > 0}  # every cell, every step
-    assert "mission reached: 85 steps, actor moves (PA) 58" in done.stdout
+    assert coordinated[2] in done.stdout  # the same steps, PA and η
+    steps, moves = map(
+        int, re.search(r"(\d+) steps, actor moves \(PA\) (\d+)", coordinated[2]).groups()
+    )
     run = json.loads((tmp_path / "run.json").read_text())
-    assert run["N"] == 85 and run["PA"] == 58 and len(run["steps"]) == 86
+    assert run["N"] == steps and run["PA"] == moves and len(run["steps"]) == steps + 1
     for step, where in cells.items():  # never two robots on one cell
         assert len(set(where.values())) == len(where), (step, where)
     faults = re.findall(r"(\d+) auction states dropped and (\d+) repeated late", done.stdout)
@@ -90,11 +101,7 @@ def test_sigkill_of_any_observer_at_a_random_moment_and_the_auction_still_reache
     the step it named, and the four end alike, nobody lost. With `[agent] restart = false` its
     area goes to the others."""
     delay = random.Random(victim).uniform(0.0, 3.0)  # seconds after step 10: any phase
-    path = (
-        AUCTION
-        if restart
-        else variant(AUCTION.read_text() + "\n[agent]\nrestart = false\n", "no-restart")
-    )
+    path = paper_auction() if restart else paper_auction("\n[agent]\nrestart = false\n")
     out = tmp_path / "run.mcap"
     # 0.1 s of wall time a step: the kill lands somewhere in steps 10 to 40
     proc = start(str(path), "--world", "grid", "--speed", "60", "--record", str(out))
@@ -143,7 +150,7 @@ def test_sigkill_of_any_observer_at_a_random_moment_and_the_auction_still_reache
 
 def test_killing_the_recorder_does_not_disturb_the_auction(tmp_path):
     out = tmp_path / "cut.mcap"
-    proc = start(str(AUCTION), *FAST, "--record", str(out))
+    proc = start(paper_auction(), *FAST, "--record", str(out))
     try:
         pid = None
         for line in proc.stdout:
@@ -162,7 +169,7 @@ def test_killing_the_recorder_does_not_disturb_the_auction(tmp_path):
 
 def test_the_auction_drives_real_motion_too():
     """Physics: virtual e-pucks, the DFL loop, the serial links, and no coordinator — the
-    first 25 steps (the whole mission, 85 steps, takes 40 s more and ends the same)."""
+    first 25 steps (the whole mission takes longer and ends the same)."""
     text = AUCTION.read_text().replace("max_steps = 400", "max_steps = 25")
     done = launch(variant(text, "auction-physics"), "--speed", "15", timeout=300)
     assert "mission max-steps: 25 steps" in done.stdout, done.stdout[-2000:]
@@ -170,14 +177,15 @@ def test_the_auction_drives_real_motion_too():
     assert "at the end, every robot stopped" in done.stdout
 
 
-def test_cp_and_oa_in_auction_mode_give_the_coordinators_commands_step_by_step(tmp_path):
-    """CP's bids are each observer's own row of path costs; every peer solves the same
-    assignment and leader rule from them, and reserves in that order."""
+def test_the_papers_rules_in_auction_mode_give_the_coordinators_commands_step_by_step(tmp_path):
+    """C's bids are each observer's squared distances to the frontier; every peer runs C's
+    rounds on them, and settles the moves by the same rule (the shipped auction runs CP,
+    whose bids are rows of path costs: the test above)."""
     runs = {}
     for mode in ("coordinator", "auction"):
         out = tmp_path / f"{mode}.mcap"
         done = launch(
-            str(LAUNCH / "navlab.toml"), *FAST, "--coordination", mode, "--record", str(out)
+            str(LAUNCH / "navlab-paper.toml"), *FAST, "--coordination", mode, "--record", str(out)
         )
         assert done.returncode == 0, done.stdout[-2000:]
         assert ("started coordinator" in done.stdout) == (mode == "coordinator")

@@ -15,7 +15,7 @@ import pytest
 from conftest import FAST, LAUNCH, ROOT, grid, launch, shipped
 
 from base.bus import Bus
-from base.launchfile import load
+from base.launchfile import load, with_settings
 from base.messages import Report
 from base.scenario import Scenario
 from coordinator.mission import run_json
@@ -51,12 +51,18 @@ def cli(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def capped(launch_file: Path, max_steps: int, folder: Path, extra: str = "") -> Path:
+#: The paper's rules, for tests whose fault needs the paper's longer mission.
+PAPER_RULES = {"algorithm": "C", "alpha": 30.0, "actor": "MA"}
+
+
+def capped(
+    launch_file: Path, max_steps: int, folder: Path, extra: str = "", **settings: object
+) -> Path:
     """A copy of a shipped launch file that stops after `max_steps` (the slow worlds' tests
-    check what happens around a fault, not the whole mission, which other tests cover)."""
-    text = shipped(launch_file.name)
+    check what happens around a fault, not the whole mission, which other tests cover), with
+    more top-level `settings` if given."""
     path = folder / launch_file.name
-    path.write_text(text.replace("max_steps = 400", f"max_steps = {max_steps}") + extra)
+    path.write_text(with_settings(launch_file, max_steps=max_steps, **settings) + extra)
     return path
 
 
@@ -111,8 +117,10 @@ def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends(tmp_path):
     goes depends on the moment of the kill: it may sweep a corridor shut, so the mission ends
     at the goal or, with the goal cut off, as stalled or goal-unreachable, never hung; the
     test runs 40 steps, 20 of them with the wreck driving (the grid world's test below runs
-    the whole mission after a kill)."""
-    done = launch(str(capped(LAUNCH / "navlab-fault.toml", 40, tmp_path)), *PHYSICS)
+    the whole mission after a kill). The paper's rules: under them obs2 is driving when its
+    process is killed (under CP it may be standing on a viewpoint)."""
+    fault = capped(LAUNCH / "navlab-fault.toml", 40, tmp_path, **PAPER_RULES)
+    done = launch(str(fault), *PHYSICS)
     summary = re.search(r"^mission (\S+):", done.stdout, re.M)
     assert summary, done.stdout[-2000:]
     status = summary.group(1)

@@ -16,7 +16,7 @@ def test_the_secure_launch_file_meets_at_its_own_router_over_tls():
     done = launch("launch/navlab-secure.toml", *FAST)
     assert done.returncode == 0, done.stdout[-3000:]
     assert "listening on tls/127.0.0.1:" in done.stdout  # the router, started by the launcher
-    assert "mission reached: 85 steps" in done.stdout
+    assert "mission reached: 38 steps, actor moves (PA) 34" in done.stdout  # navlab.toml's
 
 
 def test_processes_meet_at_a_router_that_was_already_running(tmp_path):
@@ -77,7 +77,7 @@ def test_of_two_routers_one_sigkilled_loses_nothing(tmp_path):
     """The launcher starts two routers, the second linked to the first, and every process
     knows both: when the first dies its clients move to the second within milliseconds, no
     robot is taken as gone and none is lost; the dead router is started again too. (The step
-    count may differ from the undisturbed 85 by a step: at 20 ms a step, a report delayed by
+    count may differ from the undisturbed 38 by a step: at 20 ms a step, a report delayed by
     the failover can be judged missing once.)"""
     text = shipped("navlab-secure.toml")
     text = text.replace("[router]", "[router]\ncount = 2\n", 1)

@@ -1,6 +1,7 @@
 """`seeingeye bench auction`: the auction beside the coordinator, measured in the same run.
 
-Both modes run the same missions through `seeingeye launch` (grid motion at speed 300, so the
+Both modes run the same missions (navlab with 1, 3 and 6 observers, the paper's rules: C with
+α = 30 and MA) through `seeingeye launch` (grid motion at speed 300, so the
 figures are the protocol's, not the wheels'), each recorded; from every recording:
 
 - messages and bytes on the bus per step: the coordination protocol (commands, reports, and
@@ -26,9 +27,13 @@ from pathlib import Path
 from mcap.reader import make_reader
 
 from base.files import write_json
+from base.launchfile import with_settings
 from seeingeye.paths import ROOT
 
 TEAMS = {1: "navlab-1.toml", 3: "navlab-paper.toml", 6: "navlab-6.toml"}
+#: The teams run the paper's rules, as the auction's figures have always been measured (the
+#: shipped navlab-1 and navlab-6 run ours).
+PAPER_RULES = {"algorithm": "C", "alpha": 30.0, "actor": "MA"}
 PROTOCOL = ("robot/*/cmd", "robot/*/report", "robot/*/bids")
 ANNOUNCEMENTS = ("map", "plan", "mission")
 
@@ -160,7 +165,9 @@ def bench_auction(args: argparse.Namespace) -> int:
             rows = {}
             for mode in ("coordinator", "auction"):
                 out = folder / f"{team}-{mode}.mcap"
-                _launch(ROOT / "launch" / TEAMS[team], mode, out)
+                team_file = folder / f"team-{team}.toml"
+                team_file.write_text(with_settings(ROOT / "launch" / TEAMS[team], **PAPER_RULES))
+                _launch(team_file, mode, out)
                 row = measure(out)
                 rows[mode] = row
                 p, a, e = row["protocol"], row["announcements"], row["all"]

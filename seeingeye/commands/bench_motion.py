@@ -14,7 +14,6 @@ the noisy run: reference and true trajectory, θ over time, the end errors.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import statistics
 import subprocess
@@ -127,14 +126,11 @@ def _launch(toml: Path, record: Path) -> str:
 
 
 def _variant(source: Path, folder: Path, name: str, **settings: object) -> Path:
-    """A copy of a shipped launch file with top-level settings changed (before any table)."""
-    lines = source.read_text(encoding="utf-8").splitlines()
-    keys = set(settings)
-    kept = [line for line in lines if line.split("=")[0].strip() not in keys]
-    kept = [line.replace('"../maps/', f'"{ROOT}/maps/') for line in kept]
-    head = [f"{k} = {json.dumps(v)}" for k, v in settings.items()]
+    """A copy of a shipped launch file with top-level settings changed."""
+    from base.launchfile import with_settings
+
     path = folder / f"{name}.toml"
-    path.write_text("\n".join(head + kept) + "\n", encoding="utf-8")
+    path.write_text(with_settings(source, **settings), encoding="utf-8")
     return path
 
 
