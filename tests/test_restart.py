@@ -55,7 +55,8 @@ def test_a_coordinator_sigkilled_at_random_moments_is_restarted_and_ends_the_sam
     assert len(re.findall(r"resuming from the checkpoint before step \d+", text)) == 2
     calm_run, killed_run = json.loads(calm.read_text()), json.loads(out.read_text())
     for key in ("status", "N", "PA", "NA", "steps", "eta", "known"):
-        assert killed_run[key] == calm_run[key], key  # as if nothing had happened
+        # as if nothing had happened (the launcher's output, to tell a rare miss apart)
+        assert killed_run[key] == calm_run[key], (key, text[-6000:])
 
 
 KILLS = "".join(f'\n[[fault]]\nat_step = {step}\nkill = "coordinator"\n' for step in (12, 30))
