@@ -16,6 +16,7 @@ from conftest import ROOT, launch
 from mcap.reader import make_reader
 from test_processes import FAST, LAUNCH, start
 
+from base.launchfile import with_settings
 from base.messages import Command, Report, decode
 
 AUCTION = LAUNCH / "navlab-auction.toml"
@@ -46,8 +47,7 @@ def variant(text: str, name: str) -> str:
 def paper_auction(more: str = "") -> str:
     """The paper's mission (85 steps, navlab-paper.toml) in auction mode: long enough for a
     killed peer to come back in before the end."""
-    text = (LAUNCH / "navlab-paper.toml").read_text()
-    text = text.replace("[[robot]]", 'coordination = "auction"\n\n[[robot]]', 1) + more
+    text = with_settings(LAUNCH / "navlab-paper.toml", coordination="auction") + more
     return variant(text, "paper-auction" + ("-more" if more else ""))
 
 

@@ -163,10 +163,10 @@ def bench_auction(args: argparse.Namespace) -> int:
         print(header)
         for team in teams:
             rows = {}
+            team_file = folder / f"team-{team}.toml"
+            team_file.write_text(with_settings(ROOT / "launch" / TEAMS[team], **PAPER_RULES))
             for mode in ("coordinator", "auction"):
                 out = folder / f"{team}-{mode}.mcap"
-                team_file = folder / f"team-{team}.toml"
-                team_file.write_text(with_settings(ROOT / "launch" / TEAMS[team], **PAPER_RULES))
                 _launch(team_file, mode, out)
                 row = measure(out)
                 rows[mode] = row
