@@ -7,7 +7,7 @@ reads it). With `world = "physics"` (`sim.physics_world`) every simulated robot 
 e-puck behind a pseudo-terminal linked at `DIR/<id>.tty`, driven by its agent's wheel speeds.
 With `world = "grid"` (`GridWorld` below) an agent's `Goto` moves its robot from cell centre
 to cell centre, arriving one step time T later (in wall time, T / speed); a move into an
-obstacle, out of the map or onto another robot leaves the robot where it is, and from then
+obstacle, out of the map or onto a robot that stays leaves the robot where it is, and from then
 on the robot's poses carry that step (`Pose.moved`): the agent reports when the world is done,
 however late a busy machine makes that. With physics, every Tc it publishes each robot's pose as
 a camera would; on the grid, where a robot only moves once a step, a robot's pose goes out as
@@ -38,6 +38,7 @@ from base.stopping import leave_on
 
 log = logger("world")
 LINGER = 1.0  # wall seconds the links stay up after the mission's end
+HOLD = 1.0  # wall seconds a move onto a robot waits, at most, for that robot's own move
 
 
 class GridWorld:
@@ -50,6 +51,7 @@ class GridWorld:
         self.arrivals: dict[str, tuple[float, Cell, int]] = {}
         self.done: dict[str, int] = dict.fromkeys(self.cells, -1)  # each robot's last Goto's step
         self.travel = config.wall_step
+        self.hold = HOLD + self.travel
         self.traps = {f.trap: f.at_step for f in config.faults if f.trap}
         self.lock = threading.Lock()
 
@@ -62,25 +64,52 @@ class GridWorld:
 
     def advance(self, now: float) -> None:
         """Finish the moves that are due; a blocked move leaves the robot where it was. Either
-        way the robot's poses say from now on that its move of that step is over (`moved`)."""
+        way the robot's poses say from now on that its move of that step is over (`moved`).
+
+        A step's moves happen together, as the planner means them: a robot may follow another
+        into the cell it leaves in the same step. So a due move onto a robot that has not yet
+        carried out its own move of that step waits for it (at most `HOLD` wall seconds, for a
+        robot that never gets one: lost, or killed), and is then decided; moves that wait on
+        each other in a ring (a swap) are refused together."""
         with self.lock:
-            for robot, (due, cell, step) in list(self.arrivals.items()):
-                if due > now:
-                    continue
-                del self.arrivals[robot]
-                self.done[robot] = step
-                if step >= self.traps.get(robot, step + 1):
-                    continue  # trapped: the robot's wheels turn, it goes nowhere
-                here = self.cells[robot]
-                taken = any(c == cell for r, c in self.cells.items() if r != robot)
-                hop = abs(cell[0] - here[0]) + abs(cell[1] - here[1])
-                if hop > 1 or taken or not inside(self.truth.shape, cell):
-                    continue
-                if self.truth[cell] != FREE:
-                    continue
-                if cell != here:
-                    self.heading[robot] = math.atan2(cell[1] - here[1], cell[0] - here[0])
-                self.cells[robot] = cell
+            while self._finish_one(now):
+                pass
+
+    def _finish_one(self, now: float) -> bool:
+        """Carry out (or refuse) the first due move that need not wait; False if there is none."""
+        held: dict[str, str] = {}  # a due move -> the robot in its way, still to move
+        for robot, (due, cell, step) in self.arrivals.items():
+            if due > now:
+                continue
+            holder = next((r for r, c in self.cells.items() if c == cell and r != robot), None)
+            if holder is not None and self.done[holder] < step and now < due + self.hold:
+                held[robot] = holder
+                continue
+            self._finish(robot, blocked=holder is not None)
+            return True
+        for robot in held:  # a ring of due moves, each waiting on the next: none can go
+            seen, r = {robot}, held[robot]
+            while r in held and r not in seen:
+                seen.add(r)
+                r = held[r]
+            if r == robot:
+                for r in seen:
+                    self._finish(r, blocked=True)
+                return True
+        return False
+
+    def _finish(self, robot: str, blocked: bool) -> None:
+        _, cell, step = self.arrivals.pop(robot)
+        self.done[robot] = step
+        if blocked or step >= self.traps.get(robot, step + 1):
+            return  # in the way, or trapped: the robot's wheels turn, it goes nowhere
+        here = self.cells[robot]
+        hop = abs(cell[0] - here[0]) + abs(cell[1] - here[1])
+        if hop > 1 or not inside(self.truth.shape, cell) or self.truth[cell] != FREE:
+            return
+        if cell != here:
+            self.heading[robot] = math.atan2(cell[1] - here[1], cell[0] - here[0])
+        self.cells[robot] = cell
 
     def poses(self, stamp: float) -> list[Pose]:
         with self.lock:

@@ -293,3 +293,50 @@ def test_the_grid_worlds_poses_say_when_a_move_is_over_moved_blocked_or_trapped(
     world.goto(Goto("c", 2, (1, 0)), now=1e3)  # trapped from step 2: over, and still there
     world.advance(now=2e3)
     assert moved()["c"] == (2, after["c"][1])
+
+
+def test_the_grid_world_moves_a_steps_robots_together_whatever_order_their_gotos_come_in(
+    tmp_path,
+):
+    """A robot may follow another into the cell it leaves that step: the follower's move,
+    in and due first, waits for the leader's (it once was refused, and a restarted
+    coordinator's mission ran a step behind the calm one). A swap, and a move onto a robot
+    that never moves, are refused."""
+    from base.launchfile import load
+    from base.messages import Goto
+    from sim.world import GridWorld
+
+    (tmp_path / "m.txt").write_text("..\n..\n..\n..\n")
+    path = tmp_path / "l.toml"
+    path.write_text(
+        'map = "m.txt"\nalgorithm = "C"\nworld = "grid"\n'
+        + "".join(
+            f'[[robot]]\nid = "{r}"\nrole = "observer"\nstart = [{row}, 1]\n'
+            for r, row in (("a", 1), ("b", 2), ("c", 3), ("d", 4))
+        )
+    )
+    world = GridWorld(load(path))
+    cells = dict(world.cells)
+
+    def moved() -> dict:
+        return {p.robot: p.moved for p in world.poses(0.0)}
+
+    a, b, c, d = (cells[r] for r in "abcd")
+    world.goto(Goto("a", 1, b), now=0.0)  # a follows b, b follows c: in first, due first
+    world.goto(Goto("b", 1, c), now=0.0)
+    world.advance(now=world.travel)
+    assert world.cells == cells and moved()["a"] == -1  # waiting on b, b on c
+    world.goto(Goto("c", 1, (c[0], c[1] + 1)), now=world.travel)  # c steps aside, later
+    world.goto(Goto("d", 1, d), now=world.travel)  # d stays
+    world.advance(now=2 * world.travel)
+    assert world.cells == {"a": b, "b": c, "c": (c[0], c[1] + 1), "d": d}
+    assert set(moved().values()) == {1}
+    world.goto(Goto("a", 2, c), now=1.0)  # a and b swap: refused together, at once
+    world.goto(Goto("b", 2, b), now=1.0)
+    world.advance(now=1.0 + world.travel)
+    assert world.cells["a"] == b and world.cells["b"] == c and moved()["a"] == 2
+    world.goto(Goto("c", 3, d), now=2.0)  # onto d, which never moves again: refused...
+    world.advance(now=2.0 + world.travel)
+    assert moved()["c"] == 1  # ...but not before d has had its time
+    world.advance(now=2.0 + world.travel + world.hold)
+    assert moved()["c"] == 3 and world.cells["c"] == (c[0], c[1] + 1)
