@@ -13,10 +13,12 @@ updates, around the changed cells only:
 - the guides (`planning.Guides`): each robot's distance fields to its latest goals, made on
   the map with unknown cells as frontier cells; a field stays valid for good (exploring
   only raises costs), so a robot heading for the same goal for a hundred steps searches
-  its way guided by one field made once.
+  its way guided by one field made once;
+- each robot's last guided path, which its next search to the same goal reads first
+  (`planning._still_shortest`: the rest of it, when still a shortest path).
 
-Everything but the guides equals what a step computes from scratch, to the cell (the tests
-hold it to that); the guides change only which of several shortest paths is found. A
+Everything but the guides and paths equals what a step computes from scratch, to the cell
+(the tests hold it to that); they change only which of several shortest paths is found. A
 restarted process starts with an empty state: the same plans, but for such ties.
 """
 
@@ -67,6 +69,7 @@ class PlanState:
         self._hopeful = np.zeros((0, 0), dtype=np.int32)  # costs with unknown cells as frontier
         self._weights = np.zeros((0, 4))  # the reversed hopeful graph (`reversed_weights`)
         self._guides: dict[int, OrderedDict[Cell, Guide]] = {}
+        self._paths: dict[int, tuple[Cell, list[int]]] = {}  # each robot's last guided path
 
     # --- what a step reads ----------------------------------------------------------------
 
@@ -108,7 +111,7 @@ class PlanState:
         """Bring the state to `known`, the map a step plans on."""
         self._take_back()
         if known.shape != self.shape:
-            self._guides.clear()
+            self._forget()
             self._rebuild(known)
             return
         inner = self._known[1:-1, 1:-1]
@@ -116,7 +119,7 @@ class PlanState:
         if changed.size == 0:
             return
         if np.any(inner.ravel()[changed] != UNKNOWN):
-            self._guides.clear()  # a known cell changed (a wreck, freed): costs may fall
+            self._forget()  # a known cell changed (a wreck, freed): costs may fall
         if changed.size > REBUILD_SHARE * known.size:
             self._rebuild(known)
             return
@@ -227,3 +230,17 @@ class PlanState:
     def drop(self, who: int, goal: Cell) -> None:
         """`planning.Guides`: forget robot `who`'s guide to `goal`."""
         self._guides.get(who, OrderedDict()).pop(goal, None)
+        self._paths.pop(who, None)
+
+    def last_path(self, who: int, goal: Cell) -> list[int] | None:
+        """`planning.Guides`: robot `who`'s last guided path, if it led to `goal`."""
+        kept = self._paths.get(who)
+        return kept[1] if kept is not None and kept[0] == goal else None
+
+    def keep_path(self, who: int, goal: Cell, nodes: list[int]) -> None:
+        """`planning.Guides`: robot `who`'s guided path to `goal`, for its next search."""
+        self._paths[who] = goal, nodes
+
+    def _forget(self) -> None:
+        self._guides.clear()
+        self._paths.clear()

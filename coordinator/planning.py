@@ -18,7 +18,9 @@ raises entry costs (an unknown cell becomes a frontier, interior or obstacle cel
 cell becomes interior; reservations block cells), so such a field never overestimates and
 stays consistent for the rest of the mission: the search is exact, and while the map near
 the path is unchanged it settles little more than the path itself. Which of several equal
-paths it returns depends on when the field was made.
+paths it returns depends on when the field was made. A robot searching again for the goal
+of its last guided path first looks along the rest of that path: when its cost equals the
+field's lower bound, no path is shorter, and it is the answer without a search.
 """
 
 from __future__ import annotations
@@ -172,8 +174,13 @@ def _on_guides(
             return found
         guide = guides.guide(who, start, goal, make=True)
         assert guide is not None
+    if not keep and (again := _still_shortest(g, start, guides.last_path(who, goal), guide)):
+        guides.keep_path(who, goal, again[1])
+        return again[0]
     found = _guided(g, start, goal, guide)
     if found is not False:
+        if found is not None and not keep:
+            guides.keep_path(who, goal, [g.index(cell) for cell in found.cells])
         return found
     if not keep:
         guides.drop(who, goal)
@@ -184,6 +191,32 @@ def _on_guides(
             if found is not False:
                 return found
     return planner(g, start, goal)
+
+
+def _still_shortest(
+    g: Graph, start: Cell, nodes: list[int] | None, guide: Guide
+) -> tuple[Path, list[int]] | None:
+    """The rest of a robot's last path from where it stands now (`nodes`, padded flat
+    indices), if that is still a shortest path: every cell of it still a node, and its cost
+    down to the guide's lower bound, below which no path can go. Nothing is searched: a
+    robot walking on to the same goal over a map that did not change on its way pays for one
+    look along its path."""
+    if nodes is None:
+        return None
+    here = g.index(start)
+    try:
+        rest = nodes[nodes.index(here) :]
+    except ValueError:
+        return None  # pushed off its path: a robot in the way, a move refused
+    flat, cost = g.flat, 0
+    for node in rest[1:]:
+        entry = flat[node]
+        if not entry:
+            return None  # a cell blocked, or found an obstacle
+        cost += entry
+    if cost != max(guide.costs[here] - guide.shift, 0):
+        return None  # a cell of it dearer now, or the guide too loose to tell
+    return g.path(rest, cost), rest
 
 
 def python_us(cells: int, start: Cell, goal: Cell) -> float:
@@ -218,6 +251,12 @@ class Guides(Protocol):
 
     def drop(self, who: int, goal: Cell) -> None:
         """Forget robot `who`'s guide to `goal` (it proved poor)."""
+
+    def last_path(self, who: int, goal: Cell) -> list[int] | None:
+        """The padded flat indices of robot `who`'s last guided path to `goal`, if kept."""
+
+    def keep_path(self, who: int, goal: Cell, nodes: list[int]) -> None:
+        """Robot `who`'s guided path to `goal` (padded flat indices), for its next search."""
 
 
 class Graph:

@@ -197,3 +197,42 @@ def test_with_the_state_a_mission_is_the_same_to_the_step(monkeypatch):
     fresh = run(scenario, policy, max_steps=300, incremental=False)
     assert kept.status == fresh.status and kept.steps == fresh.steps > 100
     assert kept.positions == fresh.positions
+
+
+def test_a_robot_walking_on_to_its_goal_reads_its_last_path_without_a_search(monkeypatch):
+    """The rest of the last guided path is the answer while it is still a shortest one
+    (no search at all); a cell of it blocked, or made dearer by what was seen while another
+    way stays as cheap, and the robot searches again, and finds the shorter way."""
+    monkeypatch.setattr(planning, "GUIDED_CELLS", 0)
+    monkeypatch.setattr(planning, "GUIDE_US", 0.0)  # a guide for every search
+    searched = []
+    real = planning._guided
+    monkeypatch.setattr(planning, "_guided", lambda *a: searched.append(a[1]) or real(*a))
+    # two ways east along rows 1 and 3 of an open floor; row 2 a wall between them
+    known = np.full((5, 12), FREE, dtype=np.int8)
+    known[2, 1:11] = OBSTACLE
+    known[0, :] = known[4, :] = UNKNOWN  # rows 1 and 3 are frontier cells (0.3 to enter)
+    state = PlanState()
+    state.update(known)
+    start, goal = (1, 0), (1, 11)
+    first = search(state.graph(), start, goal, who=0)
+    assert first is not None and searched == [start]
+    assert [r for r, _ in first.cells[1:-1]] == [1] * 10  # straight along row 1
+    for here in first.cells[1:4]:  # walking on, nothing changed: no search
+        state.update(known)
+        again = search(state.graph(), here, goal, who=0)
+        assert again is not None and again.cells == first.cells[first.cells.index(here) :]
+    assert searched == [start]
+    graph = state.graph()
+    graph.block((1, 8))  # a reservation on the way: searched again, around it
+    around = search(graph, (1, 3), goal, who=0)
+    assert searched == [start, (1, 3)] and around is not None and (1, 8) not in around.cells
+    known[0, 5:] = FREE  # row 1 no frontier from column 4 on: dearer, while row 3 is not
+    state.update(known)
+    searched.clear()
+    dearer = search(state.graph(), (1, 3), goal, who=0)
+    assert searched == [(1, 3)] and dearer is not None
+    reference = oracle(known, "observer")
+    assert dearer.cost == pytest.approx(
+        nx.shortest_path_length(reference, (1, 3), goal, weight="weight")
+    )

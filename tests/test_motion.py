@@ -321,7 +321,7 @@ def test_the_grid_world_moves_a_steps_robots_together_whatever_order_their_gotos
     def moved() -> dict:
         return {p.robot: p.moved for p in world.poses(0.0)}
 
-    a, b, c, d = (cells[r] for r in "abcd")
+    b, c, d = (cells[r] for r in "bcd")
     world.goto(Goto("a", 1, b), now=0.0)  # a follows b, b follows c: in first, due first
     world.goto(Goto("b", 1, c), now=0.0)
     world.advance(now=world.travel)
