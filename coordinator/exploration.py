@@ -148,10 +148,17 @@ def first_paths(
 ) -> list[Path | None]:
     """Every observer's path to its target before anyone has reserved a cell: what each
     plans at once, on its own (`settle`)."""
+    aim(graph, observers, targets)
     return [
         None if target is None else search(graph, cell, target, method=method, who=who)
         for who, (cell, target) in enumerate(zip(observers, targets, strict=True))
     ]
+
+
+def aim(graph: Graph, observers: list[Cell], targets: list[Cell | None]) -> None:
+    """Tell the graph's guides (if any) this step's targets, before the first search."""
+    if graph.guides is not None:
+        graph.guides.aim(observers, targets)
 
 
 def settle_moves(

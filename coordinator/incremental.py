@@ -15,7 +15,11 @@ updates, around the changed cells only:
   only raises costs), so a robot heading for the same goal for a hundred steps searches
   its way guided by one field made once;
 - each robot's last guided path, which its next search to the same goal reads first
-  (`planning._still_shortest`: the rest of it, when still a shortest path).
+  (`planning._still_shortest`: the rest of it, when still a shortest path);
+- the fields made on today's map, by goal and cap: a field reaches as far as this step's
+  farthest observer heading for its goal (`aim`), so the robots sharing a goal share one
+  field. A field is a function of the map, the goal and the cap only, and every peer of an
+  auction knows every target: each makes the field the coordinator would.
 
 Everything but the guides and paths equals what a step computes from scratch, to the cell
 (the tests hold it to that); they change only which of several shortest paths is found. A
@@ -70,6 +74,8 @@ class PlanState:
         self._weights = np.zeros((0, 4))  # the reversed hopeful graph (`reversed_weights`)
         self._guides: dict[int, OrderedDict[Cell, Guide]] = {}
         self._paths: dict[int, tuple[Cell, list[int]]] = {}  # each robot's last guided path
+        self._aims: dict[Cell, int] = {}  # this step's targets: the farthest observer's way
+        self._fields: dict[tuple[Cell, int], Guide] = {}  # made on today's map: goal, cap
 
     # --- what a step reads ----------------------------------------------------------------
 
@@ -110,6 +116,7 @@ class PlanState:
     def update(self, known: np.ndarray) -> None:
         """Bring the state to `known`, the map a step plans on."""
         self._take_back()
+        self._aims = {}
         if known.shape != self.shape:
             self._forget()
             self._rebuild(known)
@@ -118,6 +125,7 @@ class PlanState:
         changed = np.flatnonzero(inner != known)
         if changed.size == 0:
             return
+        self._fields.clear()  # the guides' graph changes
         if np.any(inner.ravel()[changed] != UNKNOWN):
             self._forget()  # a known cell changed (a wreck, freed): costs may fall
         if changed.size > REBUILD_SHARE * known.size:
@@ -210,11 +218,11 @@ class PlanState:
                 break
         else:
             manhattan = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
-            cap = int(GUIDE_REACH * INTERIOR_ARC * manhattan)
+            cap = int(GUIDE_REACH * INTERIOR_ARC * max(manhattan, self._aims.get(goal, 0)))
             reach = (start[0] + 1) * width + start[1] + 1
             reached = -1
             while True:
-                guide = reversed_field(self._weights, self.shape, goal, cap)
+                guide = self._field(goal, cap)
                 if guide.reached(reach):
                     break
                 if guide.cells == reached:  # all there is: nothing else reaches the goal
@@ -226,6 +234,22 @@ class PlanState:
         while len(kept) > GUIDES_PER_ROBOT:
             kept.popitem(last=False)
         return guide
+
+    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> None:
+        """`planning.Guides`: this step's targets (`update` forgets them)."""
+        aims: dict[Cell, int] = {}
+        for (r, c), target in zip(observers, targets, strict=True):
+            if target is not None:
+                way = abs(r - target[0]) + abs(c - target[1])
+                aims[target] = max(aims.get(target, 0), way)
+        self._aims = aims
+
+    def _field(self, goal: Cell, cap: int) -> Guide:
+        """The field to `goal` up to `cap` on today's map: made once, whoever asks."""
+        field = self._fields.get((goal, cap))
+        if field is None:
+            field = self._fields[goal, cap] = reversed_field(self._weights, self.shape, goal, cap)
+        return field
 
     def drop(self, who: int, goal: Cell) -> None:
         """`planning.Guides`: forget robot `who`'s guide to `goal`."""
@@ -244,3 +268,4 @@ class PlanState:
     def _forget(self) -> None:
         self._guides.clear()
         self._paths.clear()
+        self._fields.clear()

@@ -43,6 +43,7 @@ from base.policy import Policy
 from coordinator.cp import Row, choose, clusters, committed, lead, path_costs, row, worths
 from coordinator.exploration import (
     Auction,
+    aim,
     brute_choice,
     brute_turns,
     crosses,
@@ -345,6 +346,7 @@ def peer_plan_step(
         if me is not None:
             target = targets[me]
             if target is not None:
+                aim(graph, observers, targets)  # as the coordinator's first paths do
                 mine = search(graph, observers[me], target, method=policy.method, who=me)
             exchange.claim(Claim(target, won[me], list(mine.cells) if mine is not None else []))
         moves, paths, complete = settle_claims(

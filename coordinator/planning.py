@@ -252,6 +252,11 @@ class Guides(Protocol):
     def drop(self, who: int, goal: Cell) -> None:
         """Forget robot `who`'s guide to `goal` (it proved poor)."""
 
+    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> None:
+        """This step's targets: a field to a goal reaches as far as the farthest observer
+        heading there (robots sharing a goal share its field, and every peer of an auction,
+        knowing every target, makes the same field for its own robot)."""
+
     def last_path(self, who: int, goal: Cell) -> list[int] | None:
         """The padded flat indices of robot `who`'s last guided path to `goal`, if kept."""
 

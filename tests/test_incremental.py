@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_planning import oracle
 
+import coordinator.incremental as incremental
 import coordinator.mission as mission
 import coordinator.planning as planning
 from base.grid import FREE, OBSTACLE, UNKNOWN, frontier_mask, sense, unknown_neighbours
@@ -236,3 +237,37 @@ def test_a_robot_walking_on_to_its_goal_reads_its_last_path_without_a_search(mon
     assert dearer.cost == pytest.approx(
         nx.shortest_path_length(reference, (1, 3), goal, weight="weight")
     )
+
+
+def test_robots_sharing_a_goal_share_its_field_and_a_peer_makes_the_same_one(monkeypatch):
+    """Three observers head for one goal: one field is made for all (it reaches the
+    farthest), and an auction's peer, knowing the targets but planning only its own robot,
+    makes that same field and finds that same path."""
+    monkeypatch.setattr(planning, "GUIDED_CELLS", 0)
+    monkeypatch.setattr(planning, "GUIDE_US", 0.0)  # a guide for every search
+    made = []
+    real = planning.reversed_field
+    monkeypatch.setattr(incremental, "reversed_field", lambda *a: made.append(a[3]) or real(*a))
+    rng = np.random.default_rng(11)
+    known = np.where(rng.random((30, 40)) < 0.15, OBSTACLE, FREE).astype(np.int8)
+    known[0:8, 20:32] = UNKNOWN  # a part unseen: the guides' graph takes it as frontier
+    observers, goal = [(0, 0), (29, 0), (15, 2)], (15, 39)
+    known[tuple(np.transpose([*observers, goal]))] = FREE
+    targets: list = [goal] * 3
+    coordinator, peer = PlanState(), PlanState()
+    coordinator.update(known)
+    graph = coordinator.graph()
+    graph.guides.aim(observers, targets)
+    everyone = [search(graph, cell, goal, who=who) for who, cell in enumerate(observers)]
+    assert all(path is not None for path in everyone)
+    assert len(made) == 1  # one field, the farthest observer's reach
+    for who in range(3):
+        peer.update(known)
+        mine = peer.graph()
+        mine.guides.aim(observers, targets)
+        alone = search(mine, observers[who], goal, who=who)
+        assert alone == everyone[who]
+        ours = coordinator.guide(who, observers[who], goal, make=False)
+        theirs = peer.guide(who, observers[who], goal, make=False)
+        assert np.array_equal(np.asarray(ours.costs), np.asarray(theirs.costs))
+        peer = PlanState()

@@ -6,12 +6,15 @@ from __future__ import annotations
 import threading
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from base.grid import UNKNOWN, Cell
+import coordinator.planning as planning
+from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, sense
 from base.policy import Policy
 from coordinator.cp import Commitment
+from coordinator.incremental import PlanState
 from coordinator.peer_step import Claim, Offer, peer_plan_step
 from coordinator.step import StepPlan, Team, plan_step
 
@@ -195,3 +198,51 @@ def test_peers_plan_again_only_where_a_first_path_crosses_an_earlier_move():
     assert [s.settles for s in saids] == [0, 1]
     assert table.again[1] == []  # the only way is through the first's next cell: no path
     assert plan_step(behind, Policy(algorithm="NC")).observers_next == [(1, 4), (1, 2)]
+
+
+@pytest.mark.parametrize("algorithm", ["C", "CP"])
+def test_with_guides_kept_from_step_to_step_the_peers_still_make_the_coordinators_plan(
+    monkeypatch, algorithm
+):
+    """Guided searches on (a map taken as large): the coordinator keeps one state for the
+    team, each peer its own, made only from its own searches and the step's targets. A whole
+    mission, moves and sensing included, stays the same plan in both. (With C it is one
+    where observers share targets late on: peers that made their fields without the step's
+    targets parted from the coordinator at step 53.)"""
+    monkeypatch.setattr(planning, "GUIDED_CELLS", 0)
+    monkeypatch.setattr(planning, "GUIDE_US", 0.0)  # a guide for every search
+    rng = np.random.default_rng(1)
+    truth = np.where(rng.random((20, 30)) < 0.1, OBSTACLE, FREE).astype(np.int8)
+    observers = [(int(r), 0) for r in np.linspace(0, 19, 6).astype(int)]
+    truth[tuple(np.transpose(observers))] = FREE
+    known = np.full(truth.shape, UNKNOWN, dtype=np.int8)
+    for cell in observers:
+        sense(known, truth, cell)
+    policy = Policy(algorithm=algorithm, alpha=30.0)
+    ours, theirs = PlanState(), [PlanState() for _ in observers]
+    for step in range(300):
+        whole = plan_step(Team(known, observers, state=ours), policy)
+        if whole.frontier == 0:
+            break
+        table = Table()
+        plans: dict[int, StepPlan] = {}
+
+        def one(me: int, team: Team, table: Table, plans: dict[int, StepPlan]) -> None:
+            plans[me] = peer_plan_step(Said(table, me), team, policy, me)[0]
+
+        threads = [
+            threading.Thread(
+                target=one, args=(me, Team(known.copy(), observers, state=theirs[me]), table, plans)
+            )
+            for me in range(len(observers))
+        ]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(2 * WAIT)
+        mine = [plans[me].observers_next[me] for me in range(len(observers))]
+        assert mine == list(whole.observers_next), step
+        observers = list(whole.observers_next)
+        for cell in observers:
+            sense(known, truth, cell)
+    assert step > 40 and whole.frontier == 0  # explored
