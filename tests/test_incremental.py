@@ -283,9 +283,7 @@ def test_a_failed_guided_search_looks_near_first_then_over_the_whole_map(monkeyp
     monkeypatch.setattr(planning, "_guided", lambda *a: False)  # every guide too poor
     near = []
     real = planning._within
-    monkeypatch.setattr(
-        planning, "_within", lambda *a: near.append(found := real(*a)) or found
-    )
+    monkeypatch.setattr(planning, "_within", lambda *a: near.append(found := real(*a)) or found)
     known = np.full((12, 30), FREE, dtype=np.int8)
     start, goal = (6, 0), (6, 29)
     for unseen in (False, True):
