@@ -61,9 +61,6 @@ GUIDE_US = 1000.0
 #: A guided search gives up after settling this many times the cells its guide foresees
 #: (+ 100); the guide is dropped and the search done unguided.
 GUIDE_BUDGET = 4
-#: A search whose guide failed goes over the cells within this many times the guide's
-#: lower bound first (a way round a reservation near the goal), then over the whole map.
-NEAR_LIMIT = 2
 #: An unguided search on a map with guides settles at most `GUIDE_BUDGET` times the nodes
 #: the cost model expects, plus this many, before a guide is made for it.
 BIDIR_SLACK = 1000
@@ -193,11 +190,6 @@ def _on_guides(
             found = False if own is None else _guided(g, start, goal, own)
             if found is not False:
                 return found
-    if planner is _csgraph:  # first within twice the guide's bound: a detour near the goal
-        bound = max(guide.costs[g.index(start)] - guide.shift, 0)
-        found = _within(g, start, goal, NEAR_LIMIT * bound + INTERIOR_ARC)
-        if found is not False:
-            return found
     return planner(g, start, goal)
 
 
@@ -639,18 +631,11 @@ def csgraph_matrix(costs: np.ndarray) -> csr_array:
 
 def _csgraph(g: Graph, start: Cell, goal: Cell) -> Path | None:
     """scipy.sparse.csgraph.dijkstra from the start, the path read back from predecessors."""
-    found = _within(g, start, goal, np.inf)
-    return found if found is not False else None
-
-
-def _within(g: Graph, start: Cell, goal: Cell, limit: float) -> Path | Literal[False] | None:
-    """`_csgraph` settling only the cells within `limit` (tenths) of the start: False if the
-    goal is not among them (None: no way at all, with no limit)."""
     cols = g.costs.shape[1]
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
-    dist, pred = dijkstra(g.matrix, directed=True, indices=s, return_predecessors=True, limit=limit)
+    dist, pred = dijkstra(g.matrix, directed=True, indices=s, return_predecessors=True)
     if not np.isfinite(dist[t]):
-        return None if limit == np.inf else False
+        return None
     nodes = [t]
     while nodes[-1] != s:
         nodes.append(pred.item(nodes[-1]))

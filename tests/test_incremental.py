@@ -271,36 +271,3 @@ def test_robots_sharing_a_goal_share_its_field_and_a_peer_makes_the_same_one(mon
         theirs = peer.guide(who, observers[who], goal, make=False)
         assert np.array_equal(np.asarray(ours.costs), np.asarray(theirs.costs))
         peer = PlanState()
-
-
-def test_a_failed_guided_search_looks_near_first_then_over_the_whole_map(monkeypatch):
-    """Past its guide's budget a search goes over the cells within twice the guide's bound
-    (a way round near the goal), and over the whole map when the goal is not among them
-    (a guide made while the way was unknown, cheap, bounds it at a third): both exact."""
-    monkeypatch.setattr(planning, "GUIDED_CELLS", 0)
-    monkeypatch.setattr(planning, "GUIDE_US", 0.0)
-    monkeypatch.setattr(planning, "SCIPY_US_PER_CELL", 0.0)  # scipy: `auto`'s choice
-    monkeypatch.setattr(planning, "_guided", lambda *a: False)  # every guide too poor
-    near = []
-    real = planning._within
-    monkeypatch.setattr(planning, "_within", lambda *a: near.append(found := real(*a)) or found)
-    known = np.full((12, 30), FREE, dtype=np.int8)
-    start, goal = (6, 0), (6, 29)
-    for unseen in (False, True):
-        if unseen:  # the guide made while the far side was unknown: a loose bound
-            known[:, 3:] = UNKNOWN
-        state = PlanState()
-        state.update(known)
-        assert state.guide(0, start, goal, make=True) is not None
-        known[:, 3:] = FREE
-        state.update(known)
-        graph = state.graph()
-        graph.block((6, 20))  # a reservation on the way
-        near.clear()
-        found = search(graph, start, goal, who=0, keep=True)
-        reference = oracle(known, "observer")
-        reference.remove_node((6, 20))
-        length = nx.shortest_path_length(reference, start, goal, weight="weight")
-        assert found is not None and found.cost == pytest.approx(length)
-        # near enough; or not, and then over the whole map
-        assert [path is False for path in near] == ([True, False] if unseen else [False])
