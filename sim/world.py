@@ -51,7 +51,9 @@ class GridWorld:
         self.arrivals: dict[str, tuple[float, Cell, int]] = {}
         self.done: dict[str, int] = dict.fromkeys(self.cells, -1)  # each robot's last Goto's step
         self.travel = config.wall_step
-        self.hold = HOLD + self.travel
+        # at most half the agents' wait for the world's answer: a move held longer would be
+        # reported as not made, and then made
+        self.hold = min(HOLD, config.report_timeout / 2) + self.travel
         self.traps = {f.trap: f.at_step for f in config.faults if f.trap}
         self.lock = threading.Lock()
 
@@ -68,8 +70,9 @@ class GridWorld:
 
         A step's moves happen together, as the planner means them: a robot may follow another
         into the cell it leaves in the same step. So a due move onto a robot that has not yet
-        carried out its own move of that step waits for it (at most `HOLD` wall seconds, for a
-        robot that never gets one: lost, or killed), and is then decided; moves that wait on
+        carried out its own move of that step waits for it (at most `HOLD` wall seconds, or half
+        the agents' `report_timeout` if less, for a robot that never gets one: lost, or
+        killed), and is then decided; moves that wait on
         each other in a ring (a swap) are refused together."""
         with self.lock:
             while self._finish_one(now):

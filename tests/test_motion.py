@@ -340,3 +340,5 @@ def test_the_grid_world_moves_a_steps_robots_together_whatever_order_their_gotos
     assert moved()["c"] == 1  # ...but not before d has had its time
     world.advance(now=2.0 + world.travel + world.hold)
     assert moved()["c"] == 3 and world.cells["c"] == (c[0], c[1] + 1)
+    path.write_text("report_timeout = 0.4\n" + path.read_text())  # agents that wait less
+    assert GridWorld(load(path)).hold == pytest.approx(0.2 + world.travel)
