@@ -7,8 +7,8 @@ reads it). With `world = "physics"` (`sim.physics_world`) every simulated robot 
 e-puck behind a pseudo-terminal linked at `DIR/<id>.tty`, driven by its agent's wheel speeds.
 With `world = "grid"` (`GridWorld` below) an agent's `Goto` moves its robot from cell centre
 to cell centre, arriving one step time T later (in wall time, T / speed); a move into an
-obstacle, out of the map or onto a robot that stays leaves the robot where it is, and from then
-on the robot's poses carry that step (`Pose.moved`): the agent reports when the world is done,
+obstacle, out of the map or onto a robot that stays leaves the robot where it is, and from
+then on the robot's poses carry that step (`Pose.moved`): the agent reports when the world is done,
 however late a busy machine makes that. With physics, every Tc it publishes each robot's pose as
 a camera would; on the grid, where a robot only moves once a step, a robot's pose goes out as
 soon as it changes, and otherwise every `HEARTBEAT` (a pose every Tc of a robot standing still
@@ -70,10 +70,10 @@ class GridWorld:
 
         A step's moves happen together, as the planner means them: a robot may follow another
         into the cell it leaves in the same step. So a due move onto a robot that has not yet
-        carried out its own move of that step waits for it (at most `HOLD` wall seconds, or half
-        the agents' `report_timeout` if less, for a robot that never gets one: lost, or
-        killed), and is then decided; moves that wait on
-        each other in a ring (a swap) are refused together."""
+        carried out its own move of that step waits for it (at most `HOLD` wall seconds, or
+        half the agents' `report_timeout` if less, for a robot that never gets one: lost, or
+        killed), and is then decided; moves that wait on each other in a ring (a swap) are
+        refused together."""
         with self.lock:
             while self._finish_one(now):
                 pass
