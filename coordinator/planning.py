@@ -131,7 +131,7 @@ def search(
             raise ValueError(f"{name} {cell} is outside the {graph.costs.shape} map")
     guides = graph.guides if graph.costs.size >= GUIDED_CELLS and who is not None else None
     if method == "auto":
-        method = choose_method(graph.costs.size, start, goal)
+        method = "csgraph" if graph.shares(goal) else choose_method(graph.costs.size, start, goal)
     else:
         guides = None
     try:
@@ -271,7 +271,19 @@ class Graph:
     step); the cells `block` removes from it are then noted in `blocked`, for the owner to
     put back."""
 
-    __slots__ = ("_flat", "_matrix", "blocked", "costs", "guides", "width")
+    __slots__ = (
+        "_aimed",
+        "_blocks",
+        "_flat",
+        "_matrix",
+        "_reversed",
+        "_shared",
+        "_trees",
+        "blocked",
+        "costs",
+        "guides",
+        "width",
+    )
 
     def __init__(
         self,
@@ -284,6 +296,11 @@ class Graph:
         self.width = self.costs.shape[1] + 2
         self._flat = flat
         self._matrix: csr_array | None = None
+        self._reversed: csr_array | None = None
+        self._blocks = 0  # cells blocked so far: a tree made before a block is stale
+        self._trees: dict[Cell, tuple[int, np.ndarray, np.ndarray]] = {}
+        self._shared: set[Cell] = set()  # goals whose robots share a tree, before any block
+        self._aimed = 0
         self.blocked: list[int] = []
         self.guides = guides
 
@@ -299,21 +316,58 @@ class Graph:
             self._matrix = csgraph_matrix(self.costs)
         return self._matrix
 
+    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> None:
+        """This step's targets, before the first search. Robots heading for one goal whose
+        own searches together are expected to cost more than one scipy search read their
+        paths from the goal's `tree` instead, while no cell is blocked after this."""
+        expected: dict[Cell, float] = {}
+        for cell, target in zip(observers, targets, strict=True):
+            if target is not None:
+                us = python_us(self.costs.size, cell, target)
+                expected[target] = expected.get(target, 0.0) + us
+        scipy = SCIPY_US_PER_CELL * self.costs.size + SCIPY_US_FIXED
+        self._shared = {goal for goal, us in expected.items() if us >= scipy}
+        self._aimed = self._blocks
+
+    def shares(self, goal: Cell) -> bool:
+        """Whether the robots heading for `goal` share its tree now (`aim`)."""
+        return goal in self._shared and self._blocks == self._aimed
+
+    def tree(self, goal: Cell) -> tuple[np.ndarray, np.ndarray]:
+        """Every cell's least cost to `goal` in tenths (∞ where no way leads there) and its
+        next cell on such a way (flat indices): scipy's Dijkstra from the goal on the
+        reversed arcs, made once for the robots heading there until a cell is blocked."""
+        kept = self._trees.get(goal)
+        if kept is not None and kept[0] == self._blocks:
+            return kept[1], kept[2]
+        if self._reversed is None:
+            self._reversed = reversed_matrix(self.costs)
+        cols = self.costs.shape[1]
+        dist, pred = dijkstra(
+            self._reversed,
+            directed=True,
+            indices=goal[0] * cols + goal[1],
+            return_predecessors=True,
+        )
+        self._trees[goal] = self._blocks, dist, pred
+        return dist, pred
+
     def block(self, cell: Cell) -> None:
         """Remove a cell from the graph (a reservation, a robot in the way).
 
-        In the matrix its out-arcs become infinite: a cell that cannot be left is on no
-        path, and a blocked cell is never a goal, so its in-arcs may stay.
+        In the matrices its out-arcs become infinite: a cell that cannot be left is on no
+        path, and a blocked cell is never a start or a goal, so its in-arcs may stay.
         """
         self.costs[cell] = 0
+        self._blocks += 1
         if self._flat is not None:
             index = self.index(cell)
             self._flat[index] = 0
             self.blocked.append(index)
-        if self._matrix is not None:
-            row = cell[0] * self.costs.shape[1] + cell[1]
-            indptr = self._matrix.indptr
-            self._matrix.data[indptr[row] : indptr[row + 1]] = np.inf
+        row = cell[0] * self.costs.shape[1] + cell[1]
+        for matrix in (self._matrix, self._reversed):
+            if matrix is not None:
+                matrix.data[matrix.indptr[row] : matrix.indptr[row + 1]] = np.inf
 
     def index(self, cell: Cell) -> int:
         return (cell[0] + 1) * self.width + cell[1] + 1
@@ -629,18 +683,27 @@ def csgraph_matrix(costs: np.ndarray) -> csr_array:
     return csr_array((data, targets, indptr), shape=(n, n))
 
 
+def reversed_matrix(costs: np.ndarray) -> csr_array:
+    """The graph with every arc turned round, as a CSR matrix: the same pairs of adjacent
+    nodes, each arc weighing what entering the cell it leaves costs, so a way from a goal
+    to a cell here costs what the way from that cell to the goal costs on the graph."""
+    forward = csgraph_matrix(costs)
+    data = np.repeat(costs.ravel().astype(np.float64), np.diff(forward.indptr))
+    return csr_array((data, forward.indices, forward.indptr), shape=forward.shape)
+
+
 def _csgraph(g: Graph, start: Cell, goal: Cell) -> Path | None:
-    """scipy.sparse.csgraph.dijkstra from the start, the path read back from predecessors."""
+    """scipy.sparse.csgraph.dijkstra from the goal on the reversed arcs (`Graph.tree`), the
+    path read along the next cells: the robots heading for one goal share one search."""
     cols = g.costs.shape[1]
     s, t = start[0] * cols + start[1], goal[0] * cols + goal[1]
-    dist, pred = dijkstra(g.matrix, directed=True, indices=s, return_predecessors=True)
-    if not np.isfinite(dist[t]):
+    dist, ahead = g.tree(goal)
+    if not np.isfinite(dist[s]):
         return None
-    nodes = [t]
-    while nodes[-1] != s:
-        nodes.append(pred.item(nodes[-1]))
-    nodes.reverse()
-    return Path([divmod(p, cols) for p in nodes], round(float(dist[t])) / TENTHS)
+    nodes = [s]
+    while nodes[-1] != t:
+        nodes.append(ahead.item(nodes[-1]))
+    return Path([divmod(p, cols) for p in nodes], round(float(dist[s])) / TENTHS)
 
 
 Planner = Callable[[Graph, Cell, Cell], "Path | None"]

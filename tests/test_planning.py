@@ -176,3 +176,48 @@ def test_the_policy_names_every_planner_and_auto():
     from coordinator.planning import PLANNERS
 
     assert (*PLANNERS, "auto") == METHODS
+
+
+def test_robots_heading_for_one_goal_read_their_paths_from_one_search(monkeypatch):
+    """`Graph.aim`: robots sharing a goal read shortest paths (networkx's lengths) from one
+    scipy search from the goal, until a cell is blocked; after that each searches again."""
+    import coordinator.planning as planning
+
+    calls = []
+    real = planning.dijkstra
+    monkeypatch.setattr(
+        planning, "dijkstra", lambda *a, **k: calls.append(k.get("indices")) or real(*a, **k)
+    )
+    rng = np.random.default_rng(7)
+    known = rng.choice([-1, 0, 0, 0, 0, 1], size=(30, 30)).astype(np.int8)
+    reference = oracle(known, "observer")
+    component = max(nx.weakly_connected_components(reference), key=len)
+    cells = sorted(component)
+    goal = cells[len(cells) // 2]
+    starts = [cells[int(i)] for i in rng.choice(len(cells), 6, replace=False) if cells[i] != goal]
+    graph = Graph(arc_costs(known, "observer"))
+    graph.aim(starts, [goal] * len(starts))
+    assert graph.shares(goal)
+    for start in starts:
+        path = search(graph, start, goal)
+        assert path is not None and path.cost == pytest.approx(
+            nx.dijkstra_path_length(reference, start, goal)
+        )
+        check_path(known, path, start, goal)
+    assert len(calls) == 1  # one search, from the goal
+    # a reservation on the first robot's way: the tree is stale, the path goes round it
+    first = search(graph, starts[0], goal)
+    assert first is not None and len(first.cells) > 2
+    blocked = first.cells[1]
+    graph.block(blocked)
+    assert not graph.shares(goal)
+    reference.remove_node(blocked)
+    again = search(graph, starts[0], goal, method="csgraph")
+    try:
+        want = nx.dijkstra_path_length(reference, starts[0], goal)
+    except nx.NetworkXNoPath:
+        assert again is None
+    else:
+        assert again is not None and again.cost == pytest.approx(want)
+        assert blocked not in again.cells
+    assert len(calls) == 2
