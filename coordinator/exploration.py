@@ -156,11 +156,9 @@ def first_paths(
 
 
 def aim(graph: Graph, observers: list[Cell], targets: list[Cell | None]) -> None:
-    """Tell the graph, and its guides if any, this step's targets, before the first
-    search."""
+    """Tell the graph (and through it its guides, if any) this step's targets, before the
+    first search (`Graph.aim`)."""
     graph.aim(observers, targets)
-    if graph.guides is not None:
-        graph.guides.aim(observers, targets)
 
 
 def settle_moves(

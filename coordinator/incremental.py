@@ -38,6 +38,7 @@ from coordinator.planning import (
     FRONTIER_ARC,
     GUIDED_CELLS,
     INTERIOR_ARC,
+    NEW_GOAL_US_PER_CELL,
     Graph,
     Guide,
     arc_costs,
@@ -75,6 +76,7 @@ class PlanState:
         self._guides: dict[int, OrderedDict[Cell, Guide]] = {}
         self._paths: dict[int, tuple[Cell, list[int]]] = {}  # each robot's last guided path
         self._aims: dict[Cell, int] = {}  # this step's targets: the farthest observer's way
+        self._targets: list[Cell | None] = []  # the targets of the last step aimed
         self._fields: dict[tuple[Cell, int], Guide] = {}  # made on today's map: goal, cap
 
     # --- what a step reads ----------------------------------------------------------------
@@ -235,14 +237,20 @@ class PlanState:
             kept.popitem(last=False)
         return guide
 
-    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> None:
-        """`planning.Guides`: this step's targets (`update` forgets them)."""
+    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> dict[Cell, float]:
+        """`planning.Guides`: this step's targets (`update` forgets them); the last step's
+        tell which robots are new to their goal."""
         aims: dict[Cell, int] = {}
-        for (r, c), target in zip(observers, targets, strict=True):
+        new: dict[Cell, float] = {}
+        last = self._targets if len(self._targets) == len(targets) else [None] * len(targets)
+        for (r, c), target, before in zip(observers, targets, last, strict=True):
             if target is not None:
                 way = abs(r - target[0]) + abs(c - target[1])
                 aims[target] = max(aims.get(target, 0), way)
-        self._aims = aims
+                if target != before:
+                    new[target] = new.get(target, 0.0) + NEW_GOAL_US_PER_CELL * way
+        self._aims, self._targets = aims, list(targets)
+        return new
 
     def _field(self, goal: Cell, cap: int) -> Guide:
         """The field to `goal` up to `cap` on today's map: made once, whoever asks."""

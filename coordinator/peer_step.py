@@ -344,9 +344,9 @@ def peer_plan_step(
             targets, won = c_targets(exchange, team, frontier, policy, me)
         mine = None
         if me is not None:
+            aim(graph, observers, targets)  # every step, as the coordinator's first paths do
             target = targets[me]
             if target is not None:
-                aim(graph, observers, targets)  # as the coordinator's first paths do
                 mine = search(graph, observers[me], target, method=policy.method, who=me)
             exchange.claim(Claim(target, won[me], list(mine.cells) if mine is not None else []))
         moves, paths, complete = settle_claims(

@@ -61,6 +61,9 @@ GUIDE_US = 1000.0
 #: A guided search gives up after settling this many times the cells its guide foresees
 #: (+ 100); the guide is dropped and the search done unguided.
 GUIDE_BUDGET = 4
+#: What a robot's guided search for a goal new to it costs, in µs per cell of Manhattan
+#: distance (17–21 in the end game of `seeingeye bench scale`'s 316 × 316 mission).
+NEW_GOAL_US_PER_CELL = 18.0
 #: An unguided search on a map with guides settles at most `GUIDE_BUDGET` times the nodes
 #: the cost model expects, plus this many, before a guide is made for it.
 BIDIR_SLACK = 1000
@@ -163,7 +166,15 @@ def _on_guides(
     crow flies, far on the map) a new guide. A guided search past its budget (the guide
     poor there: made far away, or the goal walled off since) drops the guide; when it was a
     nearby goal's field, shifted, the search goes on with a field of the goal's own, else it
-    is left to `planner`, `auto`'s choice without guides."""
+    is left to `planner`, `auto`'s choice without guides. A path found around this step's
+    reservations (`keep`) is kept as the robot's last path all the same: it is the one the
+    robot follows. Robots new to a goal that `Graph.aim` found worth one scipy search from
+    it read their paths from that (`Graph.tree`)."""
+    if g.shares(goal):  # many robots new to this goal: one search from it serves them all
+        read = _csgraph(g, start, goal)
+        if read is not None:
+            guides.keep_path(who, goal, [g.index(cell) for cell in read.cells])
+        return read
     expected = python_us(g.costs.size, start, goal)
     kept = guides.guide(who, start, goal, make=False)
     guide = kept or guides.guide(who, start, goal, make=expected >= GUIDE_US)
@@ -179,7 +190,7 @@ def _on_guides(
         return again[0]
     found = _guided(g, start, goal, guide)
     if found is not False:
-        if found is not None and not keep:
+        if found is not None:  # kept even around reservations: the path the robot follows
             guides.keep_path(who, goal, [g.index(cell) for cell in found.cells])
         return found
     if not keep:
@@ -252,10 +263,12 @@ class Guides(Protocol):
     def drop(self, who: int, goal: Cell) -> None:
         """Forget robot `who`'s guide to `goal` (it proved poor)."""
 
-    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> None:
+    def aim(self, observers: list[Cell], targets: list[Cell | None]) -> dict[Cell, float]:
         """This step's targets: a field to a goal reaches as far as the farthest observer
         heading there (robots sharing a goal share its field, and every peer of an auction,
-        knowing every target, makes the same field for its own robot)."""
+        knowing every target, makes the same field for its own robot). Returns, by goal,
+        what the guided searches of the robots new to it are expected to cost, in µs (a
+        robot that kept its goal mostly reads its last path again: `Graph.aim`)."""
 
     def last_path(self, who: int, goal: Cell) -> list[int] | None:
         """The padded flat indices of robot `who`'s last guided path to `goal`, if kept."""
@@ -317,14 +330,20 @@ class Graph:
         return self._matrix
 
     def aim(self, observers: list[Cell], targets: list[Cell | None]) -> None:
-        """This step's targets, before the first search. Robots heading for one goal whose
-        own searches together are expected to cost more than one scipy search read their
-        paths from the goal's `tree` instead, while no cell is blocked after this."""
+        """This step's targets, before the first search (and the guides', if any). Robots
+        heading for one goal whose own searches together are expected to cost more than one
+        scipy search read their paths from the goal's `tree` instead, while no cell is
+        blocked after this. On a map with guides, only the searches of robots new to a goal
+        count (`Guides.aim`)."""
         expected: dict[Cell, float] = {}
-        for cell, target in zip(observers, targets, strict=True):
-            if target is not None:
-                us = python_us(self.costs.size, cell, target)
-                expected[target] = expected.get(target, 0.0) + us
+        if self.guides is not None:
+            expected = self.guides.aim(observers, targets)
+        if self.guides is None or self.costs.size < GUIDED_CELLS:
+            expected = {}
+            for cell, target in zip(observers, targets, strict=True):
+                if target is not None:
+                    us = python_us(self.costs.size, cell, target)
+                    expected[target] = expected.get(target, 0.0) + us
         scipy = SCIPY_US_PER_CELL * self.costs.size + SCIPY_US_FIXED
         self._shared = {goal for goal, us in expected.items() if us >= scipy}
         self._aimed = self._blocks

@@ -15,6 +15,7 @@ from base.grid import FREE, OBSTACLE, UNKNOWN, frontier_mask, sense, unknown_nei
 from base.mapfile import read_map
 from base.policy import Policy
 from base.scenario import Scenario
+from coordinator.exploration import aim
 from coordinator.incremental import PlanState
 from coordinator.planning import (
     FRONTIER_ARC,
@@ -271,3 +272,65 @@ def test_robots_sharing_a_goal_share_its_field_and_a_peer_makes_the_same_one(mon
         theirs = peer.guide(who, observers[who], goal, make=False)
         assert np.array_equal(np.asarray(ours.costs), np.asarray(theirs.costs))
         peer = PlanState()
+
+
+def test_a_path_planned_again_around_a_reservation_is_the_one_read_next_step(monkeypatch):
+    """A robot moves along the path it planned around this step's reservation, so that
+    path, not its first one, is the last path its next search reads: a sidestep on an open
+    floor, then no search at all while the rest of it is still a shortest one."""
+    monkeypatch.setattr(planning, "GUIDED_CELLS", 0)
+    monkeypatch.setattr(planning, "GUIDE_US", 0.0)  # a guide for every search
+    searched = []
+    real = planning._guided
+    monkeypatch.setattr(planning, "_guided", lambda *a: searched.append(a[1]) or real(*a))
+    known = np.full((5, 9), FREE, dtype=np.int8)  # all seen: every cell 1 to enter
+    state = PlanState()
+    state.update(known)
+    start, goal = (2, 0), (2, 8)
+    graph = state.graph()
+    first = search(graph, start, goal, who=0)
+    assert first is not None and first.cost == 8.0
+    graph.block(first.cells[1])  # another robot reserved the first cell of the way
+    around = search(graph, start, goal, who=0, keep=True)
+    assert around is not None and around.cost == 10.0 and first.cells[1] not in around.cells
+    step = around.cells[1]  # the sidestep the robot makes
+    searched.clear()
+    state.update(known)
+    walking = search(state.graph(), step, goal, who=0)
+    assert searched == [] and walking is not None and walking.cells == around.cells[1:]
+
+
+def test_robots_new_to_a_goal_read_their_paths_from_one_search_from_it(monkeypatch):
+    """On a map with guides, a goal that several robots are new to this step (their target
+    changed) is searched once, from the goal, and every robot heading there reads its path
+    from that search (networkx's lengths); the next step, the same targets kept, they read
+    their kept paths or search on guides as before."""
+    monkeypatch.setattr(planning, "GUIDED_CELLS", 0)
+    rng = np.random.default_rng(5)
+    known = np.where(rng.random((30, 40)) < 0.15, OBSTACLE, FREE).astype(np.int8)
+    known[0:8, 20:32] = UNKNOWN
+    observers, goal = [(0, 0), (29, 0), (15, 2), (10, 5)], (15, 39)
+    known[tuple(np.transpose([*observers, goal]))] = FREE
+    reference = oracle(known, "observer")
+    targets: list = [goal] * len(observers)
+    state = PlanState()
+    state.update(known)
+    searches = []
+    real = planning.dijkstra
+    monkeypatch.setattr(planning, "dijkstra", lambda *a, **k: searches.append(1) or real(*a, **k))
+    graph = state.graph()
+    aim(graph, observers, targets)
+    assert graph.shares(goal)
+    for who, cell in enumerate(observers):
+        path = search(graph, cell, goal, who=who)
+        try:
+            want = nx.shortest_path_length(reference, cell, goal, weight="weight")
+        except nx.NetworkXNoPath:
+            assert path is None
+            continue
+        assert path is not None and path.cost == pytest.approx(want)
+    assert len(searches) == 1  # one scipy search, from the goal: no guide was made
+    state.update(known)
+    again = state.graph()
+    aim(again, observers, targets)  # the same targets: nobody is new to the goal
+    assert not again.shares(goal)
