@@ -173,7 +173,7 @@ def _on_guides(
     if g.shares(goal):  # many robots new to this goal: one search from it serves them all
         read = _csgraph(g, start, goal)
         if read is not None:
-            guides.keep_path(who, goal, [g.index(cell) for cell in read.cells])
+            guides.keep_path(who, goal, g.nodes(read))
         return read
     expected = python_us(g.costs.size, start, goal)
     kept = guides.guide(who, start, goal, make=False)
@@ -191,7 +191,7 @@ def _on_guides(
     found = _guided(g, start, goal, guide)
     if found is not False:
         if found is not None:  # kept even around reservations: the path the robot follows
-            guides.keep_path(who, goal, [g.index(cell) for cell in found.cells])
+            guides.keep_path(who, goal, g.nodes(found))
         return found
     if not keep:
         guides.drop(who, goal)
@@ -285,8 +285,6 @@ class Graph:
     put back."""
 
     __slots__ = (
-        "_aimed",
-        "_blocks",
         "_flat",
         "_matrix",
         "_reversed",
@@ -310,10 +308,8 @@ class Graph:
         self._flat = flat
         self._matrix: csr_array | None = None
         self._reversed: csr_array | None = None
-        self._blocks = 0  # cells blocked so far: a tree made before a block is stale
-        self._trees: dict[Cell, tuple[int, np.ndarray, np.ndarray]] = {}
-        self._shared: set[Cell] = set()  # goals whose robots share a tree, before any block
-        self._aimed = 0
+        self._trees: dict[Cell, tuple[np.ndarray, np.ndarray]] = {}  # since the last block
+        self._shared: set[Cell] = set()  # goals whose robots share a tree, until a block
         self.blocked: list[int] = []
         self.guides = guides
 
@@ -335,10 +331,10 @@ class Graph:
         scipy search read their paths from the goal's `tree` instead, while no cell is
         blocked after this. On a map with guides, only the searches of robots new to a goal
         count (`Guides.aim`)."""
-        expected: dict[Cell, float] = {}
-        if self.guides is not None:
-            expected = self.guides.aim(observers, targets)
-        if self.guides is None or self.costs.size < GUIDED_CELLS:
+        new = {} if self.guides is None else self.guides.aim(observers, targets)
+        if self.guides is not None and self.costs.size >= GUIDED_CELLS:
+            expected = new
+        else:  # no guides in the searches: every robot searches on its own
             expected = {}
             for cell, target in zip(observers, targets, strict=True):
                 if target is not None:
@@ -346,19 +342,18 @@ class Graph:
                     expected[target] = expected.get(target, 0.0) + us
         scipy = SCIPY_US_PER_CELL * self.costs.size + SCIPY_US_FIXED
         self._shared = {goal for goal, us in expected.items() if us >= scipy}
-        self._aimed = self._blocks
 
     def shares(self, goal: Cell) -> bool:
         """Whether the robots heading for `goal` share its tree now (`aim`)."""
-        return goal in self._shared and self._blocks == self._aimed
+        return goal in self._shared
 
     def tree(self, goal: Cell) -> tuple[np.ndarray, np.ndarray]:
         """Every cell's least cost to `goal` in tenths (∞ where no way leads there) and its
         next cell on such a way (flat indices): scipy's Dijkstra from the goal on the
         reversed arcs, made once for the robots heading there until a cell is blocked."""
         kept = self._trees.get(goal)
-        if kept is not None and kept[0] == self._blocks:
-            return kept[1], kept[2]
+        if kept is not None:
+            return kept
         if self._reversed is None:
             self._reversed = reversed_matrix(self.costs)
         cols = self.costs.shape[1]
@@ -368,17 +363,19 @@ class Graph:
             indices=goal[0] * cols + goal[1],
             return_predecessors=True,
         )
-        self._trees[goal] = self._blocks, dist, pred
+        self._trees[goal] = dist, pred
         return dist, pred
 
     def block(self, cell: Cell) -> None:
         """Remove a cell from the graph (a reservation, a robot in the way).
 
         In the matrices its out-arcs become infinite: a cell that cannot be left is on no
-        path, and a blocked cell is never a start or a goal, so its in-arcs may stay.
+        path, and a blocked cell is never a start or a goal, so its in-arcs may stay. The
+        trees made so far are stale, and the robots sharing them search on their own.
         """
         self.costs[cell] = 0
-        self._blocks += 1
+        self._trees.clear()
+        self._shared.clear()
         if self._flat is not None:
             index = self.index(cell)
             self._flat[index] = 0
@@ -390,6 +387,10 @@ class Graph:
 
     def index(self, cell: Cell) -> int:
         return (cell[0] + 1) * self.width + cell[1] + 1
+
+    def nodes(self, path: Path) -> list[int]:
+        """A path's cells as padded flat indices (what a `Guides` keeps)."""
+        return [self.index(cell) for cell in path.cells]
 
     def cell(self, index: int) -> Cell:
         row, col = divmod(index, self.width)
