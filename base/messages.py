@@ -165,7 +165,9 @@ class Plan:
     """What the coordinator decided for a step, for the record and the views.
 
     `targets` and `paths` follow `robots` (an observer with no target has an empty path and
-    target [−1, −1]); `frontier` lists F's cells.
+    target [−1, −1]). F is the known map's (`base.grid.frontier_mask`): the views take it
+    from the map. `frontier` is empty; recordings made before 2026-12-23 listed F's cells
+    there, and still read.
     """
 
     KIND: ClassVar[str] = "plan"
@@ -173,10 +175,10 @@ class Plan:
     robots: list[str]
     targets: list[Cell]
     paths: list[list[Cell]]
-    frontier: list[Cell]
     goal: Cell | None
     eta: float
     gamma: float
+    frontier: list[Cell] = dataclasses.field(default_factory=list)
 
 
 @dataclass(frozen=True)

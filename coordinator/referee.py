@@ -22,7 +22,7 @@ import numpy as np
 
 from base.bus import Bus
 from base.epuck import RADIUS, footprint
-from base.grid import UNKNOWN, Cell, explored_percent, frontier_mask, redundancy_percent
+from base.grid import UNKNOWN, Cell, explored_percent, redundancy_percent
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapstream import MapStream
@@ -365,10 +365,6 @@ class Referee:
         count = int(np.count_nonzero(team.known != UNKNOWN))
         gamma = redundancy_percent(step, count - self.explored, len(team.observers))
         self.explored = count
-        if team.state is not None:
-            frontier = team.state.frontier()  # brought to this map by the step's planning
-        else:
-            frontier = np.argwhere(frontier_mask(team.known))
         self.bus.publish(
             "plan",
             Plan(
@@ -376,7 +372,6 @@ class Referee:
                 [who.get(c, "?") for c in team.observers],
                 [t if t is not None else (-1, -1) for t in plan.targets],
                 [p.cells if p is not None else [] for p in plan.paths],
-                [(r, c) for r, c in frontier.tolist()],
                 team.goal,
                 explored_percent(team.known),
                 gamma,

@@ -215,7 +215,8 @@ class Recorder:
             self._view("/views/camera", views.camera(message, sent), key, ns, sent)
             self._view("/views/camera_marks", views.marks(message, sent), key, ns, sent)
         elif isinstance(message, Plan):
-            self._view("/views/plan", views.plan(message, ns), key, ns, sent)
+            # the map is announced before its step's plan: the newest one is the plan's
+            self._view("/views/plan", views.plan(message, self.maps.known, ns), key, ns, sent)
         elif isinstance(message, Log):
             self._view("/views/log", views.log(message, sent), key, ns, sent)
         elif isinstance(message, Mission):

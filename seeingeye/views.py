@@ -11,7 +11,7 @@ metres, 10 cm cells (`epuck.centre`). Each robot has its frame `robot/<id>` (x a
 - `robots`: each robot a disc with an arrow for its heading and its id above, coloured by role
   (observer blue, actor orange), purple once stuck, red once lost, faint while its pose is
   stale; its true pose as a hollow ring beside it when the world publishes one.
-- `plan`: the goal, each observer's target and planned path, the frontier cells.
+- `plan`: the goal, each observer's target and planned path, the known map's frontier cells.
 - `transforms`: floor → robot/<id> for every robot.
 - `camera`, `marks`: a camera frame and what the detector found in it; `log`: a log line.
 """
@@ -24,7 +24,7 @@ import numpy as np
 from foxglove import messages as fm
 
 from base.epuck import CELL, RADIUS, centre
-from base.grid import FREE, OBSTACLE, Cell
+from base.grid import FREE, OBSTACLE, Cell, frontier_mask
 from base.messages import Frame, Log, Plan, Pose
 from seeingeye import palette
 
@@ -194,14 +194,13 @@ def transforms(poses: dict[str, Pose], ns: int) -> fm.FrameTransforms:
     return fm.FrameTransforms(transforms=out)
 
 
-def plan(step_plan: Plan, ns: int) -> fm.SceneUpdate:
+def plan(step_plan: Plan, known: np.ndarray | None, ns: int) -> fm.SceneUpdate:
     """The goal (green), each target (a blue square), each planned path (a blue line) and
-    the frontier cells (faint yellow tiles)."""
+    the frontier cells of the `known` map (faint yellow tiles; none without a map)."""
     flat = fm.Vector3(x=CELL, y=CELL, z=0.002)
     tint = colour(FRONTIER_COLOUR, 0.5)
-    cubes = [
-        fm.CubePrimitive(pose=_at(c, 0.001), size=flat, color=tint) for c in step_plan.frontier
-    ]
+    frontier = [] if known is None else np.argwhere(frontier_mask(known)).tolist()
+    cubes = [fm.CubePrimitive(pose=_at(c, 0.001), size=flat, color=tint) for c in frontier]
     if step_plan.goal is not None:
         cubes.append(
             fm.CubePrimitive(

@@ -11,6 +11,7 @@ from base.messages import (
     Command,
     MessageError,
     Mission,
+    Plan,
     Pose,
     Report,
     decode,
@@ -25,12 +26,23 @@ EXAMPLES = [
     Report("obs3", 7, (3, 4), True, [(2, 3, 0), (2, 4, 1), (2, 5, -1)]),
     Report("actor", 1, (0, 0), False, []),
     Mission(12, "running", 48.5, ["obs1", "actor"], ["obs2"]),
+    Plan(5, ["obs1"], [(2, 2)], [[(1, 1), (1, 2), (2, 2)]], (9, 15), 12.5, 0.0),
 ]
 
 
 @pytest.mark.parametrize("message", EXAMPLES, ids=lambda m: type(m).KIND)
 def test_every_message_round_trips(message):
     assert decode(encode(message), type(message)) == message
+
+
+def test_a_plan_of_an_older_recording_still_reads():
+    """Plans recorded before 2026-12-23 listed the frontier's cells; the views now take F
+    from the map, and the coordinator sends the field empty."""
+    old = {"kind": "plan", "v": VERSION, "step": 5, "robots": ["obs1"], "targets": [[2, 2]]}
+    old |= {"paths": [[]], "frontier": [[0, 3], [1, 3]], "goal": None, "eta": 1.0, "gamma": 0}
+    plan = decode(msgpack.packb(old), Plan)
+    assert plan.frontier == [(0, 3), (1, 3)] and plan.goal is None
+    assert msgpack.unpackb(encode(EXAMPLES[-1]))["frontier"] == []
 
 
 def body(**fields):

@@ -99,12 +99,17 @@ def test_plot_draws_each_robot_in_its_role_colour_at_its_recorded_cell(recording
     visited = {m.cell for _, _, m in messages if isinstance(m, Report) and m.step <= step}
     visited |= {cell_at(m.x, m.y) for ns, _, m in messages if isinstance(m, Pose) and ns <= map_ns}
     drawn = {c for path in plan.paths for c in path} | set(plan.targets) | visited
-    frontier = [c for c in plan.frontier if c not in drawn and far(c)]
+    # F by hand: free cells with an unknown cell among their eight neighbours
+    padded = np.pad(known == UNKNOWN, 1)
+    rows, cols = known.shape
+    near = sum(padded[a : a + rows, b : b + cols] for a in range(3) for b in range(3))
+    edge = {tuple(c) for c in np.argwhere((known == FREE) & (near > 0))}
+    frontier = [c for c in edge if c not in drawn and far(c)]
     assert frontier
     for cell in frontier:
         assert rgb_at(image, cell, where) == picture.FRONTIER_COLOUR, cell
     free = [tuple(c) for c in np.argwhere(known == FREE) if far(tuple(c))]
-    free = [c for c in free if c not in drawn and c not in set(plan.frontier)]
+    free = [c for c in free if c not in drawn and c not in edge]
     for cell in free:
         assert rgb_at(image, cell, where) == picture.FREE_COLOUR, cell
 

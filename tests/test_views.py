@@ -22,6 +22,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 from test_processes import LAUNCH, cli
 
+from base.epuck import CELL
 from base.launchfile import load
 from base.mapfile import parse_map
 from base.messages import kind_of
@@ -126,6 +127,44 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(recor
     colours = {data[i : i + 3] for i in range(0, len(data), grid.cell_stride)}
     states = set("".join(last))  # unknown, free and obstacle each have their colour (a
     assert len(colours) == len(states) >= 2, last  # finished exploration has no unknown)
+
+
+def frontier_by_hand(rows: list[str]) -> set[tuple[int, int]]:
+    """The free cells ('.') with an unknown cell ('?') among their eight neighbours."""
+    height, width = len(rows), len(rows[0])
+    return {
+        (k, j)
+        for k in range(height)
+        for j in range(width)
+        if rows[k][j] == "."
+        and any(
+            rows[a][b] == "?"
+            for a in range(max(k - 1, 0), min(k + 2, height))
+            for b in range(max(j - 1, 0), min(j + 2, width))
+        )
+    }
+
+
+def test_the_plan_view_tiles_the_frontier_of_the_map_before_it(navlab_recording):
+    """The coordinator no longer sends F (it grew with the map, every step): the recorder
+    draws it from the map it follows. Each plan's faint tiles are the frontier of the map
+    message recorded before it, rebuilt by hand from the JSON stream."""
+    hand = MapRows()
+    rows: list[str] | None = None
+    checked = 0
+    for channel, _, _, value in decoded(navlab_recording):
+        if channel.topic == "/map":
+            rows = hand.take(value) or rows
+        elif channel.topic == "/views/plan" and rows is not None:
+            (entity,) = value.entities
+            tiles = {
+                (int(cube.pose.position.x // CELL), int(cube.pose.position.y // CELL))
+                for cube in entity.cubes
+                if cube.size.z < 0.005  # the frontier's flat tiles; targets and goal stand up
+            }
+            assert tiles == frontier_by_hand(rows)
+            checked += bool(tiles)
+    assert checked > 20  # steps with a frontier
 
 
 def posed(scene) -> bool:

@@ -26,7 +26,7 @@ from mcap.stream_reader import StreamReader
 
 from base.epuck import cell_at
 from base.errors import InputError
-from base.grid import Cell
+from base.grid import Cell, frontier_mask
 from base.mapstream import MapFollower
 from base.messages import (
     KnownMap,
@@ -192,7 +192,7 @@ def scene_at(record: Recording, step: int, roles: dict[str, str]) -> Scene:
         status=status,
         eta=eta,
         robots=robots,
-        frontier=list(plan.frontier) if plan is not None else [],
+        frontier=[(r, c) for r, c in np.argwhere(frontier_mask(known)).tolist()],
         paths=[list(p) for p in plan.paths] if plan is not None else [],
         targets=list(plan.targets) if plan is not None else [],
         goal=goal,
