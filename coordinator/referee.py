@@ -36,6 +36,7 @@ REJOIN_AFTER = 0.2  # seconds: a report must come this long after a robot was lo
 REJOIN_WINDOW = 10.0  # seconds after a loss in which the mission does not call itself stalled
 GONE_AFTER = 0.3  # seconds a vanished token must stay away before its process counts as gone
 CAMERA_WAIT = 30.0  # seconds the mission holds for a dead camera process to be back
+KEPT_STEPS = 2  # a step's wait keeps the reports of this many steps before it (latency: one)
 
 log = logger("coordinator")
 
@@ -116,7 +117,18 @@ class Reports:
 
         with self.changed:
             self.changed.wait_for(ready, timeout)
+            self._forget(step - KEPT_STEPS)
             return dict(self.by_step.get(step, {}))
+
+    def _forget(self, before: int) -> None:
+        """Drop the reports of steps before `before`: steps are waited for in order. A whole
+        mission's reports, kept, made every full garbage collection slower: 20 robots on 10⁵
+        cells had eight of 20–650 ms over a mission, some inside a step; once dropped, three,
+        all at the start and the end."""
+        for old in [s for s in self.by_step if s < before]:
+            del self.by_step[old]
+        for key in [k for k in self.arrived if k[0] < before]:
+            del self.arrived[key]
 
 
 class Wrecks:

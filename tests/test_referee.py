@@ -74,3 +74,19 @@ def test_on_cue_a_gone_robot_does_not_rejoin_even_with_its_cue():
     time.sleep(GONE_AFTER + 0.2)
     outcome = judge.judge(12, {"obs1": (4, 4)}, {"obs1": Report("obs1", 12, (4, 4), True, [])})
     assert outcome.rejoined == [] and "obs2" in judge.lost
+
+
+def test_a_long_mission_keeps_the_reports_of_its_last_steps_only():
+    """Kept for the whole mission, every report made each full garbage collection slower (a
+    coordinator of 20 robots on 10⁵ cells: eight collections of 20 to 650 ms)."""
+    reports = Reports(CONFIG.truth().shape)
+    robots = ["obs1", "obs2", "obs3"]
+    sizes = []
+    for step in range(2000):
+        for robot in robots:
+            reports.on_report("", Report(robot, step, (1, 1), True, [(1, 2, 0), (2, 2, 1)]))
+        got = reports.wait(step, robots, 1.0)
+        assert sorted(got) == robots and all(r.step == step for r in got.values())
+        assert all((step - 1, r) in reports.arrived for r in robots) or step == 0  # latency
+        sizes.append(len(reports.by_step) + len(reports.arrived))
+    assert max(sizes[100:]) == sizes[100] <= 4 * (len(robots) + 1)
