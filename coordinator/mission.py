@@ -9,8 +9,6 @@ robots that are lost mid-mission, whose last cells become obstacles.
 
 from __future__ import annotations
 
-import base64
-import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Protocol
@@ -111,6 +109,10 @@ class Progress:
     unknown_then: int = -1  # the unknown cells CP's targets were chosen on
     # `positions` as written, a step a string: only the new steps are written each time
     _written: list[str] = field(default_factory=list, repr=False, compare=False)
+    # the map's changes as written, a step a string ("index state;…"), and the map they add
+    # up to: a step writes the cells it changed, not the map
+    _changes: list[str] = field(default_factory=list, repr=False, compare=False)
+    _written_map: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def commitment(self) -> Commitment | None:
         """CP's targets of the last step for the team as it is now."""
@@ -185,17 +187,32 @@ class Progress:
             self.escaping = False
 
     def to_json(self) -> dict:
-        """As JSON, in time that grows with the steps only where the history must: the map
-        as packed bytes, each step's positions written once (a checkpoint is made every step)."""
-        written = self._written
-        del written[len(self.positions) :]
+        """As JSON, in time that grows with the steps only where the history must: each
+        step's positions and the map's cells it changed are made once (a checkpoint is made
+        every step, and appends only the steps that are new)."""
+        written, changes = self._written, self._changes
+        if len(written) > len(self.positions):  # a history that shrank: made again whole
+            written.clear()
+            changes.clear()
+            self._written_map = None
+        fresh = len(self.positions) - len(written)
         for robots in self.positions[len(written) :]:
             written.append(";".join(f"{r} {c[0]} {c[1]}" for r, c in robots.items()))
+            changes.append("")
+        then = self._written_map
+        if then is None:
+            then = np.full(self.known.shape, UNKNOWN, dtype=np.int8)
+        changed = np.flatnonzero(self.known != then)
+        # the loop changes the map only with a step; else the change waits for the next one
+        if changed.size and fresh:
+            states = self.known.ravel()[changed].tolist()
+            pairs = zip(changed.tolist(), states, strict=True)
+            changes[-1] = ";".join(f"{i} {v}" for i, v in pairs)
+            then = self.known.copy()
+        self._written_map = then
         return {
-            "known": {
-                "shape": list(self.known.shape),
-                "cells": base64.b64encode(zlib.compress(self.known.tobytes(), 1)).decode(),
-            },
+            "shape": list(self.known.shape),
+            "changes": list(changes),
             "cells": {r: list(c) for r, c in self.cells.items()},
             "team_ids": self.team_ids,
             "lost": self.lost,
@@ -223,10 +240,16 @@ class Progress:
                 for r, a, b in (item.split(" ") for item in text.split(";") if item)
             }
 
-        packed = data["known"]
-        cells = zlib.decompress(base64.b64decode(packed["cells"], validate=True))
-        known = np.frombuffer(cells, dtype=np.int8).reshape(packed["shape"]).copy()
-        return Progress(
+        known = np.full([int(n) for n in data["shape"]], UNKNOWN, dtype=np.int8)
+        flat = known.ravel()
+        changes = [str(text) for text in data["changes"]]
+        if len(changes) != len(data["positions"]):
+            raise ValueError(f"{len(changes)} map changes for {len(data['positions'])} steps")
+        for text in changes:
+            for item in text.split(";") if text else ():
+                index, state = item.split(" ")
+                flat[int(index)] = int(state)  # an index off the map: IndexError
+        progress = Progress(
             known,
             {r: cell(c) for r, c in data["cells"].items()},
             list(data["team_ids"]),
@@ -243,6 +266,10 @@ class Progress:
             {r: cell(c) if c else None for r, c in data.get("targets", {}).items()},
             int(data.get("unknown_then", -1)),
         )
+        progress._changes = changes
+        progress._written = [str(text) for text in data["positions"]]
+        progress._written_map = known.copy()
+        return progress
 
 
 def _state_json(state: tuple) -> list:

@@ -15,7 +15,6 @@ import logging
 import os
 import sys
 import time
-import zlib
 from dataclasses import asdict
 from pathlib import Path
 
@@ -162,12 +161,14 @@ def coordinate(
 
 class Checkpoints:
     """The loop's state before every step, in a file that a restarted coordinator resumes
-    from. The history (every step's positions, η and γ: the lists that only grow) is appended
-    to `<path>.steps`, a line a step; the rest, with the history's length, replaces `<path>`
-    whole. A step's checkpoint costs what changed, not the mission so far (written whole, it
-    took 53 ms at step 3300 of 20 robots on 10⁵ cells)."""
+    from. The history (every step's positions, η, γ and the map's cells it changed: the
+    lists that only grow) is appended to `<path>.steps`, a line a step; the rest, with the
+    history's length, replaces `<path>` whole. A step's checkpoint costs what changed, not
+    the mission so far (written whole, it took 53 ms at step 3300 of 20 robots on 10⁵ cells;
+    with the map compressed whole each step, 1 ms there at rest and 4.5 ms in a loaded mission,
+    growing with the map)."""
 
-    HISTORY = ("positions", "eta", "gamma")
+    HISTORY = ("positions", "eta", "gamma", "changes")
 
     def __init__(self, path: str) -> None:
         self.path = Path(path)
@@ -191,7 +192,7 @@ class Checkpoints:
                 for i, key in enumerate(self.HISTORY):
                     progress[key] = [row[i] for row in rows]
                 Progress.from_json(progress)
-            except (OSError, ValueError, KeyError, TypeError, IndexError, zlib.error) as err:
+            except (OSError, ValueError, KeyError, TypeError, IndexError) as err:
                 log.warning(
                     "cannot resume from %s (%s): starting from the first reports", self.path, err
                 )

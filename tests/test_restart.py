@@ -300,5 +300,17 @@ def test_the_checkpoint_appends_its_history_and_reads_back_what_its_state_counts
     assert back.positions == progress.positions and back.eta == progress.eta
     assert back.gamma == progress.gamma and np.array_equal(back.known, progress.known)
     assert len(again.steps.read_text().splitlines()) == 6  # the torn line is gone
+    assert "changes" not in json.loads(path.read_text())["progress"]  # the map: a line a step
+    # the resumed loop goes on writing (its changes from the map it was resumed with)
+    back.carried_out(Outcome({"obs1": (3, 3)}, [(3, 3, 0), (3, 4, 1)]), {}, ["obs1"], None)
+    again.write({"progress": back.to_json(), "referee": {"step": 6}})
+    third = Checkpoints(str(path)).read()
+    assert third is not None and third["referee"] == {"step": 6}
+    resumed = Progress.from_json(third["progress"])
+    assert np.array_equal(resumed.known, back.known) and resumed.known[3, 4] == 1
+    lines = again.steps.read_text().splitlines()
+    assert len(lines) == 7
+    written = {item.split(" ")[0] for item in json.loads(lines[-1])[-1].split(";")}
+    assert written == {str(3 * 5 + 3), str(3 * 5 + 4)}  # the two cells it sensed, not the map
     again.steps.write_text("\n".join(again.steps.read_text().splitlines()[:3]) + "\n")
-    assert Checkpoints(str(path)).read() is None  # three of six steps: start afresh
+    assert Checkpoints(str(path)).read() is None  # three of seven steps: start afresh
