@@ -26,7 +26,7 @@ class Auction:
     (F, 2) array of frontier cells, `unknown_count` their unknown SV cells, and `squared`
     (observers × F) each observer's squared distances to them (`squared_distances`: an
     observer's row is its bid, in auction mode). In each round every observer without a target
-    bids its best U − αV (`bid`: ties go to the frontier cell first in row order); the best bid
+    bids its best U − αV (`bids`: ties go to the frontier cell first in row order); the best bid
     wins (ties to the observer first in the team's order), and `award` shrinks U around the
     winner's cell (`rounds`). NC is C with U ≡ 0. The coordinator and every auction peer run
     the same rounds on the same rows, so they reach the same targets.
@@ -51,21 +51,21 @@ class Auction:
         if collaborative:
             self.utility = np.minimum(unknown_count, MAX_UNKNOWN) / MAX_UNKNOWN
 
-    def bid(self, observer: int) -> tuple[float, int]:
-        """Observer `observer`'s best (U − αV, frontier index) this round."""
-        if self.utility is None:
-            score = -self.cost[observer]
-        else:
-            score = self.utility - self.alpha * self.cost[observer]
-        f = int(np.argmax(score))
-        return float(score[f]), f
+    def bids(self, observers: list[int]) -> dict[int, tuple[float, int]]:
+        """Each of `observers`' best (U − αV, frontier index) this round, all in one array
+        (per observer, a round of 20 cost 20 calls' overhead)."""
+        rows = self.cost[observers]
+        score = -rows if self.utility is None else self.utility - self.alpha * rows
+        best = score.argmax(axis=1)
+        values = score[np.arange(len(observers)), best].tolist()
+        return {o: (v, f) for o, v, f in zip(observers, values, best.tolist(), strict=True)}
 
     def award(self, f: int) -> Cell:
         """Frontier cell `f` is someone's target: shrink U around it; the cell."""
         if self.utility is not None:
-            self.utility = (
-                self.utility * ((self.cells - self.cells[f]) ** 2).sum(axis=1) / self.norm
-            )
+            dr = self.cells[:, 0] - self.cells[f, 0]  # two columns: the same values as a sum
+            dc = self.cells[:, 1] - self.cells[f, 1]  # over an axis of two, sooner
+            self.utility = self.utility * (dr * dr + dc * dc) / self.norm
         return int(self.frontier[f, 0]), int(self.frontier[f, 1])
 
     def rounds(self, bidders: list[int]) -> tuple[list[Cell | None], list[int]]:
@@ -73,13 +73,13 @@ class Auction:
         target and the round it won it in (None and −1 for the rest)."""
         targets: list[Cell | None] = [None] * len(self.cost)
         won = [-1] * len(self.cost)
-        waiting = set(bidders)
+        waiting = sorted(set(bidders))
         round_ = 0
         while waiting:
-            bids = {o: self.bid(o) for o in waiting}
+            bids = self.bids(waiting)
             o = winner(bids)
             targets[o], won[o] = self.award(bids[o][1]), round_
-            waiting.discard(o)
+            waiting.remove(o)
             round_ += 1
         return targets, won
 
@@ -87,7 +87,10 @@ class Auction:
 def squared_distances(observers: list[Cell], frontier: np.ndarray) -> np.ndarray:
     """Each observer's squared distance in cells to each frontier cell (observers × F)."""
     positions = np.asarray(observers, dtype=np.int64).reshape(-1, 2)
-    return ((positions[:, None, :] - frontier[None, :, :].astype(np.int64)) ** 2).sum(axis=2)
+    cells = np.asarray(frontier, dtype=np.int64)
+    rows = cells[None, :, 0] - positions[:, :1]
+    cols = cells[None, :, 1] - positions[:, 1:]
+    return rows * rows + cols * cols
 
 
 def winner(bids: dict[int, tuple[float, int]]) -> int:
