@@ -58,6 +58,23 @@ class MapRows:
         return ["".join(self.cells[r * cols : (r + 1) * cols]) for r in range(m["rows"])]
 
 
+def frontier_by_hand(rows: list[str]) -> set[tuple[int, int]]:
+    """F from map rows, written out (not base.grid): the free cells ('.') with an unknown
+    cell ('?') among their eight neighbours."""
+    height, width = len(rows), len(rows[0])
+    return {
+        (k, j)
+        for k in range(height)
+        for j in range(width)
+        if rows[k][j] == "."
+        and any(
+            rows[a][b] == "?"
+            for a in range(max(k - 1, 0), min(k + 2, height))
+            for b in range(max(j - 1, 0), min(j + 2, width))
+        )
+    }
+
+
 def grid(text: str) -> np.ndarray:
     """A map from an indented block of map-file text."""
     lines = [line.strip() for line in text.strip().splitlines()]

@@ -7,7 +7,7 @@ import sys
 import cv2
 import numpy as np
 import pytest
-from conftest import ROOT, MapRows, grid
+from conftest import ROOT, MapRows, frontier_by_hand, grid
 from mcap.reader import make_reader
 from mcap.writer import Writer
 from test_processes import LAUNCH
@@ -99,11 +99,7 @@ def test_plot_draws_each_robot_in_its_role_colour_at_its_recorded_cell(recording
     visited = {m.cell for _, _, m in messages if isinstance(m, Report) and m.step <= step}
     visited |= {cell_at(m.x, m.y) for ns, _, m in messages if isinstance(m, Pose) and ns <= map_ns}
     drawn = {c for path in plan.paths for c in path} | set(plan.targets) | visited
-    # F by hand: free cells with an unknown cell among their eight neighbours
-    padded = np.pad(known == UNKNOWN, 1)
-    rows, cols = known.shape
-    near = sum(padded[a : a + rows, b : b + cols] for a in range(3) for b in range(3))
-    edge = {tuple(c) for c in np.argwhere((known == FREE) & (near > 0))}
+    edge = frontier_by_hand(rows)
     frontier = [c for c in edge if c not in drawn and far(c)]
     assert frontier
     for cell in frontier:

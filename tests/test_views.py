@@ -16,7 +16,7 @@ from collections import Counter, defaultdict
 
 import jsonschema
 import pytest
-from conftest import MapRows
+from conftest import MapRows, frontier_by_hand
 from foxglove_app import json_reader, normalize_byte_array
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
@@ -127,22 +127,6 @@ def test_every_message_of_a_mission_decodes_in_the_app_and_fits_its_schema(recor
     colours = {data[i : i + 3] for i in range(0, len(data), grid.cell_stride)}
     states = set("".join(last))  # unknown, free and obstacle each have their colour (a
     assert len(colours) == len(states) >= 2, last  # finished exploration has no unknown)
-
-
-def frontier_by_hand(rows: list[str]) -> set[tuple[int, int]]:
-    """The free cells ('.') with an unknown cell ('?') among their eight neighbours."""
-    height, width = len(rows), len(rows[0])
-    return {
-        (k, j)
-        for k in range(height)
-        for j in range(width)
-        if rows[k][j] == "."
-        and any(
-            rows[a][b] == "?"
-            for a in range(max(k - 1, 0), min(k + 2, height))
-            for b in range(max(j - 1, 0), min(j + 2, width))
-        )
-    }
 
 
 def test_the_plan_view_tiles_the_frontier_of_the_map_before_it(navlab_recording):
