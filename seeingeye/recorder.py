@@ -215,8 +215,10 @@ class Recorder:
             self._view("/views/camera", views.camera(message, sent), key, ns, sent)
             self._view("/views/camera_marks", views.marks(message, sent), key, ns, sent)
         elif isinstance(message, Plan):
-            # the map is announced before its step's plan: the newest one is the plan's
-            self._view("/views/plan", views.plan(message, self.maps.known, ns), key, ns, sent)
+            # the map is announced before its step's plan; without that step's map (lost,
+            # or a gap until the next keyframe) the view draws no frontier, not an older one
+            known = self.maps.known if self.maps.step == message.step else None
+            self._view("/views/plan", views.plan(message, known, ns), key, ns, sent)
         elif isinstance(message, Log):
             self._view("/views/log", views.log(message, sent), key, ns, sent)
         elif isinstance(message, Mission):

@@ -15,6 +15,7 @@ import re
 from collections import Counter, defaultdict
 
 import jsonschema
+import numpy as np
 import pytest
 from conftest import MapRows, frontier_by_hand
 from foxglove_app import json_reader, normalize_byte_array
@@ -25,7 +26,9 @@ from test_processes import LAUNCH, cli
 from base.epuck import CELL
 from base.launchfile import load
 from base.mapfile import parse_map
-from base.messages import kind_of
+from base.mapstream import MapStream
+from base.messages import Plan, encode, kind_of
+from seeingeye.recorder import Recorder
 
 ROBOTS = ("obs1", "obs2", "obs3", "actor")
 JPEG = b"\xff\xd8\xff"
@@ -149,6 +152,42 @@ def test_the_plan_view_tiles_the_frontier_of_the_map_before_it(navlab_recording)
             assert tiles == frontier_by_hand(rows)
             checked += bool(tiles)
     assert checked > 20  # steps with a frontier
+
+
+def test_a_plan_whose_map_never_came_shows_no_frontier(tmp_path):
+    """A map message lost (a cut link, a recorder that joined late): the plan of that step
+    must not be tiled with an older map's frontier, nor any plan until a keyframe brings the
+    map back; every other plan shows its own step's frontier."""
+    stream, lost = MapStream("coordinator", every=4), 2
+    path = tmp_path / "lost-map.mcap"
+    recorder = Recorder(path, "ns", {})
+    rows_of: dict[int, list[str]] = {}
+    for step in range(8):  # column after column seen, one a step
+        rows = ["." * (step + 1) + "?" * (8 - step)] * 5
+        rows_of[step] = rows
+        known = np.array([[0 if ch == "." else -1 for ch in row] for row in rows], np.int8)
+        if step != lost:
+            recorder.on_sample("ns/map", encode(stream.message(step, known)), 2 * step + 1)
+        else:
+            stream.message(step, known)  # sent, never heard
+        plan = Plan(step, [], [], [], None, 0.0, 0.0)
+        recorder.on_sample("ns/plan", encode(plan), 2 * step + 2)
+    recorder.finish()
+    shown = {}
+    for channel, _, _, value in decoded(path):
+        if channel.topic == "/views/plan":
+            (entity,) = value.entities
+            shown[len(shown)] = {
+                (int(cube.pose.position.x // CELL), int(cube.pose.position.y // CELL))
+                for cube in entity.cubes
+                if cube.size.z < 0.005
+            }
+    assert len(shown) == 8
+    for step, tiles in shown.items():
+        if lost <= step < 4:  # the lost delta, and the deltas after it until the keyframe
+            assert tiles == set(), step
+        else:
+            assert tiles == frontier_by_hand(rows_of[step]) != set(), step
 
 
 def posed(scene) -> bool:
