@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from base.grid import OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_percent
+from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_percent
 from base.mapfile import format_map
 from base.policy import Policy
 from coordinator.cp import Commitment
@@ -247,8 +247,10 @@ class Progress:
             raise ValueError(f"{len(changes)} map changes for {len(data['positions'])} steps")
         for text in changes:
             for item in text.split(";") if text else ():
-                index, state = item.split(" ")
-                flat[int(index)] = int(state)  # an index off the map: IndexError
+                index, state = (int(n) for n in item.split(" "))
+                if not 0 <= index < flat.size or state not in (UNKNOWN, FREE, OBSTACLE):
+                    raise ValueError(f"map change {item!r}: no cell of the map, or no state")
+                flat[index] = state
         progress = Progress(
             known,
             {r: cell(c) for r, c in data["cells"].items()},

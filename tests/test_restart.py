@@ -312,5 +312,15 @@ def test_the_checkpoint_appends_its_history_and_reads_back_what_its_state_counts
     assert len(lines) == 7
     written = {item.split(" ")[0] for item in json.loads(lines[-1])[-1].split(";")}
     assert written == {str(3 * 5 + 3), str(3 * 5 + 4)}  # the two cells it sensed, not the map
+    # a row that is JSON but no map change (a cell off the map, a state of none): no
+    # checkpoint, never a crash of the coordinator taking it up nor a map silently wrong
+    good = again.steps.read_text()
+    for bad in ("20 1", "-1 1", "18 300", "18 5", "18 x"):  # 4 x 5 cells
+        row = json.loads(lines[-1])
+        row[-1] = bad
+        again.steps.write_text("\n".join([*lines[:-1], json.dumps(row)]) + "\n")
+        assert Checkpoints(str(path)).read() is None, bad
+    again.steps.write_text(good)
+    assert Checkpoints(str(path)).read() is not None
     again.steps.write_text("\n".join(again.steps.read_text().splitlines()[:3]) + "\n")
     assert Checkpoints(str(path)).read() is None  # three of seven steps: start afresh
