@@ -170,6 +170,7 @@ class Peer:
         self.json_out = json_out
         self.order = [r.id for r in config.robots]
         self.reports = Reports(config.truth().shape)
+        self.reports.on_gone = lambda _robot: self.ledger.poke()  # a wait on it ends now
         self.ledger = Ledger(me, config.auction_faults, seed=sum(map(ord, me)))
         self.mine = Bids(me, -1)
         self.sent: Bids | None = None  # the state we last published

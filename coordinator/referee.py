@@ -53,6 +53,8 @@ class Reports:
         self.gone: set[str] = set()  # seen alive, then gone (and not back since)
         self.losses: Counter[str] = Counter()  # how often each was seen to go
         self.vanished: dict[str, float] = {}  # tokens gone less than GONE_AFTER ago: when
+        # told each time a robot comes to count as gone (a peer's waits on its bids end then)
+        self.on_gone: Callable[[str], None] | None = None
         self.latest: dict[str, Report] = {}  # each robot's newest report
         self.heard: dict[str, float] = {}  # when each robot's last report came, repeats too
         self.changed = threading.Condition()
@@ -102,11 +104,14 @@ class Reports:
 
     def _confirm(self, name: str, stamp: float) -> None:
         with self.changed:
-            if self.vanished.get(name) == stamp:  # not back since it vanished
+            confirmed = self.vanished.get(name) == stamp  # not back since it vanished
+            if confirmed:
                 del self.vanished[name]
                 self.gone.add(name)
                 self.losses[name] += 1
                 self.changed.notify_all()
+        if confirmed and self.on_gone is not None:
+            self.on_gone(name)
 
     def wait(self, step: int, robots: list[str], timeout: float) -> dict[str, Report]:
         """Reports of `step` from `robots`, once all are in or gone, or at the deadline."""

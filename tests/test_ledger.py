@@ -24,3 +24,32 @@ def test_a_state_not_done_is_repeated_and_a_peer_at_a_later_step_needs_nothing()
     ledger.on_bids("", Bids("obs2", 6, offered=True))  # obs2 has moved on without it
     assert owing("obs1", mine, mine, ["obs2"], ledger) is None
     assert owing("obs1", mine, None, [], ledger) is None  # alone: nobody to tell
+
+
+def test_a_wait_on_a_peer_whose_process_dies_ends_once_it_counts_as_gone():
+    """Its token goes, and GONE_AFTER later the robot is gone: the wait for its bid ends then,
+    not at the wait's bound. With a single other peer nothing else would wake it: its repeats
+    (which also wake a wait) never come."""
+    import queue
+    import threading
+
+    from conftest import LAUNCH
+
+    from agents.peer import Peer, Talk
+    from base.launchfile import load
+
+    peer = Peer(None, load(LAUNCH / "navlab-auction.toml"), "obs1", queue.Queue())  # type: ignore[arg-type]
+    peer.wait_bound = 600.0  # only a wait that misses the loss would reach it
+    for robot in ("obs1", "obs2", "actor"):
+        peer._alive(robot, True)
+    talk = Talk(peer, 7, ["obs1", "obs2"], None)  # type: ignore[arg-type]
+    heard: list[dict] = []
+    waiting = threading.Thread(
+        target=lambda: heard.append(talk._wait(["obs2"], lambda s: s.offered, "bid")),
+        daemon=True,
+    )
+    waiting.start()
+    peer._alive("obs2", False)  # what the bus's liveliness callback says when it dies
+    waiting.join(60.0)
+    assert not waiting.is_alive(), "the wait did not end when obs2 came to count as gone"
+    assert heard == [{}] and "obs2" in peer.reports.gone
