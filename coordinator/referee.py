@@ -175,6 +175,11 @@ class Wrecks:
             self.cells |= touched
             self.fresh |= touched
 
+    def by(self) -> list[tuple[str, set[Cell]]]:
+        """Each lost robot's touched cells, copied under the lock (poses keep coming)."""
+        with self.lock:
+            return [(robot, set(cells)) for robot, cells in self.by_robot.items()]
+
     def release(self, robot: str) -> set[Cell]:
         """A lost robot is back: the cells only its body touched are no wreck's."""
         with self.lock:
@@ -234,10 +239,11 @@ class Referee:
         return {
             "lost": sorted(self.lost),
             "stuck": sorted(self.stuck),
-            "not_reached": self.not_reached,
-            "misses": self.misses,
+            "not_reached": dict(self.not_reached),  # copies: a peer serves this state later
+            "misses": dict(self.misses),
             "explored": self.explored,
             "wrecks": sorted([list(c) for c in self.wrecks.cells]),
+            "wrecks_by": {r: sorted([list(c) for c in cells]) for r, cells in self.wrecks.by()},
             "held": {r: sorted([list(c) for c in cells]) for r, cells in self.held.items()},
         }
 
@@ -248,6 +254,8 @@ class Referee:
         self.misses.update(data["misses"])
         self.explored = int(data["explored"])
         self.wrecks.cells = {(int(r), int(c)) for r, c in data["wrecks"]}
+        by = data.get("wrecks_by", {})  # whose body touched which: a return frees its own
+        self.wrecks.by_robot = {r: {(int(a), int(b)) for a, b in cells} for r, cells in by.items()}
         self.held = {r: {(int(a), int(b)) for a, b in cells} for r, cells in data["held"].items()}
         now = time.perf_counter()  # a robot back by now shows it with a report from now on
         self.lost_at = dict.fromkeys(self.lost, now)

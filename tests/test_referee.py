@@ -90,3 +90,38 @@ def test_a_long_mission_keeps_the_reports_of_its_last_steps_only():
         assert all((step - 1, r) in reports.arrived for r in robots) or step == 0  # latency
         sizes.append(len(reports.by_step) + len(reports.arrived))
     assert max(sizes[100:]) == sizes[100] <= 4 * (len(robots) + 1)
+
+
+def test_a_served_state_stays_the_state_it_was_while_the_next_step_is_judged():
+    """A peer keeps its state before each step and serves it to a peer that rejoins when
+    asked, later: judging the next step meanwhile must not change what it serves."""
+    import json
+
+    from coordinator.mission import Outcome, Progress
+
+    judge, reports = referee(rejoin=True, on_cue=True)
+    cells = dict(judge.cells)
+    observers = [o.id for o in CONFIG.observers]
+    progress = Progress.first(reports.shape, Outcome(dict(cells), []), observers)
+    saved = {"progress": progress.to_json(), "referee": judge.to_json()}
+    then = json.dumps(saved)
+    got = {r: Report(r, 1, c, True, []) for r, c in cells.items() if r != "obs2"}  # obs2: a miss
+    progress.carried_out(judge.judge(1, cells, got), cells, observers, "actor")
+    assert judge.misses["obs2"] == 1 and len(progress.eta) == 2  # the live state moved on
+    assert json.dumps(saved) == then  # what is served did not
+
+
+def test_a_restored_referee_frees_what_a_lost_robot_touched_as_the_live_one_does():
+    """Each lost robot's touched cells go with the referee's state: when the robot returns,
+    a peer restored from that state frees the same cells as the peer it came from."""
+    from base.messages import Pose
+
+    live, _ = referee(rejoin=True, on_cue=True)
+    live.lost = {"obs2"}
+    live.wrecks.watch("obs2")
+    for x in (0.35, 0.65):  # its agent dead, its e-puck drives on through two cells
+        live.wrecks.on_pose("", Pose("obs2", x, 0.35, 0.0, 0.0))
+    restored, _ = referee(rejoin=True, on_cue=True)
+    restored.restore(live.to_json())
+    freed = live.wrecks.release("obs2")
+    assert len(freed) == 2 and restored.wrecks.release("obs2") == freed
