@@ -140,9 +140,18 @@ def c_targets(
         squared[me] = squared_distances([team.observers[me]], cells)[0]
         exchange.offer(Offer([], squared[me].astype(np.float64), key))
         bidders.append(me)
+    rows, cols = team.known.shape
+    farthest = (rows - 1) ** 2 + (cols - 1) ** 2
     for o, offer in exchange.offers([o for o in range(n) if o != me]).items():
-        if offer.key == key and len(offer.values) == len(cells):
-            squared[o] = np.asarray(offer.values, dtype=np.int64)
+        values = np.asarray(offer.values, dtype=np.float64)
+        # squared distances or no bid: whole, 0 … the map's diagonal squared (a value past
+        # int64 would cast differently on different machines, and peers would part)
+        if (
+            offer.key == key
+            and len(values) == len(cells)
+            and bool(np.all((values >= 0) & (values <= farthest) & (values == np.round(values))))
+        ):
+            squared[o] = values.astype(np.int64)
             bidders.append(o)
     auction = Auction(
         cells,

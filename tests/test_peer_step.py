@@ -14,9 +14,10 @@ import coordinator.planning as planning
 from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, sense
 from base.policy import Policy
 from coordinator.cp import Commitment
+from coordinator.exploration import squared_distances
 from coordinator.incremental import PlanState
-from coordinator.peer_step import Claim, Offer, peer_plan_step
-from coordinator.step import StepPlan, Team, plan_step
+from coordinator.peer_step import Claim, Offer, c_targets, frontier_key, peer_plan_step
+from coordinator.step import StepPlan, Team, frontier_of, plan_step
 
 WAIT = 30.0  # seconds a peer waits for another: only a deadlock would reach it
 
@@ -176,6 +177,33 @@ def test_a_claimed_path_that_is_no_path_is_refused_and_its_robot_stays():
         plan, _ = peer_plan_step(Liar(table, 1), team, Policy(algorithm="C"), 1)
         assert plan.observers_next[0] == (0, 0), bad  # in our view it stays
         assert plan.paths[0] is None
+
+
+def test_a_c_row_that_is_no_squared_distances_is_no_bid():
+    """C's row is the bidder's squared distance to each frontier cell: a negative, fractional
+    or huge value is refused like a row over another frontier, by every peer alike."""
+    known = np.zeros((5, 5), dtype=np.int8)
+    known[:, 3:] = UNKNOWN
+    team, policy = Team(known, [(0, 0), (4, 0)]), Policy(algorithm="C")
+    frontier = frontier_of(team, policy)
+    honest = squared_distances([(0, 0)], frontier.cells)[0].astype(float)
+
+    def rounds(row: np.ndarray | None) -> tuple[list, list]:
+        table = Table()
+        if row is not None:
+            table.offers[0] = Offer([], row, frontier_key(frontier.cells))
+
+        class Heard(Said):
+            def offers(self, others):
+                return {o: self.table.offers[o] for o in others if o in self.table.offers}
+
+        return c_targets(Heard(table, 1), team, frontier, policy, 1)
+
+    assert rounds(honest)[0][0] is not None  # a real bid wins observer 0 a round
+    alone = rounds(None)
+    assert alone[0][0] is None
+    for bad in (honest - honest.max() - 1, honest + 0.5, np.full(len(honest), 1e300)):
+        assert rounds(bad) == alone
 
 
 def test_peers_plan_again_only_where_a_first_path_crosses_an_earlier_move():
