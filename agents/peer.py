@@ -73,13 +73,20 @@ CUT_OFF = 4  # the agent's exit status when its peer left the mission, cut off
 CUT_WAIT = 30.0  # wall seconds a peer out of sight of the team holds before judging anyway
 
 
+#: A live peer is at most a step ahead of us (each step waits for every live peer's bid): a
+#: state further ahead than this is refused, once we have a step of our own.
+AHEAD = 2
+
+
 class Ledger:
     """Every peer's latest `Bids` state for each step, and waits on them."""
 
     def __init__(self, me: str, faults: float = 0.0, seed: int = 0) -> None:
         self.me = me
+        self.step = -1  # ours (`at`); −1 before our first step, as while we rejoin
         self.states: dict[tuple[str, int], Bids] = {}
         self.newest: dict[str, int] = {}  # each peer's latest step heard of
+        self.refused = 0  # states of a step too far ahead of ours
         self.changed = threading.Condition()
         # a fault for tests: this share of arriving states is thrown away, and as many are
         # delivered again 20–80 ms later, out of order with what came since
@@ -107,15 +114,44 @@ class Ledger:
     def _keep(self, bids: Bids) -> bool:
         key = (bids.robot, bids.step)
         with self.changed:
+            if self.step >= 0 and bids.step > self.step + AHEAD:
+                self.refused += 1  # no live peer's: it would have us forget this step's
+                if self.refused == 1:
+                    log.warning(
+                        "refused %s's state of step %d at ours, %d (counting further ones)",
+                        bids.robot,
+                        bids.step,
+                        self.step,
+                    )
+                return False
             old = self.states.get(key)
             if old is None or _progress(bids) >= _progress(old):
                 self.states[key] = bids
             self.newest[bids.robot] = max(self.newest.get(bids.robot, -1), bids.step)
-            for robot, step in list(self.states):
-                if step < bids.step - 2:
-                    del self.states[(robot, step)]
+            self._prune((self.step if self.step >= 0 else bids.step) - 2)
             self.changed.notify_all()
         return True
+
+    def at(self, step: int) -> None:
+        """We are at `step`: what was heard of steps too far ahead of it (before we had a
+        step: rejoining) is forgotten, and states of steps long past."""
+        with self.changed:
+            self.step = step
+            for robot, newest in list(self.newest.items()):
+                if newest > step + AHEAD:
+                    self.newest[robot] = max(
+                        (s for r, s in self.states if r == robot and s <= step + AHEAD),
+                        default=-1,
+                    )
+            for robot, held in list(self.states):
+                if held > step + AHEAD:
+                    del self.states[(robot, held)]
+            self._prune(step - 2)
+
+    def _prune(self, before: int) -> None:
+        for robot, step in list(self.states):
+            if step < before:
+                del self.states[(robot, step)]
 
     def state(self, robot: str, step: int) -> Bids | None:
         with self.changed:
@@ -478,6 +514,7 @@ class Peer:
         """Step `step`'s plan as this robot learns and makes its part of it."""
         with self.lock:
             self.mine = Bids(self.me, step)  # sent with our bid, claim or end
+        self.ledger.at(step)
         me = ids.index(self.me) if self.me in ids else None
         plan, targets = peer_plan_step(Talk(self, step, ids, team), team, policy, me)
         self.targets = dict(zip(ids, targets, strict=True))

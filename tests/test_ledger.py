@@ -53,3 +53,24 @@ def test_a_wait_on_a_peer_whose_process_dies_ends_once_it_counts_as_gone():
     waiting.join(60.0)
     assert not waiting.is_alive(), "the wait did not end when obs2 came to count as gone"
     assert heard == [{}] and "obs2" in peer.reports.gone
+
+
+def test_a_state_of_a_step_far_ahead_is_refused_and_forgets_nothing():
+    """One decodable state of a step no live peer can be at (each step waits for every live
+    peer): refused and counted, so this step's states stay and our repeats still go to its
+    robot. Heard before we had a step (rejoining), it is forgotten once we have one."""
+    for first_step in (True, False):
+        ledger = Ledger("obs1")
+        if first_step:
+            ledger.at(7)
+        ledger.on_bids("", Bids("obs2", 7, offered=True))
+        ledger.on_bids("", Bids("obs3", 7, offered=True))
+        ledger.on_bids("", Bids("obs3", 2**62))
+        if not first_step:
+            ledger.at(7)
+        assert ledger.state("obs2", 7) is not None or not first_step
+        assert all(step <= 9 for _, step in ledger.states)
+        mine = Bids("obs1", 7, offered=True)  # not done: owed to everyone at step 7
+        ledger.on_bids("", Bids("obs3", 7, offered=True, claimed=True))
+        assert owing("obs1", mine, mine, ["obs3"], ledger) == "repeat"
+        assert ledger.refused == (1 if first_step else 0)
