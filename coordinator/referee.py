@@ -37,6 +37,7 @@ REJOIN_WINDOW = 10.0  # seconds after a loss in which the mission does not call 
 GONE_AFTER = 0.3  # seconds a vanished token must stay away before its process counts as gone
 CAMERA_WAIT = 30.0  # seconds the mission holds for a dead camera process to be back
 KEPT_STEPS = 2  # a step's wait keeps the reports of this many steps before it (latency: one)
+REPORTS_AHEAD = 2  # steps past the latest waited for that a robot's report may name
 
 log = logger("coordinator")
 
@@ -56,6 +57,7 @@ class Reports:
         # told each time a robot comes to count as gone (a peer's waits on its bids end then)
         self.on_gone: Callable[[str], None] | None = None
         self.latest: dict[str, Report] = {}  # each robot's newest report
+        self.waited = -1  # the latest step waited for: a report far past it is no robot's
         self.heard: dict[str, float] = {}  # when each robot's last report came, repeats too
         self.changed = threading.Condition()
 
@@ -71,9 +73,18 @@ class Reports:
             self.arrived.setdefault((report.step, report.robot), now)
             self.heard[report.robot] = now
             held = self.latest.get(report.robot)
-            if held is None or report.step >= held.step:
+            if (
+                held is None
+                or not self._plausible(held.step)
+                or (report.step >= held.step and self._plausible(report.step))
+            ):
                 self.latest[report.robot] = report
             self.changed.notify_all()
+
+    def _plausible(self, step: int) -> bool:
+        """Could a live robot have reported `step`? Not far past the steps waited for (a
+        stray report of a step far ahead must not stand for the robot's newest)."""
+        return self.waited < 0 or step <= self.waited + REPORTS_AHEAD
 
     def fits(self, report: Report) -> bool:
         """Well-typed is not enough: every cell on the map, every state −1, 0 or 1."""
@@ -121,6 +132,7 @@ class Reports:
             return all(r in got or r in self.gone for r in robots)
 
         with self.changed:
+            self.waited = max(self.waited, step)
             self.changed.wait_for(ready, timeout)
             self._forget(step - KEPT_STEPS)
             return dict(self.by_step.get(step, {}))
@@ -363,7 +375,8 @@ class Referee:
         for robot in sorted(self.lost - self.stuck):
             report = self.reports.latest.get(robot)
             if self.on_cue:  # a restarted peer's first report names the step before its return
-                fresh = report is not None and report.step == step
+                report = self.reports.by_step.get(step, {}).get(robot)
+                fresh = report is not None
             else:
                 heard = self.reports.heard.get(robot, 0.0)
                 fresh = heard > self.lost_at.get(robot, 0.0) + REJOIN_AFTER

@@ -125,3 +125,24 @@ def test_a_restored_referee_frees_what_a_lost_robot_touched_as_the_live_one_does
     restored.restore(live.to_json())
     freed = live.wrecks.release("obs2")
     assert len(freed) == 2 and restored.wrecks.release("obs2") == freed
+
+
+def test_a_stray_report_of_a_step_far_ahead_stops_no_robot_from_rejoining():
+    """One decodable report of a step no robot can be at: it does not stand for the robot's
+    newest report (where a returning robot rejoins), nor hide its real cue."""
+    judge, reports = referee(rejoin=True, on_cue=True)
+    judge.lost = {"obs2"}
+    reports.wait(31, [], 0.0)  # the loop is at step 31
+    reports.on_report("", Report("obs2", 10**12, (1, 1), True, []))
+    reports.on_report("", Report("obs2", 32, (6, 4), True, []))  # its real cue
+    assert reports.latest["obs2"].step == 32
+    commands = {"obs1": (4, 4), "obs3": (8, 4), "actor": (2, 3)}
+    got = {r: Report(r, 32, c, True, []) for r, c in commands.items()}
+    outcome = judge.judge(32, commands, got)
+    assert outcome.rejoined == ["obs2"] and outcome.cells["obs2"] == (6, 4)
+    # coordinator mode: a robot back after a loss rejoins where it last reported
+    judge, reports = referee()
+    reports.wait(31, [], 0.0)
+    reports.on_report("", Report("obs2", 31, (6, 4), True, []))
+    reports.on_report("", Report("obs2", 10**12, (1, 1), True, []))
+    assert reports.latest["obs2"].cell == (6, 4)
