@@ -55,6 +55,7 @@ START_TIMEOUT = 30.0
 RESEND = 0.05  # wall seconds between repeats of a state some live peer has not acknowledged
 RESEND_MOST = 0.4  # ... at first: the gap doubles with each repeat of one state, up to this
 ASK_AFTER = 0.1  # wall seconds a report may be late, past its step, before it is asked for
+ASK_FOR = 0.2  # wall seconds an answer to that is waited for, at most
 REJOIN_LEAD = 0.2  # wall seconds (3 steps at least) ahead a restarted peer names its return step
 
 log = logger("peer")
@@ -400,7 +401,10 @@ class Peer:
                 return got
             patience = ASK_AFTER
             for robot in missing:
-                report = self.bus.fetch(f"robot/{robot}/history/{step}", Report, timeout=0.2)
+                ask = min(ASK_FOR, deadline - time.monotonic())  # never past the deadline
+                if ask <= 0:
+                    break
+                report = self.bus.fetch(f"robot/{robot}/history/{step}", Report, timeout=ask)
                 if report is not None and report.robot == robot and report.step == step:
                     self.reports.on_report("", report)
 

@@ -74,3 +74,32 @@ def test_a_state_of_a_step_far_ahead_is_refused_and_forgets_nothing():
         ledger.on_bids("", Bids("obs3", 7, offered=True, claimed=True))
         assert owing("obs1", mine, mine, ["obs3"], ledger) == "repeat"
         assert ledger.refused == (1 if first_step else 0)
+
+
+def test_asking_for_late_reports_never_takes_a_step_past_its_deadline():
+    """Robots alive but silent (hung agents): each is asked for its report, but the asks fit
+    in what is left of the wait; they once took 0.2 s each past it."""
+    import queue
+    import time
+
+    from conftest import LAUNCH
+
+    from agents.peer import Peer
+    from base.launchfile import load
+
+    asked: list[float] = []
+
+    class Silent:
+        def fetch(self, _key, _kind, timeout):
+            asked.append(timeout)
+            time.sleep(timeout)  # nobody answers
+            return None
+
+    config = load(LAUNCH / "navlab-auction.toml")
+    peer = Peer(Silent(), config, "obs1", queue.Queue())  # type: ignore[arg-type]
+    robots = [r.id for r in config.robots if r.id != "obs1"]
+    for robot in robots:
+        peer.reports.on_alive(robot, True)
+    bound = config.wall_step + 0.3  # room for one round of asks, not for all of them
+    assert peer.gather(7, robots, bound) == {}
+    assert sum(asked) <= bound
