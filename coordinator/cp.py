@@ -57,8 +57,8 @@ from scipy.ndimage import label
 from scipy.sparse.csgraph import dijkstra
 
 from base.assignment import assign
-from base.grid import UNKNOWN, Cell
-from coordinator.exploration import first_paths, settle_moves
+from base.grid import UNKNOWN, Cell, adjacent
+from coordinator.exploration import aim, first_paths, settle_moves
 from coordinator.planning import TENTHS, Graph, Path, search
 
 #: A cluster has at most this many frontier cells.
@@ -282,6 +282,7 @@ def lead(
     keys: list[float],
     *,
     method: str,
+    known: np.ndarray | None = None,
 ) -> tuple[list[Cell | None], list[int]]:
     """The leader rule: while the cheapest observer's next cell holds another observer, the
     two swap targets. The targets after the swaps and the planning order, leader first.
@@ -289,7 +290,8 @@ def lead(
     `keys` are the observers' path costs to their own targets. After a swap, the other's key
     is exact (it stands on the leader's shortest path: the leader's key less the arc into its
     cell), the leader's an upper bound (one arc, then the other's old path); every peer can
-    work both out, and the least key still falls with every swap."""
+    work both out, and the least key still falls with every swap. With the `known` map
+    (tours), the leader's path is its `first_path`, the one it will walk."""
     targets, keys = list(targets), list(keys)
     at = {cell: o for o, cell in enumerate(observers)}
     for _ in range(len(observers) ** 2):  # each swap lowers the least key: they end
@@ -297,7 +299,7 @@ def lead(
         target = targets[leader]
         if target is None or not math.isfinite(keys[leader]):
             break
-        path = search(graph, observers[leader], target, method=method)
+        path = first_path(graph, observers, leader, target, method=method, known=known)
         other = None if path is None else at.get(path.next_cell)
         if other is None or other == leader:
             break
@@ -316,10 +318,83 @@ def cp_moves(
     others: list[Cell],
     *,
     method: str,
+    known: np.ndarray | None = None,
 ) -> tuple[list[Cell | None], list[Cell], list[Path | None]]:
     """The targets after the leader rule, and every observer's next cell and path, planned
-    leader first with reservations; `others` are robots planned elsewhere (the actor)."""
-    targets, order = lead(graph, observers, targets, keys, method=method)
-    first = first_paths(graph, observers, targets, method=method)
+    leader first with reservations; `others` are robots planned elsewhere (the actor). With
+    the `known` map (tours), the first paths are `seeing_path`s."""
+    targets, order = lead(graph, observers, targets, keys, method=method, known=known)
+    if known is None:
+        first = first_paths(graph, observers, targets, method=method)
+    else:
+        aim(graph, observers, targets)  # as first_paths does: a re-planned path may share a tree
+        first = [
+            None if target is None else seeing_path(graph, known, observers, o, target)
+            for o, target in enumerate(targets)
+        ]
     moves, paths = settle_moves(graph, observers, targets, first, order, others, method=method)
     return targets, moves, paths
+
+
+def first_path(
+    graph: Graph,
+    observers: list[Cell],
+    who: int,
+    target: Cell,
+    *,
+    method: str,
+    known: np.ndarray | None = None,
+) -> Path | None:
+    """Observer `who`'s path to its target before any reservation: a `seeing_path` with the
+    `known` map (tours), else a shortest path as `search` finds it."""
+    if known is not None:
+        return seeing_path(graph, known, observers, who, target)
+    return search(graph, observers[who], target, method=method, who=who)
+
+
+def seeing_path(
+    graph: Graph, known: np.ndarray, observers: list[Cell], who: int, target: Cell
+) -> Path | None:
+    """Of the shortest paths from observer `who`'s cell to `target`, the one that sees most
+    on the way, greedily: each next cell is the one whose SV holds most unknown cells the
+    path has not passed yet (ties in ADJACENT order), and the first one holds no other
+    observer where some shortest path's first cell holds none (the leader rule's premise:
+    the leader's next cell is free unless every shortest way is taken). A walk to a
+    viewpoint then sweeps what it passes: CP's steps fell by 2–5 % on the tuning arenas
+    (docs/experiments.md). None when the target is out of reach."""
+    shape = graph.costs.shape
+    start = observers[who]
+    matrix = graph.matrix.T  # arcs reversed: the costs to the target from every cell
+    to = dijkstra(matrix, directed=True, indices=target[0] * shape[1] + target[1])
+    to = np.asarray(to).reshape(shape)
+    if not np.isfinite(to[start]):
+        return None
+    unseen = known == UNKNOWN
+    held = set(observers) - {start}
+    cells = [start]
+    while cells[-1] != target:
+        here = cells[-1]
+        _passed(unseen, here)
+        best: tuple[tuple[bool, int], Cell] | None = None
+        for cell in adjacent(shape, here):
+            arc = graph.costs[cell]
+            if arc == 0 or to[here] - to[cell] != arc:
+                continue  # not on a shortest way
+            free = len(cells) > 1 or cell not in held
+            key = (free, _unseen_around(unseen, cell))
+            if best is None or key > best[0]:
+                best = (key, cell)
+        assert best is not None  # a finite cost has a next cell on a shortest way
+        cells.append(best[1])
+    return Path(cells, float(to[start]) / TENTHS)
+
+
+def _passed(unseen: np.ndarray, cell: Cell) -> None:
+    """The unknown cells of `cell`'s SV, seen by a path through it."""
+    r, c = cell
+    unseen[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = False
+
+
+def _unseen_around(unseen: np.ndarray, cell: Cell) -> int:
+    r, c = cell
+    return int(np.count_nonzero(unseen[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2]))

@@ -40,7 +40,17 @@ import numpy as np
 
 from base.grid import Cell, adjacent, inside
 from base.policy import Policy
-from coordinator.cp import Row, choose, clusters, committed, lead, path_costs, row, worths
+from coordinator.cp import (
+    Row,
+    choose,
+    clusters,
+    committed,
+    first_path,
+    lead,
+    path_costs,
+    row,
+    worths,
+)
 from coordinator.exploration import (
     Auction,
     aim,
@@ -343,11 +353,15 @@ def peer_plan_step(
         moves, complete = eb_moves(exchange, choice, observers, me)
     elif planning:
         order = list(range(n))
+        seeing = None  # with tours: the known map, whose unknown cells the first paths see
         if policy.algorithm == "CP":
             ground = cp_ground(team, frontier, route)
             graph, count = ground.moving, ground.frontier
             chosen, keys = cp_rows(exchange, team, ground, me)
-            targets, order = lead(graph, observers, chosen, keys, method=policy.method)
+            seeing = None if ground.tour is None else known
+            targets, order = lead(
+                graph, observers, chosen, keys, method=policy.method, known=seeing
+            )
         else:
             graph = observer_graph(team, frontier)
             targets, won = c_targets(exchange, team, frontier, policy, me)
@@ -356,7 +370,7 @@ def peer_plan_step(
             aim(graph, observers, targets)  # every step, as the coordinator's first paths do
             target = targets[me]
             if target is not None:
-                mine = search(graph, observers[me], target, method=policy.method, who=me)
+                mine = first_path(graph, observers, me, target, method=policy.method, known=seeing)
             exchange.claim(Claim(target, won[me], list(mine.cells) if mine is not None else []))
         moves, paths, complete = settle_claims(
             exchange, team, graph, order, targets, won, mine, me, policy.method

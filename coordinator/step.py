@@ -202,8 +202,9 @@ def cp_phase(
         chosen, keys = cp_targets(
             g.graph, team.known, g.candidates, team.observers, team.commitment, g.scout
         )
+    known = None if g.tour is None else team.known
     targets, moves, paths = cp_moves(
-        g.moving, team.observers, chosen, keys, g.others, method=policy.method
+        g.moving, team.observers, chosen, keys, g.others, method=policy.method, known=known
     )
     return targets, moves, paths, g.frontier
 

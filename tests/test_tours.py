@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from base.grid import FREE, OBSTACLE, UNKNOWN
 from base.policy import Policy
 from base.scenario import Scenario
-from coordinator.cp import Row
-from coordinator.planning import Graph
+from coordinator.cp import Row, cp_moves, seeing_path
+from coordinator.planning import Graph, search
 from coordinator.tours import DETOUR, Tour, _two_opt, lattice, split, tour_targets, viewpoints
 from sim.stepsim import EXPLORED, run
 
@@ -128,3 +128,51 @@ def test_a_kept_target_stands_unless_what_was_seen_made_the_way_there_a_detour()
     assert tour_targets(*_two_points(5.0 + DETOUR), [(0, 5)], kept, seen=True)[0] == [(0, 10)]
     assert tour_targets(*_two_points(15.0), [(0, 5)], kept, seen=True)[0] == [(0, 0)]
     assert tour_targets(*_two_points(15.0), [(0, 5)], [None], seen=True)[0] == [(0, 0)]
+
+
+def _half_seen() -> tuple[Graph, np.ndarray]:
+    """A 5 × 5 floor on the tours' graph (every cell one cell to enter): rows 0–2 seen free,
+    rows 3–4 unknown."""
+    known = np.full((5, 5), FREE, dtype=np.int8)
+    known[3:] = UNKNOWN
+    return Graph(np.full(known.shape, 10, dtype=np.int32)), known
+
+
+def _seen_on_the_way(known: np.ndarray, cells: list[tuple[int, int]]) -> int:
+    seen = np.zeros(known.shape, dtype=bool)
+    for r, c in cells:
+        seen[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = True
+    return int(np.count_nonzero(seen & (known == UNKNOWN)))
+
+
+def test_a_seeing_path_is_a_shortest_path_that_sweeps_the_unknown_edge_on_its_way():
+    graph, known = _half_seen()
+    path = seeing_path(graph, known, [(0, 0)], 0, (2, 4))
+    assert path is not None and path.cost == 6.0 and len(path.cells) == 7
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in itertools.pairwise(path.cells))
+    assert path.cells[:3] == [(0, 0), (1, 0), (2, 0)]  # down to the edge first, then along it
+    assert _seen_on_the_way(known, path.cells) == 5  # all of row 3 (row 4 is out of sight)
+    along_the_top = [(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 4), (2, 4)]
+    assert _seen_on_the_way(known, along_the_top) == 2
+
+
+def test_a_seeing_path_leaves_a_first_cell_to_its_holder_while_another_way_is_as_short():
+    graph, known = _half_seen()
+    path = seeing_path(graph, known, [(0, 0), (1, 0)], 0, (2, 4))
+    assert path is not None and path.cells[1] == (0, 1) and path.cost == 6.0
+    boxed = seeing_path(graph, known, [(0, 0), (1, 0), (0, 1)], 0, (2, 4))
+    assert boxed is not None and boxed.cells[1] in {(1, 0), (0, 1)}  # the leader rule's case
+    walled = Graph(np.where(np.arange(5)[None, :] == 2, 0, 10).repeat(5, axis=0).astype(np.int32))
+    assert seeing_path(walled, known, [(0, 0)], 0, (2, 4)) is None
+
+
+def test_with_tours_the_moves_sweep_where_a_plain_shortest_path_would_not():
+    """The same step planned with the known map (tours) and without: the plain search's
+    first move goes along the seen top row; the seeing one heads for the unknown edge."""
+    graph, known = _half_seen()
+    plain = search(graph, (0, 0), (2, 4), method="bidir-heap")
+    assert plain is not None and plain.next_cell == (0, 1)
+    _, moves, paths = cp_moves(
+        graph, [(0, 0)], [(2, 4)], [6.0], [], method="bidir-heap", known=known
+    )
+    assert moves == [(1, 0)] and paths[0] is not None and len(paths[0].cells) == 7
