@@ -7,9 +7,12 @@ floor is to sweep it in lanes three cells apart. Tours plan that sweep, optimist
 1. The floor is taken as the observers' graph plus every unknown cell, free (as OA's route
    and D* Lite take it), each arc one cell.
 2. Viewpoints: the cells of a lattice three cells apart (rows and columns 1, 4, 7, …, the last
-   row and column added when the lattice leaves them unseen) that would see an unknown cell,
-   then, for the unknown cells no such viewpoint sees (a lattice cell on a wall), the cell
-   that sees most of them, again and again (a greedy cover).
+   row and column added when the lattice leaves them unseen) on virgin floor, whose SVs
+   hold at least LANE cells still to be seen, then, for the unknown cells no such viewpoint
+   sees (a lattice cell on a wall, or on floor partly seen already), the cell that sees most
+   of them, again and again (a greedy cover). Lanes are the cheapest sweep of open floor;
+   where the floor is partly seen, a lattice cell may see one or two cells another walk
+   sees anyway, and the cover serves better.
 3. The viewpoints are split into one open tour per observer, from its own cell: insertion
    of the viewpoint whose cheapest insertion leaves the longest tour shortest (the step ends
    when the last cell is seen: the longest tour is what counts), then 2-opt within each tour.
@@ -54,6 +57,8 @@ TWO_OPT_PASSES = 200
 #: A kept target is given up when something seen makes the way there longer than the
 #: straight (Manhattan) way by more than this many cells.
 DETOUR = 4.0
+#: A lattice cell is a viewpoint only where its SV holds at least this many cells to be seen.
+LANE = 7
 
 _SV = np.ones((3, 3), dtype=np.int32)
 
@@ -86,7 +91,7 @@ def viewpoints(known: np.ndarray, standing: np.ndarray) -> np.ndarray:
     need = (known == UNKNOWN) & (_around(standing) > 0)
     grid = np.zeros(known.shape, dtype=bool)
     grid[np.ix_(lattice(known.shape[0]), lattice(known.shape[1]))] = True
-    chosen = grid & standing & (_around(need) > 0)
+    chosen = grid & standing & (_around(need) >= LANE)
     left = need & (_around(chosen) == 0)
     extra: list[tuple[int, int]] = []
     while left.any():

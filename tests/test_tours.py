@@ -114,6 +114,15 @@ def test_one_observer_sweeps_an_open_floor_near_the_counting_bound():
     assert result.steps <= 1.1 * bound, result.steps
 
 
+def test_on_floor_partly_seen_the_cover_takes_one_cell_where_the_lattice_would_take_two():
+    """Two unknown cells left, each in the SV of a different lattice cell ((1, 1) and (4, 4)):
+    lanes are for virgin floor (LANE), and one cell sees both."""
+    known = np.full((5, 5), FREE, dtype=np.int8)
+    known[2, 2] = known[3, 3] = UNKNOWN
+    points = viewpoints(known, np.ones(known.shape, dtype=bool))
+    assert [tuple(p) for p in points] == [(2, 2)]
+
+
 def _two_points(to_far: float) -> tuple[list[Row], Tour]:
     """An observer at (0, 5) between viewpoints (0, 0) and (0, 10); its way to the far one."""
     points = np.array([[0, 0], [0, 10]])
