@@ -2,7 +2,8 @@
 optimally for the step, and keep their targets until something new is seen.
 
 Without an actor, on maps of up to 10⁴ cells, the targets come from coverage tours instead
-of steps 2–3 (`coordinator.tours`); the moves and the leader rule below are the same.
+of steps 2–3 (`coordinator.tours`); the moves and the leader rule below are the same, each
+observer's first path the shortest way that sees most (`seeing_path`).
 
 Targets, chosen again whenever the known map changed since the last choice (else the last
 ones stand: the commitment):

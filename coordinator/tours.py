@@ -22,8 +22,9 @@ floor is to sweep it in lanes three cells apart. Tours plan that sweep, optimist
    wall found in the way: holding on then cost a quarter more steps on the rooms arenas).
 4. Each observer's target is its tour's first viewpoint; moves then follow CP's own rules
    (`cp.cp_moves`: the leader rule, then the moves cheapest first with reservations) on the
-   optimistic graph. The first cell of every such path is a known free cell: an observer has
-   sensed all four cells beside it.
+   optimistic graph, each first path the shortest way that sees most (`cp.seeing_path`).
+   The first cell of every such path is a known free cell: an observer has sensed all four
+   cells beside it.
 
 No livelock, as CP's argument: in a step that reveals nothing, every target stays a viewpoint
 and stays first (the detour rule applies only after something was seen); the leader rule
