@@ -361,7 +361,7 @@ def seeing_path(
     path has not passed yet (ties in ADJACENT order), and the first one holds no other
     observer where some shortest path's first cell holds none (the leader rule's premise:
     the leader's next cell is free unless every shortest way is taken). A walk to a
-    viewpoint then sweeps what it passes: CP's steps fell by 2–5 % on the tuning arenas
+    viewpoint then sweeps what it passes: CP's steps fell by 2–4 % on the tuning arenas
     (docs/experiments.md). None when the target is out of reach."""
     shape = graph.costs.shape
     start = observers[who]
