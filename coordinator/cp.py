@@ -59,7 +59,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from base.assignment import assign
 from base.grid import UNKNOWN, Cell, adjacent
-from coordinator.exploration import aim, first_paths, settle_moves
+from coordinator.exploration import aim, settle_moves
 from coordinator.planning import TENTHS, Graph, Path, search
 
 #: A cluster has at most this many frontier cells.
@@ -325,14 +325,13 @@ def cp_moves(
     leader first with reservations; `others` are robots planned elsewhere (the actor). With
     the `known` map (tours), the first paths are `seeing_path`s."""
     targets, order = lead(graph, observers, targets, keys, method=method, known=known)
-    if known is None:
-        first = first_paths(graph, observers, targets, method=method)
-    else:
-        aim(graph, observers, targets)  # as first_paths does: a re-planned path may share a tree
-        first = [
-            None if target is None else seeing_path(graph, known, observers, o, target)
-            for o, target in enumerate(targets)
-        ]
+    aim(graph, observers, targets)
+    first = [
+        None
+        if target is None
+        else first_path(graph, observers, o, target, method=method, known=known)
+        for o, target in enumerate(targets)
+    ]
     moves, paths = settle_moves(graph, observers, targets, first, order, others, method=method)
     return targets, moves, paths
 
@@ -375,14 +374,14 @@ def seeing_path(
     cells = [start]
     while cells[-1] != target:
         here = cells[-1]
-        _passed(unseen, here)
+        unseen[_sv(here)] = False  # seen by the path through it
         best: tuple[tuple[bool, int], Cell] | None = None
         for cell in adjacent(shape, here):
             arc = graph.costs[cell]
             if arc == 0 or to[here] - to[cell] != arc:
                 continue  # not on a shortest way
             free = len(cells) > 1 or cell not in held
-            key = (free, _unseen_around(unseen, cell))
+            key = (free, int(np.count_nonzero(unseen[_sv(cell)])))
             if best is None or key > best[0]:
                 best = (key, cell)
         assert best is not None  # a finite cost has a next cell on a shortest way
@@ -390,12 +389,7 @@ def seeing_path(
     return Path(cells, float(to[start]) / TENTHS)
 
 
-def _passed(unseen: np.ndarray, cell: Cell) -> None:
-    """The unknown cells of `cell`'s SV, seen by a path through it."""
+def _sv(cell: Cell) -> tuple[slice, slice]:
+    """The cells of `cell`'s SV, as an index of the map."""
     r, c = cell
-    unseen[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2] = False
-
-
-def _unseen_around(unseen: np.ndarray, cell: Cell) -> int:
-    r, c = cell
-    return int(np.count_nonzero(unseen[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2]))
+    return slice(max(r - 1, 0), r + 2), slice(max(c - 1, 0), c + 2)
