@@ -236,6 +236,20 @@ class Drive:
 
 
 @dataclass(frozen=True)
+class Unattended:
+    """The world sees a robot driving (`left`, `right`: its wheel speeds, steps/s) while nothing
+    has come over its link for `quiet` wall seconds: its agent is dead or hung, and an e-puck
+    has no watchdog. Said again every second while it lasts; the launcher stops the robot."""
+
+    KIND: ClassVar[str] = "unattended"
+    robot: str
+    left: int
+    right: int
+    quiet: float
+    stamp: float
+
+
+@dataclass(frozen=True)
 class Frame:
     """A camera frame for the record (reduced: smaller, JPEG) and what was detected in it, in
     the reduced frame's pixels: the LED spots, and each track's centre and whether it was
@@ -269,6 +283,7 @@ MESSAGES: dict[str, type] = {
         Mission,
         Drive,
         Leds,
+        Unattended,
         Frame,
     )
 }
@@ -300,6 +315,7 @@ TOPICS: list[Topic] = [
     Topic("robot/*/truth", Pose, "world"),  # the simulated world's true pose, beside the camera's
     Topic("robot/*/drive", Drive, "agent"),
     Topic("robot/*/leds", Leds, "world"),  # the camera asks an agent to light its LEDs
+    Topic("robot/*/unattended", Unattended, "world"),  # a robot driving with nobody at its link
     Topic("camera/frame", Frame, "world"),
     Topic("robot/*/cmd", Command, "coordinator", auction=True),
     Topic("robot/*/report", Report, "agent"),

@@ -307,6 +307,7 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
             "recording",
             "arenas",
             "scale",
+            "safety",
         ),
     )
     be.add_argument(
@@ -317,7 +318,9 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
     be.add_argument("--quick", action="store_true", help="fewer repeats and sizes (a smoke run)")
     be.add_argument("--plots", metavar="DIR", help="motion: write the trajectory figures here")
     be.add_argument(
-        "--speed", type=_number(float, 0.5, 50), default=15.0, help="motion: world speed (15)"
+        "--speed",
+        type=_number(float, 0.5, 50),
+        help="motion: world speed (15); safety: (5)",
     )
     be.add_argument(
         "--steps",
@@ -344,7 +347,8 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
     be.add_argument(
         "--trials",
         type=_number(int, 1, 20),
-        help="auction: exploration trials per team (4); arenas: trials per row, 1–20 (10)",
+        help="auction: exploration trials per team (4); arenas: trials per row, 1–20 (10); "
+        "safety: missions (3)",
     )
     be.add_argument(
         "--arenas", type=_COUNT, default=3, help="arenas: generated arenas per family (3)"
@@ -431,6 +435,7 @@ _RUNS = {
     ("bench", "recording"): "seeingeye.commands.bench_recording:bench_recording",
     ("bench", "arenas"): "seeingeye.commands.bench_arenas:bench_arenas",
     ("bench", "scale"): "seeingeye.commands.bench_scale:bench_scale",
+    ("bench", "safety"): "seeingeye.commands.bench_safety:bench_safety",
 }
 
 

@@ -7,7 +7,10 @@ answers what the agents wrote on their serial links (so new speeds apply from no
 Tc it publishes each robot's camera pose (`robot/<id>/pose`) and, when the camera is noisy, its
 true pose (`robot/<id>/truth`). Nothing here knows about steps or cells except the trap faults,
 which it learns from the coordinator's commands. A robot whose agent died keeps its last wheel
-speeds and drives on until it touches something, as a real e-puck would.
+speeds and drives on until it touches something, as a real e-puck would; one that drives while
+nothing comes over its link for `UNATTENDED` wall seconds (a driving agent writes its speeds
+every Tc) is said on `robot/<id>/unattended`, every second while it lasts, for the launcher
+to stop it.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from base.bus import Bus
 from base.epuck import RADIUS, centre
 from base.launchfile import LaunchConfig
 from base.logs import logger
-from base.messages import Command, Pose
+from base.messages import Command, Pose, Unattended
 from sim.physics import Body, Floor
 from sim.ptys import EpuckPort
 
@@ -31,6 +34,10 @@ log = logger("world")
 MAX_ROLL = 0.05  # world seconds: a longer gap between ticks is rolled in pieces
 TICK = 0.002  # wall seconds between ticks when no link has anything to say
 TOUCH_QUIET = 5.0  # wall seconds after a logged contact in which further ones are not logged
+#: wall seconds a robot may drive with its link silent before it is said unattended (at
+#: least, and at least ten of the controller's samples)
+UNATTENDED = 0.5
+RESAY = 1.0  # wall seconds between two reports of the same unattended robot
 
 
 class PhysicsWorld:
@@ -55,6 +62,8 @@ class PhysicsWorld:
         self.speed = config.speed
         self.rendered = config.camera != "perfect"  # camera_gps sees the robots (renders the truth)
         self.quiet: dict[str, float] = {}  # robot → when its next contact is logged
+        self.unattended_after = max(UNATTENDED, 10 * config.wall_period)
+        self.adrift: dict[str, float] = {}  # unattended robot → when it is said next
 
     def on_command(self, command: Command) -> None:
         at = self.traps.get(command.robot)
@@ -91,6 +100,30 @@ class PhysicsWorld:
             body.y,
             self.floor.collisions[robot],
         )
+
+    def unattended(self, now: float) -> list[Unattended]:
+        """The robots driving with nobody at their link, each due to be said again."""
+        out = []
+        for robot, port in self.ports.items():
+            left, right = port.epuck.left, port.epuck.right
+            quiet = now - port.heard
+            if not (left or right) or quiet < self.unattended_after:
+                if self.adrift.pop(robot, None) is not None:
+                    log.info("%s: stopped or driven again after being unattended", robot)
+                continue
+            if now < self.adrift.get(robot, now):
+                continue
+            if robot not in self.adrift:
+                log.warning(
+                    "%s drives at (%d, %d) steps/s with nothing on its link for %.2f s",
+                    robot,
+                    left,
+                    right,
+                    quiet,
+                )
+            self.adrift[robot] = now + RESAY
+            out.append(Unattended(robot, left, right, round(quiet, 3), time.time()))
+        return out
 
     def poses(self, stamp: float) -> list[tuple[Pose, Pose]]:
         """(camera, truth) for every simulated robot."""
@@ -130,6 +163,8 @@ class PhysicsWorld:
                         bus.publish(f"robot/{seen.robot}/pose", seen, block=False)
                     if self.noise or self.rendered:  # else the camera's pose is the truth
                         bus.publish(f"robot/{seen.robot}/truth", truth, block=False)
+                for report in self.unattended(now):
+                    bus.publish(f"robot/{report.robot}/unattended", report, block=False)
 
     def linger(self, seconds: float) -> None:
         """Keep answering the links for a while after the mission's end: the agents stop their

@@ -2,9 +2,10 @@
 
 `EpuckPort` opens a pseudo-terminal, puts it in raw mode (no echo, no line editing), links a
 stable path to it (`<run>/obs1.tty` → `/dev/pts/N`, the simulation's `/dev/rfcomm0`) and
-feeds what the agent writes to a `VirtualEpuck`. The world keeps its own handle on the
-terminal's slave side, so an agent that closes the port or dies does not turn the master
-into an error, and a restarted agent finds the same robot, still driving. Writes never block
+feeds what the agent writes to a `VirtualEpuck`, noting when a client last wrote (`heard`).
+The world keeps its own handle on the terminal's slave side, so an agent that closes the port
+or dies does not turn the master into an error, and a restarted agent finds the same robot,
+still driving. Writes never block
 the world: an answer nobody reads is dropped and counted.
 """
 
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 import tty
 from pathlib import Path
 
@@ -31,6 +33,7 @@ class EpuckPort:
         self.link = link
         self.dropped = 0  # answer bytes nobody read
         self.faults = 0  # inputs the firmware failed on
+        self.heard = time.monotonic()  # when a client last wrote to the robot
         if link is not None:
             link.unlink(missing_ok=True)
             link.symlink_to(self.device)
@@ -49,6 +52,8 @@ class EpuckPort:
             data = os.read(self.master, 4096)
         except (BlockingIOError, OSError):
             return 0
+        if data:
+            self.heard = time.monotonic()
         try:
             answer = self.epuck.feed(data)
         except Exception as err:  # a firmware bug must not take the whole world down

@@ -169,12 +169,20 @@ def test_killing_the_recorder_does_not_disturb_the_auction(tmp_path):
 
 def test_the_auction_drives_real_motion_too():
     """Physics: virtual e-pucks, the DFL loop, the serial links, and no coordinator — the
-    first 25 steps (the whole mission takes longer and ends the same)."""
+    first 25 steps (the whole mission takes longer and ends the same). obs2's agent is
+    SIGKILLed mid-step 8: the launcher stops its robot first, then starts the agent again,
+    and it rejoins."""
     text = AUCTION.read_text().replace("max_steps = 400", "max_steps = 25")
+    text += '\n[[fault]]\nat_step = 8\nkill = "obs2"\n'
     done = launch(variant(text, "auction-physics"), "--speed", "15", timeout=300)
-    assert "mission max-steps: 25 steps" in done.stdout, done.stdout[-2000:]
-    assert "robots lost: none" in done.stdout
-    assert "at the end, every robot stopped" in done.stdout
+    out = done.stdout
+    assert "mission max-steps: 25 steps" in out, out[-2000:]
+    assert "robots lost: none" in out
+    assert "at the end, every robot stopped" in out
+    stopped = re.search(r"safety: obs2's agent exited with status -9: stopped obs2's wheels", out)
+    again = re.search(r"restart: the obs2 exited with status -9; started it again", out)
+    assert stopped and again and stopped.start() < again.start(), out[-3000:]
+    assert re.search(r"step \d+: obs2 is back: it rejoins", out), out[-3000:]
 
 
 def test_the_papers_rules_in_auction_mode_give_the_coordinators_commands_step_by_step(tmp_path):

@@ -111,14 +111,13 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, ours, tmp_p
         assert "at the end, every robot stopped" in done.stdout
 
 
-def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends(tmp_path):
-    """No watchdog on an e-puck: SIGKILL leaves its wheels turning; the coordinator makes
-    every cell its pose touches an obstacle, and the mission still ends. Where the wreck
-    goes depends on the moment of the kill: it may sweep a corridor shut, so the mission ends
-    at the goal or, with the goal cut off, as stalled or goal-unreachable, never hung; the
-    test runs 40 steps, 20 of them with the wreck driving (the grid world's test below runs
-    the whole mission after a kill). The paper's rules: under them obs2 is driving when its
-    process is killed (under CP it may be standing on a viewpoint)."""
+def test_a_killed_agents_robot_is_stopped_and_the_mission_still_ends(tmp_path):
+    """No watchdog on an e-puck: the launcher stops the robot of a SIGKILLed agent (its
+    output ends) on the world's pseudo-terminal; the coordinator makes the cells its body
+    covers obstacles, and the mission ends at the goal or, with the goal cut off, as stalled
+    or goal-unreachable, never hung (40 steps, 20 of them after the kill). The paper's rules:
+    under them obs2 is driving when its process is killed (under CP it may be standing on a
+    viewpoint). test_safety measures the stop itself."""
     fault = capped(LAUNCH / "navlab-fault.toml", 40, tmp_path, **PAPER_RULES)
     done = launch(str(fault), *PHYSICS)
     summary = re.search(r"^mission (\S+):", done.stdout, re.M)
@@ -128,10 +127,8 @@ def test_a_killed_agents_robot_drives_on_and_the_mission_still_ends(tmp_path):
     assert done.returncode == (0 if status == "reached" else 1)
     assert "fault: step 20: SIGKILL obs2" in done.stdout
     assert "robots lost: obs2" in done.stdout
-    assert "lost robots touched" in done.stdout
-    assert re.search(r"at the end, still driving: obs2 at \(-?\d+, -?\d+\)", done.stdout), (
-        done.stdout[-2000:]
-    )
+    assert re.search(r"safety: obs2's agent exited with status -9: stopped", done.stdout)
+    assert "at the end, every robot stopped" in done.stdout, done.stdout[-2000:]
 
 
 def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():

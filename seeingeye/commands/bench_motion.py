@@ -140,6 +140,7 @@ def _p(values: list[float], q: float) -> float:
 
 
 def bench_motion(args: argparse.Namespace) -> int:
+    args.speed = args.speed or 15.0
     figures: dict[str, object] = {}
     with tempfile.TemporaryDirectory(prefix="bench-motion-") as tmp:
         folder = Path(tmp)

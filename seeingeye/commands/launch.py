@@ -19,16 +19,18 @@ import tempfile
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from base.bus import NAMESPACE, Bus, tls_endpoints
 from base.errors import InputError
 from base.launchfile import LaunchConfig, Robot, check_clock, describe, load
-from base.messages import Mission
+from base.messages import Mission, Unattended
 from base.security import Security, make_certs, missing_certs, router_names, team_names
 from base.stopping import leave_on
 from coordinator.mission import SUCCESS
+from seeingeye.brakes import Brakes, wheels_of
 
 STOP_GRACE = 5.0
 MAX_RESTARTS = 10  # a process that keeps dying is a bug, not bad luck
@@ -74,7 +76,8 @@ def say(text: str = "", end: str = "\n") -> None:
 class Process:
     """A child process whose output lines are printed with its name in front; `output`, the
     file it writes that the launcher reads or moves on (the recorder's MCAP file, the
-    coordinator's checkpoint), named in its argv after `--out` or `--checkpoint`."""
+    coordinator's checkpoint), named in its argv after `--out` or `--checkpoint`; `on_exit`,
+    called (from the thread that relays its output) as soon as it has ended."""
 
     def __init__(
         self, name: str, argv: list[str], output: Path | None = None, *, standby: bool = False
@@ -82,6 +85,7 @@ class Process:
         self.name = name
         self.argv = argv
         self.output = output
+        self.on_exit: Callable[[Process], None] | None = None
         self.popen = subprocess.Popen(
             argv,
             stdin=subprocess.PIPE if standby else None,  # a standby waits for its go there
@@ -97,6 +101,9 @@ class Process:
         assert self.popen.stdout is not None
         for line in self.popen.stdout:
             say(f"[{self.name}] {line.rstrip()}")
+        self.popen.wait()  # its output ends when it does
+        if self.on_exit is not None:
+            self.on_exit(self)
 
     def become(self, name: str, argv: list[str], output: Path | None) -> bool:
         """A standby made the process `argv` would start; False if it cannot be (it died, or
@@ -325,7 +332,8 @@ def launch(args: argparse.Namespace) -> int:
                 )
                 where = f" on {host.name} ({host.address})" if host is not None else ""
                 say(f"started {p.name} pid {p.popen.pid}{where}")
-            return supervise(config, namespace, endpoint, procs, coordinator, security)
+            brakes = Brakes(wheels_of(config, folder), say)
+            return supervise(config, namespace, endpoint, procs, coordinator, security, brakes)
         finally:
             shutdown(procs)
 
@@ -337,9 +345,11 @@ def supervise(
     procs: list[Process],
     coordinator: Process | None,
     security: Security | None = None,
+    brakes: Brakes | None = None,
 ) -> int:
     """Watch the mission to its end: the coordinator's exit, or in auction mode (no
-    coordinator) the final mission state or the last agent's exit."""
+    coordinator) the final mission state or the last agent's exit. A robot whose agent ends,
+    or that the world says drives unattended, is stopped by `brakes` meanwhile."""
     import zenoh
 
     # the launcher runs on the world's host: it listens there, so every peer can reach it
@@ -356,9 +366,10 @@ def supervise(
     except zenoh.ZError as err:  # a router that is not there
         say(f"launch: cannot join the bus at {endpoint}: {err}")
         return 1
-    watch = Supervisor(config, procs, coordinator)
+    watch = Supervisor(config, procs, coordinator, brakes)
     with bus:
         bus.subscribe("mission", Mission, watch.on_mission)
+        bus.subscribe("robot/*/unattended", Unattended, watch.on_unattended)
         if not watch.watch():
             return 1
     return watch.finish()
@@ -368,10 +379,17 @@ class Supervisor:
     """The launcher's watch over a running mission: its progress, the scripted kills, the
     restarts (the recorder into a new part, the coordinator from its checkpoint), its end."""
 
-    def __init__(self, config: LaunchConfig, procs: list[Process], coordinator: Process | None):
+    def __init__(
+        self,
+        config: LaunchConfig,
+        procs: list[Process],
+        coordinator: Process | None,
+        brakes: Brakes | None = None,
+    ):
         self.config = config
         self.procs = procs
         self.coordinator = coordinator
+        self.brakes = brakes or Brakes({}, say)
         self.agents = [p for p in procs if p.name in {r.id for r in config.robots}]
         self.pending = sorted((f for f in config.faults if f.kill), key=lambda f: f.at_step)
         self.armed: list[tuple[float, int, Process]] = []  # (when, step, victim) of kills under way
@@ -388,6 +406,27 @@ class Supervisor:
         if world is not None:
             head = world.argv[: world.argv.index("-m") + 1]
             self.standby_argv = [*head, "seeingeye.standby"]
+        for agent in self.agents:
+            self.guard(agent)
+
+    def guard(self, agent: Process) -> None:
+        """`agent`'s robot stopped as soon as its process ends (while the mission runs)."""
+        agent.on_exit = self.on_agent_exit
+        if agent.popen.poll() is not None:  # it ended before it was guarded
+            self.on_agent_exit(agent)
+
+    def on_agent_exit(self, agent: Process) -> None:
+        code = agent.popen.returncode
+        if self.over() and code == 0:
+            return  # it stopped its robot on its way out
+        self.brakes.stop(agent.name, f"{agent.name}'s agent exited with status {code}", agent)
+
+    def on_unattended(self, _key: str, report: Unattended) -> None:
+        self.brakes.stop(
+            report.robot,
+            f"the world sees {report.robot} driving at ({report.left}, {report.right}) "
+            f"steps/s with nothing on its link for {report.quiet:.2f} s",
+        )
 
     def on_mission(self, _key: str, mission: Mission) -> None:
         self.last[:] = [mission]
@@ -492,8 +531,11 @@ class Supervisor:
                 continue
             if "--rejoin" not in agent.argv:
                 agent.argv = [*agent.argv, "--rejoin"]
+            self.on_agent_exit(agent)  # its robot stopped before the port is handed on
+            self.brakes.wait(agent.name)
             again = self.revive(agent, ", to rejoin the auction")
             self.agents[self.agents.index(agent)] = again
+            self.guard(again)
 
     def fire(self) -> None:
         """The armed kills that are due."""
