@@ -163,7 +163,8 @@ def _record_parser(sub: argparse._SubParsersAction) -> None:
         "the mission drawn (plot a step, video of all)",
     )
     rec.add_argument(
-        "which", choices=("info", "recover", "layout", "frame", "play", "plot", "video")
+        "which",
+        choices=("info", "recover", "layout", "frame", "play", "plot", "video", "export"),
     )
     rec.add_argument("file", help="an MCAP file written by --record (layout: where to write)")
     rec.add_argument(
@@ -195,6 +196,9 @@ def _record_parser(sub: argparse._SubParsersAction) -> None:
     rec.add_argument("--tls", action="store_true", help="play: TLS even if FILE says not")
     rec.add_argument(
         "--live-port", type=_number(int, 0, 65535), default=8765, help="play: --live's port"
+    )
+    rec.add_argument(
+        "--ros2", metavar="DIR", help="export: a rosbag2 bag (a new folder) for ros2 bag play"
     )
 
 
@@ -424,6 +428,7 @@ _RUNS = {
     ("record", "play"): "seeingeye.commands.play:play",
     ("record", "plot"): "seeingeye.commands.picture:plot",
     ("record", "video"): "seeingeye.commands.picture:video",
+    ("record", "export"): "seeingeye.commands.export:export",
     ("camera", "calibrate"): "seeingeye.commands.camera:calibrate",
     ("camera", "lens"): "seeingeye.commands.lens:lens",
     ("bench", "planning"): "seeingeye.commands.bench:bench",

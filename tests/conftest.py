@@ -114,9 +114,10 @@ def navlab() -> np.ndarray:
 @pytest.fixture(scope="session")
 def navlab_recording(tmp_path_factory) -> Path:
     """The navlab mission (grid motion, fast) recorded once for every test that reads a
-    recording."""
+    recording; the run's JSON beside it (`run.json`)."""
     out = tmp_path_factory.mktemp("recording") / "run.mcap"
-    done = launch(str(LAUNCH / "navlab-paper.toml"), *FAST, "--record", str(out))
+    run = str(out.with_name("run.json"))
+    done = launch(str(LAUNCH / "navlab-paper.toml"), *FAST, "--record", str(out), "--json", run)
     assert done.returncode == 0, done.stdout[-2000:]
     return out
 
