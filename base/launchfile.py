@@ -35,6 +35,9 @@
     endpoint = "tcp/10.0.0.1:7447"    # one already running (zenohd), or a list of them; leave
                                       # out to have the launcher start `seeingeye router` on
     count = 2                         # the world's host, or this many, linked to each other
+    [ros2]                            # a live bridge to ROS 2 over rmw_zenoh (leave out: none)
+    connect = "tcp/127.0.0.1:7447"    # rmw_zenoh's router (the default)
+    domain = 0                        # ROS_DOMAIN_ID (the default)
     [camera_gps]                      # the camera's geometry and source (all optional)
     source = 0                        # "real": a VideoCapture index or a video file
     height = 2.5                      # H, metres of the lens above the floor
@@ -77,12 +80,12 @@ from base.policy import ALGORITHMS, LAUNCHED, POLICIES, Policy
 from base.scenario import Scenario
 
 ROLES = ("observer", "actor")
-RESERVED = ("world", "camera", "coordinator", "recorder", "launcher", "router")
+RESERVED = ("world", "camera", "coordinator", "recorder", "launcher", "router", "bridge")
 WORLDS = ("physics", "grid")
 COORDINATIONS = ("coordinator", "auction")
 CAMERAS = ("perfect", "rendered", "real")
 #: the mission's own processes a [[fault]] may kill, besides the robots' agents
-KILLABLE = ("coordinator", "recorder", "camera", "router", "world")
+KILLABLE = ("coordinator", "recorder", "camera", "router", "world", "bridge")
 _ID = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,31}")
 
 
@@ -188,6 +191,8 @@ class LaunchConfig:
     router: str = ""  # [router]: "" peers meet at the world; "start": the launcher starts
     # `routers` of them; else the endpoints of routers already running, comma-separated
     routers: int = 1  # [router] count: how many the launcher starts (linked; clients know all)
+    ros2: str = ""  # [ros2] connect: rmw_zenoh's router, for the live bridge; "": no bridge
+    ros2_domain: int = 0  # [ros2] domain: the ROS_DOMAIN_ID the bridge publishes in
 
     @property
     def router_endpoints(self) -> list[str]:
@@ -275,6 +280,8 @@ _FILLED = {
     "acl",
     "router",
     "routers",
+    "ros2",
+    "ros2_domain",
 }
 _TABLES = {
     "robot",
@@ -286,6 +293,7 @@ _TABLES = {
     "agent",
     "security",
     "router",
+    "ros2",
 }
 _DEFAULTS = {f.name: f.default for f in fields(LaunchConfig)}
 #: the plain values a launch file may set, each checked by `_typed`: LaunchConfig's own
@@ -318,6 +326,7 @@ def load(path: str | Path) -> LaunchConfig:
     restart = _restarts(where, data)
     tls, certs, acl = _security(where, path.parent, data.get("security"))
     router, routers = _router(where, data.get("router"))
+    ros2, domain = ros2_table(where, data.get("ros2"))
     settings = _typed(where, {k: data[k] for k in _SETTINGS if k in data})
     try:  # the policy's own checks; its fields are the launch file's keys
         chosen = {k: settings.pop(k) for k in _POLICY_KEYS if k in settings}
@@ -342,6 +351,8 @@ def load(path: str | Path) -> LaunchConfig:
         acl=acl,
         router=router,
         routers=routers,
+        ros2=ros2,
+        ros2_domain=domain,
         **settings,
     )
     _check_floor(where, config)
@@ -356,11 +367,13 @@ def _check_kills(where: str, config: LaunchConfig) -> None:
         "camera": config.camera != "perfect",
         "router": config.router == "start",
         "coordinator": config.coordination == "coordinator",
+        "bridge": bool(config.ros2),
     }
     why = {
         "camera": 'camera = "perfect" runs no camera process',
         "router": "the launcher starts a router only for an empty [router] table",
         "coordinator": "auction mode runs no coordinator",
+        "bridge": "only a [ros2] table runs the bridge",
     }
     for fault in config.faults:
         if not runs.get(fault.kill, True):
@@ -570,6 +583,34 @@ def _router(where: str, table: object) -> tuple[str, int]:
             f"{where}: [router] endpoint must be like tcp/10.0.0.1:7447, or a list of such"
         )
     return ",".join(endpoints), 1
+
+
+#: where rmw_zenoh's router listens by default (`ros2 run rmw_zenoh_cpp rmw_zenohd`)
+ROS2_ROUTER = "tcp/127.0.0.1:7447"
+
+
+def ros2_endpoint(where: str, endpoint: object) -> str:
+    """An endpoint of rmw_zenoh's router, checked (plain TCP, as rmw_zenoh's default is)."""
+    if not isinstance(endpoint, str) or not re.fullmatch(r"tcp/[^/:,]+:\d{1,5}", endpoint):
+        raise InputError(
+            f"{where}: the ROS 2 endpoint must be like {ROS2_ROUTER}, got {endpoint!r}"
+        )
+    return endpoint
+
+
+def ros2_table(where: str, table: object) -> tuple[str, int]:
+    """[ros2]: the live bridge, on: rmw_zenoh's router (`connect`, default ROS2_ROUTER) and
+    the ROS domain (`domain`, default 0)."""
+    if table is None:
+        return "", 0
+    if not isinstance(table, dict) or not set(table) <= {"connect", "domain"}:
+        raise InputError(f"{where}: [ros2] may hold connect (rmw_zenoh's router) and domain")
+    domain = table.get("domain", 0)
+    if isinstance(domain, bool) or not isinstance(domain, int) or not 0 <= domain <= 232:
+        raise InputError(
+            f"{where}: [ros2] domain must be a ROS_DOMAIN_ID, 0 to 232, got {domain!r}"
+        )
+    return ros2_endpoint(where, table.get("connect", ROS2_ROUTER)), domain
 
 
 def camera_setup(where: str, folder: Path, table: object) -> CameraSetup:

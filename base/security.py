@@ -35,6 +35,7 @@ SERVICES = {
     "recorder": "recorder",
     "launcher": "launcher",
     "router": "router",
+    "bridge": "bridge",
 }
 
 
@@ -85,11 +86,17 @@ def router_names(count: int) -> list[str]:
 
 
 def team_names(
-    robots: list[str], *, camera: bool = False, recorder: bool = True, routers: int = 1
+    robots: list[str],
+    *,
+    camera: bool = False,
+    recorder: bool = True,
+    routers: int = 1,
+    bridge: bool = False,
 ) -> list[str]:
     """Every process name a launch needs a certificate for."""
     names = ["launcher", "world", "coordinator", *router_names(routers)]
     names += ["camera"] if camera else []
+    names += ["bridge"] if bridge else []
     names += ["recorder"] if recorder else []
     return names + list(robots)
 

@@ -135,6 +135,14 @@ def _launch_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="Zenoh over TLS, with access rules (certs: [security] certs, or fresh ones)",
     )
+    la.add_argument(
+        "--ros2",
+        nargs="?",
+        const="launch-file",
+        metavar="ENDPOINT",
+        help="a live bridge to ROS 2 over rmw_zenoh at ENDPOINT ([ros2] connect, or "
+        "tcp/127.0.0.1:7447)",
+    )
 
 
 def _certs_parser(sub: argparse._SubParsersAction) -> None:

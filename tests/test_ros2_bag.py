@@ -6,6 +6,7 @@ values are checked against the recording's raw msgpack, unpacked here with msgpa
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import math
 import subprocess
@@ -44,10 +45,8 @@ def raw(recording: Path) -> dict[str, list[dict]]:
     with recording.open("rb") as f:
         for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
             if channel.topic.startswith("raw/"):
-                try:
+                with contextlib.suppress(ValueError):
                     out[channel.topic[4:]].append(msgpack.unpackb(message.data))
-                except ValueError:
-                    pass
     return out
 
 

@@ -19,7 +19,10 @@ def certs(args: argparse.Namespace) -> int:
     if args.launch:
         config = load(args.launch)
         names = team_names(
-            [r.id for r in config.robots], camera=config.camera != "perfect", routers=config.routers
+            [r.id for r in config.robots],
+            camera=config.camera != "perfect",
+            routers=config.routers,
+            bridge=bool(config.ros2),
         )
         addresses = [h.address for h in config.hosts]
     else:

@@ -25,7 +25,15 @@ from pathlib import Path
 
 from base.bus import NAMESPACE, Bus, tls_endpoints
 from base.errors import InputError
-from base.launchfile import LaunchConfig, Robot, check_clock, describe, load
+from base.launchfile import (
+    ROS2_ROUTER,
+    LaunchConfig,
+    Robot,
+    check_clock,
+    describe,
+    load,
+    ros2_endpoint,
+)
 from base.messages import Mission, Unattended
 from base.security import Security, make_certs, missing_certs, router_names, team_names
 from base.stopping import leave_on
@@ -35,7 +43,7 @@ from seeingeye.brakes import Brakes, wheels_of
 STOP_GRACE = 5.0
 MAX_RESTARTS = 10  # a process that keeps dying is a bug, not bad luck
 #: the mission's own processes the launcher watches (besides the coordinator and the agents)
-SERVICES = ("world", "recorder", "camera", "router")
+SERVICES = ("world", "recorder", "camera", "router", "bridge")
 
 
 def service(name: str) -> str:
@@ -153,6 +161,11 @@ def configured(args: argparse.Namespace) -> LaunchConfig:
         config = replace(config, recorded=True)
     if args.tls:
         config = replace(config, tls=True)
+    if args.ros2 is not None:  # --ros2 alone: the launch file's router, or rmw_zenoh's default
+        endpoint = config.ros2 or ROS2_ROUTER
+        if args.ros2 != "launch-file":
+            endpoint = ros2_endpoint("--ros2", args.ros2)
+        config = replace(config, ros2=endpoint)
     return config
 
 
@@ -185,6 +198,7 @@ def preflight(args: argparse.Namespace, config: LaunchConfig) -> tuple[str, str,
         camera=config.camera != "perfect",
         recorder=True,
         routers=config.routers,
+        bridge=bool(config.ros2),
     )
     if config.certs and (missing := missing_certs(Path(config.certs), names)):
         raise InputError(
@@ -283,6 +297,16 @@ class Commands:
             *serial,
         ]
 
+    def bridge(self) -> list[str]:
+        """The live bridge to ROS 2 (`seeingeye.ros2.bridge`), beside the world."""
+        return [
+            *self.start("world", "seeingeye.ros2.bridge"),
+            *self.shared,
+            *("--connect", self.endpoint),
+            *("--ros2", self.config.ros2, "--domain", str(self.config.ros2_domain)),
+            *self.listen("world"),
+        ]
+
     def coordinator(self, checkpoint: Path) -> list[str]:
         extra = ["--json", self.args.json] if self.args.json else []
         return [
@@ -320,6 +344,8 @@ def launch(args: argparse.Namespace) -> int:
             if args.record or args.live:  # the live view is the recorder's, file or not
                 out = Path(args.record or folder / "live.mcap")
                 procs.append(Process("recorder", argv.recorder(out), out))
+            if config.ros2:
+                procs.append(Process("bridge", argv.bridge()))
             procs += [Process(robot.id, argv.agent(robot)) for robot in config.robots]
             coordinator = None
             if config.coordination == "coordinator":
@@ -328,7 +354,7 @@ def launch(args: argparse.Namespace) -> int:
                 procs.append(coordinator)
             for p in procs:
                 host = config.host_of(
-                    "world" if service(p.name) in ("camera", "router") else p.name
+                    "world" if service(p.name) in ("camera", "router", "bridge") else p.name
                 )
                 where = f" on {host.name} ({host.address})" if host is not None else ""
                 say(f"started {p.name} pid {p.popen.pid}{where}")
@@ -487,7 +513,7 @@ class Supervisor:
                 # process is back after the step, which the coordinator holds (the cause is not
                 # found: see docs/faults.md)
                 self.revive(process, "", warm=False)
-            elif service(process.name) == "router":
+            elif service(process.name) == "router" or process.name == "bridge":
                 self.revive(process, "")
         self.spare()
         coordinator = self.coordinator
@@ -659,7 +685,7 @@ def shutdown(procs: list[Process]) -> None:
     """SIGTERM every child, then SIGKILL what is left after a grace period. The agents and the
     coordinator go first: an agent stops its robot on the way out, through the world's link,
     and the recorder keeps their last words; a router goes last."""
-    last = [p for p in procs if p.name in ("world", "camera", "recorder")]
+    last = [p for p in procs if p.name in ("world", "camera", "recorder", "bridge")]
     hub = [p for p in procs if service(p.name) == "router"]  # it carries the others' last words
     end = time.monotonic() + STOP_GRACE
     for group in ([p for p in procs if p not in last + hub], last, hub):
