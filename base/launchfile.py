@@ -1,6 +1,7 @@
 """Launch files: a mission in TOML, checked once into a typed LaunchConfig every process reads.
 
-    map = "../maps/navlab.txt"        # relative to the launch file
+    map = "../maps/navlab.txt"        # relative to the launch file; or a map_server .yaml
+    cell = 0.1                        # a .yaml map: metres of it per cell of ours (0.1)
     goal = [9, 15]                    # ⟨k, j⟩, 1-based; leave out for pure exploration
     algorithm = "C"                   # C, NC, EB (the paper's) or CP (ours)
     alpha = 30.0
@@ -191,6 +192,7 @@ class LaunchConfig:
     router: str = ""  # [router]: "" peers meet at the world; "start": the launcher starts
     # `routers` of them; else the endpoints of routers already running, comma-separated
     routers: int = 1  # [router] count: how many the launcher starts (linked; clients know all)
+    cell: float = 0.1  # metres of a map_server map (`map = "x.yaml"`) per cell of ours
     ros2: str = ""  # [ros2] connect: rmw_zenoh's router, for the live bridge; "": no bridge
     ros2_domain: int = 0  # [ros2] domain: the ROS_DOMAIN_ID the bridge publishes in
 
@@ -218,7 +220,7 @@ class LaunchConfig:
         return max(self.control_period / self.speed, 0.005)
 
     def truth(self) -> np.ndarray:
-        return read_map(self.map)
+        return read_map(self.map, self.cell)
 
     def write_json(self, path: Path) -> None:
         path.write_text(json.dumps(asdict(self), indent=1), encoding="utf-8")
@@ -475,7 +477,7 @@ def _restarts(where: str, data: dict) -> dict[str, bool]:
 
 def _check_floor(where: str, config: LaunchConfig) -> None:
     """The map, its calibration and the robots' starts, checked against each other."""
-    truth = read_map(config.map)  # a MapError names the map file
+    truth = read_map(config.map, config.cell)  # a MapError names the map file
     setup, robots = config.camera_gps, config.robots
     if setup.points:  # a bad calibration is refused now, not when the camera starts
         try:
@@ -841,7 +843,13 @@ def _typed(where: str, settings: dict) -> dict:
 
 
 #: Upper bounds that keep every clock and timeout a real number of seconds.
-_HIGHEST = {"step_time": 3600.0, "control_period": 60.0, "speed": 10_000.0, "report_timeout": 600.0}
+_HIGHEST = {
+    "step_time": 3600.0,
+    "control_period": 60.0,
+    "speed": 10_000.0,
+    "report_timeout": 600.0,
+    "cell": 10.0,
+}
 
 
 def relocated(path: str | Path) -> str:

@@ -1,6 +1,7 @@
 """Map files: one text line per row k, one character per column j.
 
-`#` obstacle, `.` free, `?` unknown. The first line is row k = 1.
+`#` obstacle, `.` free, `?` unknown. The first line is row k = 1. A `.yaml` file is a
+map_server map (`base.mapserver`), read into cells of `cell` metres.
 """
 
 from __future__ import annotations
@@ -43,9 +44,14 @@ def parse_map(text: str, source: str = "<map>") -> np.ndarray:
     return grid
 
 
-def read_map(path: str | Path) -> np.ndarray:
-    """Read a map file; a missing or unreadable file is a MapError too."""
+def read_map(path: str | Path, cell: float | None = None) -> np.ndarray:
+    """Read a map file (or a map_server `.yaml` into cells of `cell` metres, 0.1 by default);
+    a missing or unreadable file is a MapError too."""
     path = Path(path)
+    if path.suffix.lower() in (".yaml", ".yml"):
+        from base.mapserver import CELL, import_map_server
+
+        return import_map_server(path, cell or CELL).grid
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:

@@ -33,6 +33,7 @@ def _number(kind: type, low: float, high: float = math.inf) -> Callable[[str], f
 
 _COUNT = _number(int, 1)
 _NON_NEGATIVE = _number(float, 0)
+_CELL = _number(float, 0.01, 10)
 
 
 class _Version(argparse.Action):
@@ -49,11 +50,15 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+_CELL_HELP = "metres of a map_server .yaml map per cell of ours (0.1)"
+
+
 def _explore_parser(sub: argparse._SubParsersAction) -> None:
     from base.policy import ALGORITHMS, METHODS, POLICIES
 
     ex = sub.add_parser("explore", help="one run of the step simulator")
     ex.add_argument("--map", required=True, type=map_file, help="map file (# obstacle, . free)")
+    ex.add_argument("--cell", type=_CELL, default=0.1, help=_CELL_HELP)
     ex.add_argument("--observers", type=_COUNT, help="number of observers (3, or --starts')")
     ex.add_argument("--algorithm", choices=ALGORITHMS, default="C")
     ex.add_argument("--alpha", type=_NON_NEGATIVE, default=30.0, help="C's distance weight (30)")
@@ -80,6 +85,7 @@ def _plan_parser(sub: argparse._SubParsersAction) -> None:
 
     pl = sub.add_parser("plan", help="one shortest path, drawn on the map")
     pl.add_argument("--map", required=True, type=map_file, help="map file (# . and ? for unknown)")
+    pl.add_argument("--cell", type=_CELL, default=0.1, help=_CELL_HELP)
     pl.add_argument("--from", dest="start", required=True, help="start K,J")
     pl.add_argument("--to", dest="goal", required=True, help="goal K,J")
     pl.add_argument("--role", choices=("observer", "actor"), default="observer")
@@ -93,6 +99,7 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
     xp.add_argument(
         "--map", default=str(DEFAULT_MAP), type=map_file, help="map file (maps/navlab.txt)"
     )
+    xp.add_argument("--cell", type=_CELL, default=0.1, help=_CELL_HELP)
     xp.add_argument("--trials", type=_number(int, 1, 20), default=20, help="per row, 1–20 (20)")
     xp.add_argument(
         "--max-observers", type=_number(int, 1, 7), default=4, help="rows for 1..N observers (4)"
@@ -380,13 +387,26 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
 def _maps_parser(sub: argparse._SubParsersAction) -> None:
     from sim.arenas import FAMILIES
 
-    ma = sub.add_parser("maps", help="arenas we did not draw: a random map of a family")
-    ma.add_argument("which", choices=("generate",))
-    ma.add_argument("--family", required=True, choices=FAMILIES)
-    ma.add_argument("--seed", required=True, type=_number(int, 0), help="draws the map")
-    ma.add_argument("--rows", type=_COUNT, default=20, help="the map's rows (20)")
-    ma.add_argument("--cols", type=_COUNT, default=27, help="the map's columns (27)")
-    ma.add_argument("--out", metavar="FILE", help="write the map here (else print it)")
+    ma = sub.add_parser(
+        "maps",
+        help="maps: an arena we did not draw (generate), a map_server map in (import) or out "
+        "(export)",
+    )
+    ma.add_argument("which", choices=("generate", "import", "export"))
+    ma.add_argument(
+        "file", nargs="?", help="import: the map_server MAP.yaml; export: our map file (MAP.txt)"
+    )
+    ma.add_argument("--family", choices=FAMILIES, help="generate: the arena's family")
+    ma.add_argument("--seed", type=_number(int, 0), help="generate: draws the map")
+    ma.add_argument("--rows", type=_COUNT, default=20, help="generate: the map's rows (20)")
+    ma.add_argument("--cols", type=_COUNT, default=27, help="generate: the map's columns (27)")
+    ma.add_argument("--cell", type=_CELL, default=0.1, help=_CELL_HELP)
+    ma.add_argument(
+        "--out",
+        metavar="FILE",
+        help="generate, import: write the map here (else print it); export: PREFIX of "
+        "PREFIX.yaml and PREFIX.pgm",
+    )
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -99,7 +99,7 @@ def experiment(args: argparse.Namespace) -> int:
         raise InputError("--plot draws the exploration figures; use it with 'exploration'")
     if args.plot and args.max_observers < 3:
         raise InputError("--plot draws three observers' runs: use --max-observers 3 or more")
-    truth = read_map(args.map)
+    truth = read_map(args.map, args.cell)
     jobs = args.jobs or os.cpu_count() or 1
     console = Console()
     make_rows = exploration_rows if args.which == "exploration" else actor_rows

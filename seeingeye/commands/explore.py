@@ -16,7 +16,7 @@ from sim.stepsim import REACHED, run
 
 
 def scenario_from(args: argparse.Namespace) -> Scenario:
-    truth = read_map(args.map)
+    truth = read_map(args.map, args.cell)
     if args.starts:
         observers = tuple(parse_cells(args.starts))
         if args.observers not in (None, len(observers)):

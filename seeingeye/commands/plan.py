@@ -13,7 +13,7 @@ from seeingeye.commands.output import draw
 
 
 def plan(args: argparse.Namespace) -> int:
-    known = read_map(args.map)
+    known = read_map(args.map, args.cell)
     start, goal = parse_cell(args.start), parse_cell(args.goal)
     for what, cell in (("--from", start), ("--to", goal)):
         if not inside(known.shape, cell):
