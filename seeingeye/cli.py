@@ -67,8 +67,11 @@ def _explore_parser(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--goal", help="the actor's goal K,J (1-based)")
     ex.add_argument("--actor-start", help="the actor's start K,J")
     ex.add_argument(
-        "--starts", help='observers\' starts "K,J;K,J;..." (default: ⟨2+2i, 2⟩, i = 1..N)'
+        "--starts",
+        help='observers\' starts "K,J;K,J;..." (default: ⟨2+2i, 2⟩, i = 1..N), or "team": '
+        "the team (and with --actor, the actor and its goal) deployed together from --seed",
     )
+    ex.add_argument("--seed", type=_number(int, 0), default=0, help="--starts team: the draw (0)")
     ex.add_argument("--method", choices=METHODS, default="auto", help="path planner (auto)")
     ex.add_argument("--no-give-way", action="store_true", help=_NO_GIVE_WAY)
     ex.add_argument(
@@ -100,6 +103,13 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
         "--map", default=str(DEFAULT_MAP), type=map_file, help="map file (maps/navlab.txt)"
     )
     xp.add_argument("--cell", type=_CELL, default=0.1, help=_CELL_HELP)
+    xp.add_argument(
+        "--starts",
+        choices=("paper", "team"),
+        help="the paper's fixed starts (navlab's floor: the default there), or each trial's "
+        "team deployed together on a seeded free cell (the default on any other floor)",
+    )
+    xp.add_argument("--seed", type=_number(int, 0), default=0, help="--starts team: the draws (0)")
     xp.add_argument("--trials", type=_number(int, 1, 20), default=20, help="per row, 1–20 (20)")
     xp.add_argument(
         "--max-observers", type=_number(int, 1, 7), default=4, help="rows for 1..N observers (4)"
@@ -379,6 +389,10 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--max-observers", type=_number(int, 1, 7), default=4, help="arenas: 1..N observers (4)"
     )
     be.add_argument("--max-steps", type=_COUNT, default=3000, help="arenas: per-run guard (3000)")
+    be.add_argument(
+        "--maps", metavar="DIR", help="arenas: the map files of DIR instead (teams from --seed)"
+    )
+    be.add_argument("--cell", type=_CELL, default=0.1, help="arenas: " + _CELL_HELP)
     be.add_argument(
         "--jobs", type=_number(int, 0), default=0, help="arenas: worker processes (0: per core)"
     )

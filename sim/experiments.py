@@ -104,7 +104,22 @@ class Row:
         alpha = "" if self.alpha is None else f" α={self.alpha:g}"
         return f"{self.observers} obs, {self.algorithm}{alpha}"
 
-    def scenarios(self, truth: np.ndarray, name: str, trials: int = 20) -> list[Scenario]:
+    def scenarios(
+        self, truth: np.ndarray, name: str, trials: int = 20, team: int | None = None
+    ) -> list[Scenario]:
+        """The row's trials: the paper's fixed starts, or with `team` (a seed) a team
+        deployed together on any floor, trial k's drawn from (team, k) (`sim.deploy`): rows of
+        the same team size share their starts, so they pair trial by trial."""
+        if team is not None:
+            from sim.deploy import team_starts
+
+            placed = [
+                team_starts(truth, self.observers, (team, k), actor=self.actor is not None)
+                for k in range(trials)
+            ]
+            return [
+                Scenario(truth, t.observers, actor=t.actor, goal=t.goal, name=name) for t in placed
+            ]
         if self.actor is None:
             starts = exploration_starts(self.observers)[:trials]
             return [Scenario(truth, s, name=name) for s in starts]
@@ -118,6 +133,14 @@ class Row:
         if self.actor is not None:
             return PAPER_ACTOR.get((self.observers, self.actor))
         return PAPER_EXPLORATION.get((self.observers, self.algorithm, self.alpha))
+
+
+def paper_starts_fit(truth: np.ndarray) -> bool:
+    """Whether the paper's fixed starts and goal fit the map: navlab's shape, every one free."""
+    from sim.arenas import protocol_cells
+
+    cells = protocol_cells(truth.shape)
+    return bool(cells) and all(truth[c] == 0 for c in cells)
 
 
 def exploration_rows(max_observers: int = 4, give_way: bool = True) -> list[Row]:

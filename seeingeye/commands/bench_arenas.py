@@ -7,7 +7,9 @@ by start:
 - exploration: µN(CP) / min(µN of the best C over α, µN(NC)), the best chosen per arena;
 - the actor: µNA(CP + OA) / min(µNA(C + MA), µNA(C + NMA)).
 The table holds the geometric means of those ratios over the generated arenas, beside the
-issue's targets, and navlab's own. With `--plots`, η(n) of C, NC and CP and the actor's
+issue's targets, and navlab's own. With `--maps DIR`, the arenas are the map files of DIR (ours
+or map_server `.yaml`), each trial's team deployed together from `--seed` (`sim.deploy`).
+With `--plots`, η(n) of C, NC and CP and the actor's
 distance to the goal over time for MA and OA (three observers, navlab).
 """
 
@@ -86,28 +88,38 @@ def bench_arenas(args: argparse.Namespace) -> int:
     console = Console()
     jobs = args.jobs or os.cpu_count() or 1
     rows = _rows(args.max_observers)
-    maps: list[tuple[str, np.ndarray]] = [
-        (f"{family} {seed}", generate(family, seed))
-        for family in FAMILIES
-        for seed in range(args.seed, args.seed + args.arenas)
-    ]
-    maps.append(("navlab", read_map(MAPS / "navlab.txt")))
+    team = None
+    if args.maps:  # the user's floors, each trial's team deployed together from --seed
+        maps = user_maps(Path(args.maps), args.cell)
+        team = args.seed
+    else:
+        maps = [
+            (f"{family} {seed}", generate(family, seed))
+            for family in FAMILIES
+            for seed in range(args.seed, args.seed + args.arenas)
+        ]
+        maps.append(("navlab", read_map(MAPS / "navlab.txt")))
     per_map: dict[str, dict[int, dict[str, object]]] = {}
     navlab_results: list[list[Trial]] = []
     for i, (name, truth) in enumerate(maps, 1):
         trials = args.trials or 10
         console.print(f"[{i}/{len(maps)}] {name}: {len(rows)} rows × {trials} trials")
-        results = run_rows(rows, truth, name, trials, args.max_steps, jobs, console)
+        results = run_rows(rows, truth, name, trials, args.max_steps, jobs, console, team)
         per_map[name] = ratios(rows, results)
         if name == "navlab":
             navlab_results = results
     sizes = sorted({r.observers for r in rows})
     generated = [name for name, _ in maps if name != "navlab"]
+    which = (
+        f"{len(generated)} maps of {args.maps}, teams deployed from seed {args.seed}"
+        if args.maps
+        else f"{len(generated)} generated arenas (seeds {args.seed}–"
+        f"{args.seed + args.arenas - 1} of {', '.join(FAMILIES)}) and navlab"
+    )
     table = Table(
         title=(
-            f"CP and OA over the paper's best, {len(generated)} generated arenas (seeds "
-            f"{args.seed}–{args.seed + args.arenas - 1} of {', '.join(FAMILIES)}) and navlab, "
-            f"{args.trials or 10} trials each: geometric mean of the per-arena ratio"
+            f"CP and OA over the paper's best, {which}, {args.trials or 10} trials each: "
+            "geometric mean of the per-arena ratio"
         )
     )
     for head in (
@@ -128,7 +140,7 @@ def bench_arenas(args: argparse.Namespace) -> int:
         ac = _geomean([v for m in generated if (v := per_map[m][n]["actor"])])  # type: ignore[misc]
         cp_left = sum(int(per_map[m][n]["cp_unfinished"]) for m in generated)  # type: ignore[call-overload]
         oa_left = sum(int(per_map[m][n]["oa_unfinished"]) for m in generated)  # type: ignore[call-overload]
-        nav = per_map["navlab"][n]
+        nav = per_map["navlab"][n] if "navlab" in per_map else {"exploration": None, "actor": None}
         summary[str(n)] = {
             "exploration": ex,
             "actor": ac,
@@ -157,6 +169,16 @@ def bench_arenas(args: argparse.Namespace) -> int:
         for path in plot_beyond(rows, navlab_results, Path(args.plots)):
             console.print(f"wrote {path}")
     return 0
+
+
+def user_maps(folder: Path, cell: float) -> list[tuple[str, np.ndarray]]:
+    """Every map file of a folder (ours, `.txt`, and map_server `.yaml`), by name."""
+    if not folder.is_dir():
+        raise InputError(f"--maps {folder}: no such folder")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".txt", ".yaml", ".yml"))
+    if not files:
+        raise InputError(f"--maps {folder}: no map files (.txt, or map_server .yaml) in it")
+    return [(p.stem, read_map(p, cell)) for p in files]
 
 
 def _fmt(value: float | None) -> str:

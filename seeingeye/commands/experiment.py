@@ -20,6 +20,7 @@ from sim.experiments import (
     actor_rows,
     exploration_rows,
     paired,
+    paper_starts_fit,
     run_trial,
     summarise_actor,
     summarise_exploration,
@@ -32,17 +33,26 @@ def _work(job: tuple[int, int, Scenario, object, int]) -> tuple[int, int, Trial]
 
 
 def run_rows(
-    rows: list[Row], truth, name: str, trials: int, max_steps: int, jobs: int, console: Console
+    rows: list[Row],
+    truth,
+    name: str,
+    trials: int,
+    max_steps: int,
+    jobs: int,
+    console: Console,
+    team: int | None = None,
 ) -> list[list[Trial]]:
     """Every trial of every row, over `jobs` processes, with a progress bar; each row's trials
-    in the order of their starts, so rows are paired trial by trial."""
-    for row in rows:  # a start that does not fit the map is one clear line, before any work
-        for scenario in row.scenarios(truth, name, trials):
+    in the order of their starts, so rows are paired trial by trial. `team`: each trial's team
+    deployed together from that seed, instead of the paper's starts."""
+    scenarios = [row.scenarios(truth, name, trials, team) for row in rows]
+    for row_scenarios in scenarios:  # a start that does not fit the map: one line, no work
+        for scenario in row_scenarios:
             scenario.check()
     work = [
         (i, k, scenario, row.policy(), max_steps)
-        for i, row in enumerate(rows)
-        for k, scenario in enumerate(row.scenarios(truth, name, trials))
+        for i, (row, row_scenarios) in enumerate(zip(rows, scenarios, strict=True))
+        for k, scenario in enumerate(row_scenarios)
     ]
     done: list[dict[int, Trial]] = [{} for _ in rows]
     columns = ("{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
@@ -102,18 +112,33 @@ def experiment(args: argparse.Namespace) -> int:
     truth = read_map(args.map, args.cell)
     jobs = args.jobs or os.cpu_count() or 1
     console = Console()
+    starts = args.starts or ("paper" if paper_starts_fit(truth) else "team")
+    if starts == "paper" and not paper_starts_fit(truth):
+        raise InputError(
+            f"{args.map}: the paper's starts fit only navlab's 20 × 27 floor with them free; "
+            "use --starts team"
+        )
+    if starts == "team" and not args.starts:
+        console.print(f"{args.map}: not navlab's shape: each trial's team deployed together")
+    team = args.seed if starts == "team" else None
     make_rows = exploration_rows if args.which == "exploration" else actor_rows
     rows = make_rows(args.max_observers, give_way=not args.no_give_way)
-    results = run_rows(rows, truth, args.map, args.trials, args.max_steps, jobs, console)
+    results = run_rows(rows, truth, args.map, args.trials, args.max_steps, jobs, console, team)
     if args.which == "exploration":
         summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]
-        title = f"Exploration on {args.map} ({args.trials} trials per row)"
+        how = f", teams deployed from seed {args.seed}" if team is not None else ""
+        title = f"Exploration on {args.map} ({args.trials} trials per row{how})"
         heads = ["obs", "alg", "α", "µN", "σN", "Eη(50)", "N/LB", "stalled"]
         ours = ["mean_N", "std_N", "mean_eta50", "N_over_LB", "unfinished"]
         paper_heads = ["µN", "σN", "Eη(50)"]
     else:
         summaries = [summarise_actor(r, t) for r, t in zip(rows, results, strict=True)]
-        title = f"Actor on {args.map}, goal ⟨9, 15⟩ ({args.trials} trials per row)"
+        where = (
+            f"teams and goals deployed from seed {args.seed}"
+            if team is not None
+            else "goal ⟨9, 15⟩"
+        )
+        title = f"Actor on {args.map}, {where} ({args.trials} trials per row)"
         heads = ["obs", "alg", "actor", "µNA", "σNA", "µPA", "σPA", "NA/LB", "unfinished"]
         ours = ["mean_NA", "std_NA", "mean_PA", "std_PA", "NA_over_LB", "unfinished"]
         paper_heads = ["µNA", "σNA", "µPA", "σPA"]
@@ -125,7 +150,7 @@ def experiment(args: argparse.Namespace) -> int:
         setting = [str(row.observers), row.algorithm, str(row.actor)]
         if row.actor is None:
             setting = [str(row.observers), row.algorithm, _fmt(row.alpha)]
-        paper = row.paper() or (None,) * len(paper_heads)
+        paper = (row.paper() if team is None else None) or (None,) * len(paper_heads)
         digits = {"N_over_LB": 2, "NA_over_LB": 2}
         table.add_row(
             *setting, *(_fmt(s[k], digits.get(k, 0)) for k in ours), *(_fmt(p) for p in paper)

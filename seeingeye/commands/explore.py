@@ -17,6 +17,15 @@ from sim.stepsim import REACHED, run
 
 def scenario_from(args: argparse.Namespace) -> Scenario:
     truth = read_map(args.map, args.cell)
+    if args.starts == "team":  # deployed together from a seeded free cell (`sim.deploy`)
+        from sim.deploy import team_starts
+
+        if args.goal or args.actor_start:
+            raise InputError(
+                "--starts team places the actor and its goal: leave out --goal, --actor-start"
+            )
+        team = team_starts(truth, args.observers or 3, args.seed, actor=bool(args.actor))
+        return Scenario(truth, team.observers, team.actor, team.goal, name=args.map).check()
     if args.starts:
         observers = tuple(parse_cells(args.starts))
         if args.observers not in (None, len(observers)):
