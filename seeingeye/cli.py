@@ -337,6 +337,7 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
             "arenas",
             "scale",
             "safety",
+            "ros2",
         ),
     )
     be.add_argument(
@@ -377,7 +378,7 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--trials",
         type=_number(int, 1, 20),
         help="auction: exploration trials per team (4); arenas: trials per row, 1–20 (10); "
-        "safety: missions (3)",
+        "safety: missions (3); ros2: missions each way (3)",
     )
     be.add_argument(
         "--arenas", type=_COUNT, default=3, help="arenas: generated arenas per family (3)"
@@ -483,6 +484,7 @@ _RUNS = {
     ("bench", "arenas"): "seeingeye.commands.bench_arenas:bench_arenas",
     ("bench", "scale"): "seeingeye.commands.bench_scale:bench_scale",
     ("bench", "safety"): "seeingeye.commands.bench_safety:bench_safety",
+    ("bench", "ros2"): "seeingeye.commands.bench_ros2:bench_ros2",
 }
 
 
