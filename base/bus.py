@@ -4,25 +4,30 @@ Measured traps this wrapper avoids (see shared/notes/zenoh.md): multicast scouti
 every peer listens, so peers find each other only through the endpoints they are given; the
 session is closed on every exit path (an open callback subscriber hangs the interpreter at
 exit); commands and reports use BLOCK congestion control (DROP lost 12 % flat out); a bad
-payload is dropped and counted, never raised inside Zenoh's callback thread.
+payload is dropped and counted, never raised inside Zenoh's callback thread. Every publisher
+keeps a history of what it sent (`History`), which the recorder recovers when it missed some.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
+import math
 import re
 import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from typing import TypeVar
 
 import zenoh
+from zenoh import ext
 
 from base.logs import logger
-from base.messages import Log, MessageError, WrongKind, check_key, decode, encode
+from base.messages import Log, MessageError, WrongKind, check_key, decode, encode, kind_of
 from base.security import Security, access_rules, from_arg
 
 log = logger("bus")
@@ -59,6 +64,8 @@ def settings(
     out["adminspace/enabled"] = True  # to read the port a :0 listener got
     # a hung (not dead) process is noticed after ~1 s, not the default 10 s (notes/zenoh.md)
     out["transport/link/tx/lease"] = 1000
+    # the publishers' histories (zenoh-ext's advanced publishers) need their samples stamped
+    out["timestamping/enabled"] = True
     if mode == "client":  # its router may still be starting: wait for it, within reason
         out["connect/timeout_ms"] = int(1000 * CLIENT_WAIT)
     out["connect/retry"] = {
@@ -82,6 +89,40 @@ def tls_endpoints(endpoints: Iterable[str]) -> list[str]:
     return ["tls/" + e.removeprefix("tcp/") if e.startswith("tcp/") else e for e in endpoints]
 
 
+@dataclass(frozen=True)
+class History:
+    """How much of what it sent each publisher keeps for a subscriber that missed it (the
+    recorder, frozen or restarted: zenoh-ext's advanced publisher, a sample cache, and miss
+    detection by heartbeat): `seconds` of it at the highest rate its topic can have in the run
+    (poses and wheel samples every `period`, a step's messages a few times every `step`),
+    within [MIN_SAMPLES, MAX_SAMPLES]; 0 seconds: none."""
+
+    seconds: float = 15.0
+    period: float = 0.005  # wall seconds: the camera's and the controller's
+    step: float = 0.02  # wall seconds a step
+
+    def samples(self, key: str) -> int:
+        """The cache of the publisher of `key` (relative to the namespace)."""
+        kind = kind_of(key)
+        name = getattr(kind, "KIND", "")
+        if name in ("pose", "drive"):
+            rate = 1 / self.period
+        elif name == "frame":
+            rate = 2.0  # the camera records a frame or two a second
+        elif name == "log":
+            rate = 50.0  # a burst of log lines
+        else:  # a step's: commands, reports (repeated), bids (repeated), map, plan, mission
+            rate = max(4 / self.step, 10.0)
+        count = math.ceil(self.seconds * rate)
+        if name in ("known_map", "frame"):  # big ones: a keyframe may be 1 MB
+            count = min(count, BIG_SAMPLES)
+        return max(MIN_SAMPLES, min(MAX_SAMPLES, count))
+
+
+MIN_SAMPLES, MAX_SAMPLES, BIG_SAMPLES = 16, 20_000, 300
+HEARTBEAT = 0.5  # seconds: how soon a subscriber learns of a publisher's last samples
+
+
 class Bus:
     """One process's session, with every key under `namespace/`. Use it as a context manager."""
 
@@ -93,8 +134,10 @@ class Bus:
         connect: Iterable[str] = (),
         security: Security | None = None,
         client: bool = False,
+        history: History | None = History(),
     ) -> None:
-        """With `client`, a client of the router at `connect`: all its traffic through it."""
+        """With `client`, a client of the router at `connect`: all its traffic through it.
+        `history`: what every publisher keeps (None: plain puts, nothing kept)."""
         if not NAMESPACE.fullmatch(namespace):
             raise ValueError(f"bad namespace {namespace!r}")
         self.namespace = namespace.rstrip("/")
@@ -109,17 +152,22 @@ class Bus:
         self._renewing = False  # a misdelivery (see `_misdelivered`)
         self.renewed = 0
         self._checked: set[tuple[str, type]] = set()  # keys published, found in the table
+        self.history = history if history is not None and history.seconds > 0 else None
+        self._publishers: dict[tuple[str, bool], object] = {}  # (key, block): its publisher
+        self.sent: Counter[str] = Counter()  # messages put, by key (relative)
 
     @classmethod
     def of_process(cls, args: argparse.Namespace, me: str) -> Bus:
         """The bus of a process started by the launcher, from its `--namespace`, `--listen`,
-        `--connect`, `--security` (`me`'s credentials) and `--client` arguments."""
+        `--connect`, `--security` (`me`'s credentials) and `--client` arguments, and the
+        run's `--config` (how much history its publishers keep)."""
         return cls(
             args.namespace,
             listen=args.listen,
             connect=args.connect.split(",") if args.connect else [],  # routers: any of them
             security=from_arg(args.security, me),
             client=args.client,
+            history=history_of(getattr(args, "config", None)),
         )
 
     def __enter__(self) -> Bus:
@@ -130,6 +178,17 @@ class Bus:
 
     def close(self) -> None:
         self.closed = True
+        if self.sent:  # the sender's own count, against which a recording is judged
+            log.info(
+                "sent %d messages on %d keys (%s)",
+                sum(self.sent.values()),
+                len(self.sent),
+                ", ".join(f"{k} {n}" for k, n in sorted(self.sent.items())),
+            )
+        for publisher in self._publishers.values():
+            with contextlib.suppress(zenoh.ZError):
+                publisher.undeclare()  # type: ignore[attr-defined]
+        self._publishers.clear()
         self._keep.clear()
         self._subscribers.clear()
         self.session.close()
@@ -151,7 +210,24 @@ class Bus:
         if (suffix, type(message)) not in self._checked:
             check_key(suffix, type(message), "put")
             self._checked.add((suffix, type(message)))
-        self.session.put(self.key(suffix), encode(message), congestion_control=congestion)
+        payload = encode(message)
+        with self._lock:
+            self.sent[suffix] += 1
+        if self.history is None:
+            self.session.put(self.key(suffix), payload, congestion_control=congestion)
+            return
+        publisher = self._publishers.get((suffix, block))
+        if publisher is None:
+            publisher = ext.declare_advanced_publisher(
+                self.session,
+                self.key(suffix),
+                congestion_control=congestion,
+                cache=ext.CacheConfig(self.history.samples(suffix)),
+                sample_miss_detection=ext.MissDetectionConfig(heartbeat=HEARTBEAT),
+                publisher_detection=True,
+            )
+            self._publishers[(suffix, block)] = publisher
+        publisher.put(payload)  # type: ignore[attr-defined]
 
     def subscribe(self, suffix: str, kind: type[M], callback: Callable[[str, M], None]) -> None:
         """Call `callback(key, message)` for each valid message; drop and count the others."""
@@ -288,6 +364,20 @@ class _BusLog(logging.Handler):
             self.bus.publish(f"log/{self.name}", message, block=False)
         except Exception:  # a log line must never take a process down
             self.handleError(record)
+
+
+def history_of(config: str | None) -> History:
+    """The history a run's publishers keep, from its checked config (run.json): `history`
+    seconds at its camera period and step; the default without one."""
+    if not config:
+        return History()
+    from base.launchfile import LaunchConfig
+
+    try:
+        run = LaunchConfig.read_json(config)
+    except (OSError, ValueError, KeyError, TypeError):
+        return History()
+    return History(run.history, run.wall_period, run.wall_step)
 
 
 def watch_end(bus: Bus, ended: threading.Event, grace: float = 20.0) -> None:

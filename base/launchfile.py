@@ -2,6 +2,8 @@
 
     map = "../maps/navlab.txt"        # relative to the launch file; or a map_server .yaml
     cell = 0.1                        # a .yaml map: metres of it per cell of ours (0.1)
+    history = 15.0                    # wall seconds of what it sent each publisher keeps,
+                                      # for a recorder that missed it (0: none)
     goal = [9, 15]                    # ⟨k, j⟩, 1-based; leave out for pure exploration
     algorithm = "C"                   # C, NC, EB (the paper's) or CP (ours)
     alpha = 30.0
@@ -192,6 +194,7 @@ class LaunchConfig:
     router: str = ""  # [router]: "" peers meet at the world; "start": the launcher starts
     # `routers` of them; else the endpoints of routers already running, comma-separated
     routers: int = 1  # [router] count: how many the launcher starts (linked; clients know all)
+    history: float = 15.0  # wall seconds of what it sent every publisher keeps (0: none)
     cell: float = 0.1  # metres of a map_server map (`map = "x.yaml"`) per cell of ours
     ros2: str = ""  # [ros2] connect: rmw_zenoh's router, for the live bridge; "": no bridge
     ros2_domain: int = 0  # [ros2] domain: the ROS_DOMAIN_ID the bridge publishes in
@@ -831,7 +834,7 @@ def _typed(where: str, settings: dict) -> dict:
             out[key] = float(value)
         else:
             number = not isinstance(value, bool) and isinstance(value, int | float)
-            zero_ok = key in ("alpha", "penalty")
+            zero_ok = key in ("alpha", "penalty", "history")
             high = _HIGHEST.get(key, 1e6)
             if not number or not (0 < value <= high or (zero_ok and value == 0)):
                 raise InputError(f"{where}: {key} must be a number in (0, {high:g}], got {value!r}")
@@ -849,6 +852,7 @@ _HIGHEST = {
     "speed": 10_000.0,
     "report_timeout": 600.0,
     "cell": 10.0,
+    "history": 600.0,
 }
 
 

@@ -338,6 +338,7 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
             "scale",
             "safety",
             "ros2",
+            "history",
         ),
     )
     be.add_argument(
@@ -378,7 +379,7 @@ def _bench_parser(sub: argparse._SubParsersAction) -> None:
         "--trials",
         type=_number(int, 1, 20),
         help="auction: exploration trials per team (4); arenas: trials per row, 1–20 (10); "
-        "safety: missions (3); ros2: missions each way (3)",
+        "safety: missions (3); ros2, history: missions each way (3)",
     )
     be.add_argument(
         "--arenas", type=_COUNT, default=3, help="arenas: generated arenas per family (3)"
@@ -485,6 +486,7 @@ _RUNS = {
     ("bench", "scale"): "seeingeye.commands.bench_scale:bench_scale",
     ("bench", "safety"): "seeingeye.commands.bench_safety:bench_safety",
     ("bench", "ros2"): "seeingeye.commands.bench_ros2:bench_ros2",
+    ("bench", "history"): "seeingeye.commands.bench_history:bench_history",
 }
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import queue
 import signal
 import sys
 import threading
@@ -35,9 +36,10 @@ import numpy as np
 import zenoh
 from foxglove import messages as fm
 from mcap.writer import CompressionType, Writer
+from zenoh import ext
 
 from base import logs
-from base.bus import Bus, watch_end
+from base.bus import Bus, history_of, watch_end
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapstream import MapFollower
@@ -56,10 +58,24 @@ from base.messages import (
     kind_of,
 )
 from seeingeye import provenance, views
+from seeingeye.history import (
+    GAP_SCHEMA,
+    GAPS,
+    LATE,
+    Gap,
+    Gaps,
+    Tail,
+    Written,
+    ask,
+    sent_ns,
+    source_of,
+)
 from seeingeye.json_view import as_json, json_schema
 from seeingeye.live import Declared, Described, Live, LiveError
 
 FLUSH_EVERY = 1.0
+CATCH_UP = (0.5, 2.0)  # seconds after start: the caches asked (the peers met, and again)
+ASK_AGAIN = (0.5, 1.0, 2.0, 4.0)  # seconds between the asks for a publisher's missed samples
 SCENE_EVERY = 50_000_000  # ns: 20 robot scenes a second at most
 GRID_RATE = 10_000_000  # bytes of Grid a second (5 a cell): 10⁴ cells every 5 ms, 10⁶ every 0.5 s
 PROFILE = "seeingeye"
@@ -141,6 +157,7 @@ class Recorder:
         self.grid_due = 0  # ns: the next Grid's earliest log time
         self.unshown: tuple[np.ndarray, str, int, int] | None = None  # the newest map not drawn
         self.live = live  # the decodable channels also go to a Foxglove WebSocket as they come
+        self.recovered = 0  # samples that came late, from their publishers' histories
 
     def describe(self, metadata: dict[str, str], attachments: list[tuple[str, str, bytes]]) -> None:
         """The file's own description: one metadata record, and files attached."""
@@ -235,6 +252,12 @@ class Recorder:
                 self._view("/views/robots", scene, key, ns, ns)
                 self._view("/tf", views.transforms(self.poses, ns), key, ns, ns)
 
+    def gap(self, gap: Gap) -> None:
+        """A gap, written where it was found."""
+        schema = ("record_gap", "jsonschema", json.dumps(GAP_SCHEMA).encode())
+        with self.lock:
+            self._write(GAPS, "json", schema, gap.key, gap.json(), gap.to_ns, gap.to_ns)
+
     def flush(self) -> None:
         with self.lock:
             self.writer.flush()
@@ -285,21 +308,90 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
+    # a restarted recorder: the parts before this one, whose end the caches may send again
+    before = [p for p in recording_parts(Path(args.out)) if p != Path(args.out)][: _index(args.out)]
+    tail = Tail(before, history_of(args.config).seconds)
+    gaps = Gaps()
+    written = Written()
+    misses: queue.Queue[tuple[str, int]] = queue.Queue()
+
+    def missed(miss: ext.Miss) -> None:  # on Zenoh's thread: the asking is done elsewhere
+        misses.put((str(miss.source), miss.nb))
+
+    def lost(source: str) -> None:
+        """A publisher's samples missing for good (holes among the sequence numbers written
+        of it), each said once, as a gap."""
+        count = written.holes(source) - gaps.reported[source]
+        if count <= 0:
+            return
+        gap = gaps.missed(source, count, time.time_ns())
+        recorder.gap(gap)
+        log.warning(
+            "missed %d messages on %s that no history held (in a silence of %.1f s)",
+            gap.missed,
+            gap.key,
+            (gap.to_ns - gap.from_ns) / 1e9,
+        )
+
     with Bus.of_process(args, "recorder") as bus:
 
         def receive(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:
                 key = str(sample.key_expr)
+                payload = sample.payload.to_bytes()
+                now, sent = time.time_ns(), sent_ns(sample)
+                source, sn = source_of(sample)
+                if not written.first(source, sn):
+                    return  # live and from a cache both
+                gaps.heard_from(source, key, now)
+                if tail.again(key, payload, sent):
+                    return  # the part before holds it
+                late = sent is not None and now - sent > LATE
+                if late:  # recovered from its publisher's history: where it belongs
+                    recorder.recovered += 1
                 try:
-                    recorder.on_sample(key, sample.payload.to_bytes(), time.time_ns())
+                    recorder.on_sample(key, payload, sent if late else now)  # type: ignore[arg-type]
                 except Exception:  # a view we could not draw: said once a key, the rest kept
                     recorder.failed[key] += 1
                     if recorder.failed[key] == 1:
                         log.exception("cannot record a view of %s (counted from now on)", key)
 
-        bus.keep(bus.session.declare_subscriber(bus.key("**"), receive))
+        subscriber = ext.declare_advanced_subscriber(
+            bus.session, bus.key("**"), receive, recovery=ext.RecoveryConfig(heartbeat=True)
+        )
+        bus.keep(subscriber)
+        bus.keep(subscriber.sample_miss_listener(missed))
+
+        def recover() -> None:
+            """What was sent before we came (late, or again), from every publisher's cache,
+            once the session has met its peers and again; then each miss the subscriber gives
+            up on is asked for once more, and what no cache holds is a gap."""
+            start = time.monotonic()
+            for at in CATCH_UP:
+                if stop.wait(max(0.0, start + at - time.monotonic())):
+                    return
+                ask(bus.session, bus.key("**"), receive)
+            while not stop.is_set():
+                try:
+                    source, _count = misses.get(timeout=0.5)
+                except queue.Empty:
+                    continue
+                key = gaps.keys.get(source)
+                # right after a freeze the session may not know the publisher's cache yet:
+                # asked again a little later, while holes remain
+                for pause in ASK_AGAIN:
+                    if key is None or written.holes(source) <= gaps.reported[source]:
+                        break
+                    ask(bus.session, key, receive)
+                    if stop.wait(pause):
+                        return
+                lost(source)
+
+        threading.Thread(target=recover, name="recover", daemon=True).start()
         bus.token("recorder")
         log.info("recording %s/** to %s", args.namespace, args.out)
+        if tail.end:
+            log.info("going on after %s", ", ".join(p.name for p in before))
         ended = threading.Event()
         watch_end(bus, ended)
         while not stop.wait(FLUSH_EVERY):
@@ -307,17 +399,24 @@ def main(argv: list[str] | None = None) -> int:
                 time.sleep(0.5)  # the last messages are still on their way
                 break
             recorder.flush()
+    for source in written.sources():  # holes no miss was said of
+        lost(source)
     recorder.finish()
     if live is not None:
         live.stop()
     total = sum(recorder.counts.values())
     log.info(
-        "wrote %d messages on %d channels to %s (%d undecodable%s)",
+        "wrote %d messages on %d channels to %s (%d undecodable%s; %d recovered from the "
+        "publishers' histories, %d already in the part before, %d lost in %d gaps)",
         total,
         len(recorder.channels),
         args.out,
         recorder.dropped,
         f", {sum(recorder.failed.values())} without their views" if recorder.failed else "",
+        recorder.recovered,
+        tail.skipped,
+        gaps.lost,
+        len(gaps.found),
     )
     maps = recorder.maps
     if maps.gaps or maps.refused:
@@ -327,6 +426,20 @@ def main(argv: list[str] | None = None) -> int:
             maps.refused,
         )
     return 0
+
+
+def recording_parts(path: Path) -> list[Path]:
+    """The parts of the recording `path` belongs to, in order (`record info`'s rule)."""
+    from seeingeye.commands.record import recording_parts as parts
+
+    return parts(path.with_name(path.name.split(".part")[0] + path.suffix))
+
+
+def _index(out: str) -> int:
+    """How many parts come before `out`: 0 for run.mcap, 1 for run.part2.mcap, …"""
+    stem = Path(out).stem
+    number = stem.rsplit(".part", 1)[1] if ".part" in stem else ""
+    return int(number) - 1 if number.isdigit() else 0
 
 
 if __name__ == "__main__":

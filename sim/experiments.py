@@ -135,14 +135,6 @@ class Row:
         return PAPER_EXPLORATION.get((self.observers, self.algorithm, self.alpha))
 
 
-def paper_starts_fit(truth: np.ndarray) -> bool:
-    """Whether the paper's fixed starts and goal fit the map: navlab's shape, every one free."""
-    from sim.arenas import protocol_cells
-
-    cells = protocol_cells(truth.shape)
-    return bool(cells) and all(truth[c] == 0 for c in cells)
-
-
 def exploration_rows(max_observers: int = 4, give_way: bool = True) -> list[Row]:
     rows = []
     for n in range(1, max_observers + 1):

@@ -48,7 +48,10 @@ SDK = textwrap.dedent(
     import json, sys
     from zenoh_ros2_sdk.discovery import get_topic_info, get_topic_names_and_types
     port = int(sys.argv[1])
-    topics = get_topic_names_and_types(router_ip="127.0.0.1", router_port=port, timeout=2.0)
+    for _ in range(10):  # a new session learns the tokens from the router: until it has them
+        topics = get_topic_names_and_types(router_ip="127.0.0.1", router_port=port, timeout=2.0)
+        if "/map" in dict(topics):
+            break
     info = get_topic_info("/map", router_ip="127.0.0.1", router_port=port, timeout=2.0,
                           verbose=True)
     pubs = [(p.node_name, p.node_namespace, p.topic_type, p.type_hash, p.qos)

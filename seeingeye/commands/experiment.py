@@ -14,13 +14,13 @@ from base.errors import InputError
 from base.files import write_json
 from base.mapfile import read_map
 from base.scenario import Scenario
+from sim.arenas import SHAPE as NAVLAB_SHAPE
 from sim.experiments import (
     Row,
     Trial,
     actor_rows,
     exploration_rows,
     paired,
-    paper_starts_fit,
     run_trial,
     summarise_actor,
     summarise_exploration,
@@ -112,11 +112,11 @@ def experiment(args: argparse.Namespace) -> int:
     truth = read_map(args.map, args.cell)
     jobs = args.jobs or os.cpu_count() or 1
     console = Console()
-    starts = args.starts or ("paper" if paper_starts_fit(truth) else "team")
-    if starts == "paper" and not paper_starts_fit(truth):
+    # the paper's starts on navlab's shape (a blocked one is then said), teams elsewhere
+    starts = args.starts or ("paper" if truth.shape == NAVLAB_SHAPE else "team")
+    if starts == "paper" and truth.shape != NAVLAB_SHAPE:
         raise InputError(
-            f"{args.map}: the paper's starts fit only navlab's 20 × 27 floor with them free; "
-            "use --starts team"
+            f"{args.map}: the paper's starts fit only navlab's 20 × 27 floor; use --starts team"
         )
     if starts == "team" and not args.starts:
         console.print(f"{args.map}: not navlab's shape: each trial's team deployed together")

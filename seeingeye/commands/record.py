@@ -116,6 +116,9 @@ def info(args: argparse.Namespace) -> int:
         schema = schemas.get(channel.schema_id)
         name = schema.name if schema is not None else "-"
         print(f"  {channel.topic:32s} {channel.message_encoding:8s} {name:22s} {counts[cid]:7d}")
+    if any(c.topic == "/record/gaps" for c in channels.values()):
+        for line in gaps_of(path):
+            print(line)
     parts = recording_parts(path)
     if len(parts) > 1:  # a restarted recorder went on in these (open them together in Foxglove)
         print("parts of this recording (`record play` plays them all, in order):")
@@ -123,6 +126,33 @@ def info(args: argparse.Namespace) -> int:
             _, _, part_counts, whole = read_counts(part)
             print(f"  {part.name}: {sum(part_counts.values())} messages{'' if whole else ', cut'}")
     return 0
+
+
+def gaps_of(path: Path) -> list[str]:
+    """What the recorder found missing for good (`/record/gaps`, seeingeye.history), as lines."""
+    import json
+
+    found = []
+    channel = None
+    try:
+        with path.open("rb") as f:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Channel) and record.topic == "/record/gaps":
+                    channel = record.id
+                elif isinstance(record, Message) and record.channel_id == channel:
+                    found.append(json.loads(record.data))
+    except (McapError, OSError, ValueError, EOFError, struct.error):
+        pass
+    if not found:
+        return []
+    lost = sum(int(g.get("missed", 0)) for g in found)
+    lines = [
+        f"gaps: {len(found)}, {lost} messages lost for good (no publisher's history held them)"
+    ]
+    for g in found:
+        start = _when(g["from_ns"]) if g.get("from_ns") else "?"
+        lines.append(f"  {g['key']}: {g['missed']} missed, from {start} to {_when(g['to_ns'])}")
+    return lines
 
 
 def recording_parts(path: Path) -> list[Path]:
