@@ -22,6 +22,7 @@ import queue
 import sys
 import threading
 import time
+from dataclasses import replace
 
 import zenoh
 
@@ -48,6 +49,7 @@ from base.messages import (
 from base.stopping import leave_on
 
 START_TIMEOUT = 30.0  # seconds to find the world, the robot's port and the first pose
+LINK_TIMEOUT = 0.5  # world seconds a command waits for the robot's reply
 
 log = logger("agent")
 
@@ -151,7 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     if config.world == "physics" and not port:
         log.error("%s: real motion needs the robot's serial port (--port)", args.id)
         return 2
-    link = EpuckLink(port) if port else None
+    # its replies awaited LINK_TIMEOUT world seconds (the e-puck's tools' half second in the
+    # lab); at least 50 ms of wall time, for a busy machine
+    link = EpuckLink(port, timeout=max(LINK_TIMEOUT / config.speed, 0.05)) if port else None
     try:
         if link is not None and not link.connect(time.monotonic() + START_TIMEOUT):
             log.error("cannot open %s within %.0f s", port, START_TIMEOUT)
@@ -238,6 +242,13 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
             try:
                 command = agent.commands.get(timeout=resend)
             except queue.Empty:
+                if driver is not None and report.adrift and driver.halt(within=resend):
+                    # its link is back and it stands: it says so, from where it stands now
+                    cell = agent.wait_cell(None, resend) or report.cell
+                    log.warning(
+                        "step %d: the link is back; the robot stopped at %s", report.step, cell
+                    )
+                    report = replace(report, cell=cell, adrift=False)
                 continue
             if command.step <= report.step:
                 continue  # a repeat of a command already carried out
@@ -249,7 +260,12 @@ def run(args: argparse.Namespace, config: LaunchConfig, link: EpuckLink | None) 
                 # out here would leave the robot a step behind the plan
                 cell = agent.wait_cell(command.step, config.report_timeout) or report.cell
             sensed = sv_states(truth, cell) if observer else []
-            report = Report(args.id, command.step, cell, cell == command.cell, sensed)
+            adrift = driver is not None and driver.adrift
+            if adrift:
+                log.warning(
+                    "step %d: the link is down: the robot may be driving, blind", command.step
+                )
+            report = Report(args.id, command.step, cell, cell == command.cell, sensed, adrift)
         if peer is not None:
             planning.join(timeout=2.0)  # it may be saying the mission is over: let it finish
             peer.stopping.set()

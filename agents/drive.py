@@ -72,6 +72,7 @@ class Driver:
     stale_after: float = 0.0  # world seconds; 0: five samples
     trouble: Counter[str] = field(default_factory=Counter)
     lateness: list[float] = field(default_factory=list)  # wall seconds, every sample
+    adrift: bool = False  # the link failed and the last stop did not get through
 
     def _fresh(self) -> Pose | None:
         pose, arrived = self.latest()
@@ -82,11 +83,14 @@ class Driver:
 
     def halt(self, within: float = 0.0) -> bool:
         """Stop the wheels, trying for up to `within` wall seconds (reconnecting if need be);
-        False when the robot could not be told."""
+        False when the robot could not be told (it is then adrift: it may drive on)."""
         if self.link.halt(within):
+            self.adrift = False
             return True
         self.trouble["stop failed"] += 1
-        log.warning("could not stop the robot on %s", self.link.port)
+        if not self.adrift:
+            log.warning("could not stop the robot on %s: it may drive on, blind", self.link.port)
+        self.adrift = True
         return False
 
     def step(self, step: int, cell: Cell, robot: str) -> Cell | None:
@@ -110,6 +114,7 @@ class Driver:
         )
         control = Dfl(self.gains)
         moving = (0.0, 0.0)  # the (v, ω) last sent
+        cut = False  # the link failed this step (and has not answered since)
         t0 = time.monotonic()
         for k in range(self.clock.samples):
             due = t0 + k * wall_Tc
@@ -131,12 +136,18 @@ class Driver:
                 left, right = wheel_speeds(v, omega)
                 moving = (v, omega)
                 try:
-                    self.link.speed(left, right)
+                    # once the link has failed this step, one try a sample (not three):
+                    # the robot drives on at its last speeds until one gets through
+                    self.link.speed(left, right, tries=1 if cut else None)
+                    if cut:
+                        log.info("step %d: the link is back", step)
+                    cut = False
                 except LinkError as err:
                     moving = (0.0, 0.0)  # the robot never got these speeds
                     self.trouble["link"] += 1
-                    if self.trouble["link"] == 1:
-                        log.warning("step %d: %s", step, err)
+                    if not cut:
+                        log.warning("step %d: the link failed (%s)", step, err)
+                    cut = True
             x_ref, y_ref = reference.p
             self.publish(
                 Drive(

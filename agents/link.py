@@ -108,10 +108,12 @@ class EpuckLink:
         self.close()
 
     # --- commands ---------------------------------------------------------------------
-    def command(self, line: str) -> str:
-        """Send one ASCII command; its reply line (without the line end), or LinkError."""
+    def command(self, line: str, tries: int | None = None) -> str:
+        """Send one ASCII command; its reply line (without the line end), or LinkError after
+        `tries` tries (the link's `retries`)."""
         letter = line[:1].lower()
-        for _ in range(self.retries):
+        tries = tries or self.retries
+        for _ in range(tries):
             if not self._open():
                 raise LinkError(f"{self.port} is not open")
             assert self._serial is not None
@@ -133,12 +135,12 @@ class EpuckLink:
                 self._serial.write(b"\x00\r")
             except PORT_ERRORS as err:
                 self._drop(err)
-        raise LinkError(f"no answer to {line!r} from {self.port} after {self.retries} tries")
+        raise LinkError(f"no answer to {line!r} from {self.port} after {tries} tries")
 
-    def speed(self, left: int, right: int) -> None:
+    def speed(self, left: int, right: int, tries: int | None = None) -> None:
         left = max(-MAX_WHEEL, min(MAX_WHEEL, int(left)))
         right = max(-MAX_WHEEL, min(MAX_WHEEL, int(right)))
-        self.command(f"D,{left},{right}")
+        self.command(f"D,{left},{right}", tries)
 
     def stop(self) -> None:
         """Wheels to zero (LEDs stay: the camera may be watching them)."""

@@ -38,6 +38,10 @@
     endpoint = "tcp/10.0.0.1:7447"    # one already running (zenohd), or a list of them; leave
                                       # out to have the launcher start `seeingeye router` on
     count = 2                         # the world's host, or this many, linked to each other
+    [link]                            # the virtual e-pucks' Bluetooth links' faults (sim.radio),
+    latency = 0.02                    # world seconds one way, ± jitter; loss and corruption a
+    outage = 1.5                      # byte; outages of `outage` s every `outage_every` s on
+                                      # average; an empty table: a loaded piconet's defaults
     [ros2]                            # a live bridge to ROS 2 over rmw_zenoh (leave out: none)
     connect = "tcp/127.0.0.1:7447"    # rmw_zenoh's router (the default)
     domain = 0                        # ROS_DOMAIN_ID (the default)
@@ -115,12 +119,15 @@ class Fault:
     """Halfway through step `at_step`, with the robots moving: SIGKILL the robot's process, or
     one of the mission's own (`kill`: the coordinator, recorder, camera, router or world); or
     from that step's command on, trap the robot in place (`trap`: the world stops moving it, an
-    obstacle no sensor sees); or blind the camera for some steps (`blind`)."""
+    obstacle no sensor sees); or blind the camera for some steps (`blind`); or cut a robot's
+    serial link for `seconds` (`cut`, physics)."""
 
     at_step: int
     kill: str = ""
     trap: str = ""
     blind: int = 0  # the camera delivers no frames for this many steps (camera = "rendered")
+    cut: str = ""  # halfway through the step, the robot's serial link is out for `seconds`
+    seconds: float = 0.0  # world seconds (physics: the robot drives on at its last speeds)
 
 
 @dataclass(frozen=True)
@@ -196,6 +203,8 @@ class LaunchConfig:
     routers: int = 1  # [router] count: how many the launcher starts (linked; clients know all)
     history: float = 15.0  # wall seconds of what it sent every publisher keeps (0: none)
     cell: float = 0.1  # metres of a map_server map (`map = "x.yaml"`) per cell of ours
+    link: dict[str, float] = field(default_factory=dict)  # [link]: the virtual e-pucks'
+    # serial links' faults (sim.radio.LinkFaults' fields); empty: a perfect wire
     ros2: str = ""  # [ros2] connect: rmw_zenoh's router, for the live bridge; "": no bridge
     ros2_domain: int = 0  # [ros2] domain: the ROS_DOMAIN_ID the bridge publishes in
 
@@ -287,6 +296,7 @@ _FILLED = {
     "routers",
     "ros2",
     "ros2_domain",
+    "link",
 }
 _TABLES = {
     "robot",
@@ -299,6 +309,7 @@ _TABLES = {
     "security",
     "router",
     "ros2",
+    "link",
 }
 _DEFAULTS = {f.name: f.default for f in fields(LaunchConfig)}
 #: the plain values a launch file may set, each checked by `_typed`: LaunchConfig's own
@@ -332,6 +343,7 @@ def load(path: str | Path) -> LaunchConfig:
     tls, certs, acl = _security(where, path.parent, data.get("security"))
     router, routers = _router(where, data.get("router"))
     ros2, domain = ros2_table(where, data.get("ros2"))
+    link = link_table(where, data.get("link"))
     settings = _typed(where, {k: data[k] for k in _SETTINGS if k in data})
     try:  # the policy's own checks; its fields are the launch file's keys
         chosen = {k: settings.pop(k) for k in _POLICY_KEYS if k in settings}
@@ -358,6 +370,7 @@ def load(path: str | Path) -> LaunchConfig:
         routers=routers,
         ros2=ros2,
         ros2_domain=domain,
+        link=link,
         **settings,
     )
     _check_floor(where, config)
@@ -415,10 +428,30 @@ def _faults(where: str, data: dict, ids: list[str]) -> list[Fault]:
     processes), or blinds the camera, at a step."""
     faults = []
     for f in _tables(where, data, "fault"):
-        if set(f) not in ({"at_step", "kill"}, {"at_step", "trap"}, {"at_step", "blind"}):
+        if set(f) not in (
+            {"at_step", "kill"},
+            {"at_step", "trap"},
+            {"at_step", "blind"},
+            {"at_step", "cut", "seconds"},
+        ):
             raise InputError(
-                f"{where}: a [[fault]] has at_step and kill, trap or blind, got {sorted(f)}"
+                f"{where}: a [[fault]] has at_step and kill, trap or blind, or cut and seconds, "
+                f"got {sorted(f)}"
             )
+        if "cut" in f:
+            seconds = f["seconds"]
+            if f["cut"] not in ids:
+                raise InputError(f"{where}: [[fault]] cuts {f['cut']!r}, which is not a robot")
+            if (
+                isinstance(seconds, bool)
+                or not isinstance(seconds, int | float)
+                or not (0 < seconds <= 600)
+            ):
+                raise InputError(f"{where}: [[fault]] seconds must be in (0, 600], got {seconds!r}")
+            faults.append(
+                Fault(_int(where, "at_step", f["at_step"], 0), cut=f["cut"], seconds=float(seconds))
+            )
+            continue
         if "blind" in f:
             faults.append(
                 Fault(
@@ -601,6 +634,37 @@ def ros2_endpoint(where: str, endpoint: object) -> str:
             f"{where}: the ROS 2 endpoint must be like {ROS2_ROUTER}, got {endpoint!r}"
         )
     return endpoint
+
+
+#: a [link] table's keys, their defaults (a loaded piconet: sim.radio) and highest values
+LINK = {
+    "latency": (0.020, 5.0),
+    "jitter": (0.015, 5.0),
+    "loss": (1e-4, 0.5),
+    "corruption": (1e-4, 0.5),
+    "outage": (1.5, 600.0),
+    "outage_every": (120.0, 1e6),
+}
+
+
+def link_table(where: str, table: object) -> dict[str, float]:
+    """[link]: the virtual e-pucks' link faults, each key defaulted (sim.radio); none: a
+    perfect wire."""
+    if table is None:
+        return {}
+    if not isinstance(table, dict) or not set(table) <= set(LINK):
+        raise InputError(f"{where}: [link] may hold {', '.join(LINK)}")
+    out = {}
+    for key, (default, top) in LINK.items():
+        value = table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= top:
+            raise InputError(
+                f"{where}: [link] {key} must be a number in [0, {top:g}], got {value!r}"
+            )
+        out[key] = float(value)
+    if out["jitter"] > out["latency"]:
+        raise InputError(f"{where}: [link] jitter must not exceed latency")
+    return out
 
 
 def ros2_table(where: str, table: object) -> tuple[str, int]:

@@ -81,6 +81,7 @@ class Report:
     cell: Cell
     reached: bool
     sensed: list[tuple[int, int, int]]
+    adrift: bool = False  # its serial link is down: it may still be driving, blind
 
 
 @dataclass(frozen=True)

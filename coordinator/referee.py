@@ -3,8 +3,9 @@ each robot's peer in auction mode: the reports by step and who is alive (`Report
 lost robots' bodies touch (`Wrecks`), and the rules that turn a step's reports into its
 `Outcome` and announce the step (`Referee`).
 
-A robot whose liveliness token vanishes (its process died) is lost at once; one that reports
-"not reached" `STUCK_AFTER` steps in a row is stuck, and lost too; one that misses
+A robot whose liveliness token vanishes (its process died) is lost at once, and so is one whose
+report says its link is down (`adrift`: it may drive on, blind) until a report says it is back;
+one that reports "not reached" `STUCK_AFTER` steps in a row is stuck, and lost too; one that misses
 `MISSES_ALLOWED` reports in a row is lost. Lost robots' cells become obstacles; so does every
 cell a lost robot's measured pose touches afterwards: a real e-puck whose agent died keeps its
 last wheel speeds and drives on until it hits something.
@@ -303,6 +304,16 @@ class Referee:
             self.misses[robot] = 0
             outcome.cells[robot] = report.cell
             outcome.sensed.extend(report.sensed)
+            if report.adrift:  # its link is down: it may drive on, blind, wherever it goes
+                outcome.lost.append(robot)
+                outcome.blocked.append(cell)  # it may still be on its way there
+                self.held.setdefault(robot, set()).add(cell)
+                log.warning(
+                    "step %d: %s's link is down: lost until it is back, its cells obstacles",
+                    step,
+                    robot,
+                )
+                continue
             moving = cell != self.cells[robot]
             # a robot held up by another that stayed in its way is not itself stuck
             blocked = any(r != robot and got[r].cell == cell for r in commands if r in got)
@@ -380,8 +391,8 @@ class Referee:
             else:
                 heard = self.reports.heard.get(robot, 0.0)
                 fresh = heard > self.lost_at.get(robot, 0.0) + REJOIN_AFTER
-            if robot in commands or report is None or not fresh:
-                continue  # no sign of life since it was lost
+            if robot in commands or report is None or not fresh or report.adrift:
+                continue  # no sign of life since it was lost, or still adrift
             if robot not in self.reports.alive and self.bus.is_alive(robot):
                 self.reports.on_alive(robot, True)  # reports, and a token: the DELETE was stale
             if robot not in self.reports.alive or robot in self.reports.gone:

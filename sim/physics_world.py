@@ -29,6 +29,7 @@ from base.logs import logger
 from base.messages import Command, Pose, Unattended
 from sim.physics import Body, Floor
 from sim.ptys import EpuckPort
+from sim.radio import PERFECT, LinkFaults, Radio
 
 log = logger("world")
 MAX_ROLL = 0.05  # world seconds: a longer gap between ticks is rolled in pieces
@@ -55,7 +56,17 @@ class PhysicsWorld:
         self.floor = Floor(
             config.truth(), bodies, slip=config.slip, speed_noise=config.speed_noise, seed=seed
         )
-        self.ports = {r.id: EpuckPort(links / f"{r.id}.tty") for r in simulated}
+        self.cuts = {f.cut: f for f in config.faults if f.cut and f.cut in bodies}
+        faults = LinkFaults(**config.link) if config.link else PERFECT
+        self.ports = {
+            r.id: EpuckPort(
+                links / f"{r.id}.tty",
+                radio=Radio(faults, config.speed, seed * 1000 + i)
+                if config.link or r.id in self.cuts
+                else None,
+            )
+            for i, r in enumerate(simulated)
+        }
         self.traps = {f.trap: f.at_step for f in config.faults if f.trap and f.trap in bodies}
         self.random = random.Random(seed)
         self.noise = config.pose_noise
@@ -64,12 +75,35 @@ class PhysicsWorld:
         self.quiet: dict[str, float] = {}  # robot → when its next contact is logged
         self.unattended_after = max(UNATTENDED, 10 * config.wall_period)
         self.adrift: dict[str, float] = {}  # unattended robot → when it is said next
+        self.out: dict[str, bool] = {}  # robot → its link is out
 
     def on_command(self, command: Command) -> None:
+        cut = self.cuts.get(command.robot)
+        if cut is not None and command.step >= cut.at_step:
+            del self.cuts[command.robot]  # once: halfway through the step, the robots moving
+            radio = self.ports[command.robot].radio
+            assert radio is not None
+            radio.cut(time.monotonic() + self.config.wall_step / 2, cut.seconds)
+            log.info(
+                "step %d: %s's link is cut for %.1f s", command.step, command.robot, cut.seconds
+            )
         at = self.traps.get(command.robot)
         if at is not None and command.step >= at and not self.floor.bodies[command.robot].trapped:
             self.floor.bodies[command.robot].trapped = True  # a bool: safe across threads
             log.info("step %d: %s is trapped", command.step, command.robot)
+
+    def _outages(self, now: float) -> None:
+        """Say when a robot's link goes out and comes back."""
+        for robot, port in self.ports.items():
+            if port.radio is None:
+                continue
+            down = port.radio.down(now)
+            if down != self.out.get(robot, False):
+                self.out[robot] = down
+                if down:
+                    log.warning("%s's link is out: the robot keeps its last wheel speeds", robot)
+                else:
+                    log.warning("%s's link is back", robot)
 
     def roll(self, world_seconds: float) -> None:
         """Every robot on by what its wheels did in `world_seconds`."""
@@ -156,6 +190,9 @@ class PhysicsWorld:
             last = now
             for port in ready:
                 port.pump()
+            for port in ports:  # the radio's bytes that are due, both ways
+                port.tick(now)
+            self._outages(now)
             if now >= next_pose:
                 next_pose = max(next_pose + period, now)
                 for seen, truth in self.poses(time.time()):
@@ -175,8 +212,19 @@ class PhysicsWorld:
             ready, _, _ = select.select(ports, [], [], min(left, TICK))
             for port in ready:
                 port.pump()
+            for port in ports:
+                port.tick(time.monotonic())
 
     def close(self) -> None:
+        radios = [(r, p.radio) for r, p in self.ports.items() if p.radio is not None]
+        if radios:
+            log.info(
+                "the links: %s",
+                ", ".join(
+                    f"{r} {x.lost} bytes lost, {x.garbled} garbled, {x.blocked} cut off"
+                    for r, x in radios
+                ),
+            )
         driving = [
             f"{r} at ({p.epuck.left}, {p.epuck.right}) steps/s"
             for r, p in self.ports.items()

@@ -19,13 +19,20 @@ from pathlib import Path
 
 from base.logs import logger
 from sim.firmware import VirtualEpuck
+from sim.radio import Radio
 
 log = logger("world")
 
 
 class EpuckPort:
-    def __init__(self, link: Path | None = None, epuck: VirtualEpuck | None = None) -> None:
+    def __init__(
+        self,
+        link: Path | None = None,
+        epuck: VirtualEpuck | None = None,
+        radio: Radio | None = None,
+    ) -> None:
         self.epuck = epuck or VirtualEpuck()
+        self.radio = radio  # the link's faults (`sim.radio`); None: a perfect wire
         self.master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self.master, False)
@@ -47,22 +54,41 @@ class EpuckPort:
         return self.master
 
     def pump(self) -> int:
-        """Answer whatever the client has sent; the bytes read."""
+        """Answer whatever the client has sent (through the radio's faults when it has one);
+        the bytes read."""
         try:
             data = os.read(self.master, 4096)
         except (BlockingIOError, OSError):
             return 0
-        if data:
-            self.heard = time.monotonic()
+        if self.radio is None:
+            self._feed(data)
+        else:
+            self.radio.send("up", data, time.monotonic())
+            self.tick(time.monotonic())
+        return len(data)
+
+    def tick(self, now: float) -> None:
+        """Whatever the radio holds that is due by `now`: to the robot, and its answers back."""
+        if self.radio is None:
+            return
+        self._feed(self.radio.due("up", now))
+        self.write(self.radio.due("down", now))
+
+    def _feed(self, data: bytes) -> None:
+        if not data:
+            return
+        self.heard = time.monotonic()
         try:
             answer = self.epuck.feed(data)
         except Exception as err:  # a firmware bug must not take the whole world down
             self.faults += 1
             if self.faults == 1:
                 log.exception("virtual e-puck on %s failed on %r: %s", self.device, data, err)
-            return len(data)
-        self.write(answer)
-        return len(data)
+            return
+        if self.radio is None:
+            self.write(answer)
+        else:
+            self.radio.send("down", answer, time.monotonic())
 
     def write(self, data: bytes) -> None:
         while data:

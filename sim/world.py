@@ -163,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 watch_end(bus, ended)
                 physics.run(bus, ended)
-                physics.linger(LINGER)
+                physics.linger(LINGER + config.wall_step)  # the agents wake within a step
             else:
                 grid_loop(bus, GridWorld(config), config.wall_period, ended)
     finally:

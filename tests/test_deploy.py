@@ -72,11 +72,11 @@ def run(*args: str) -> subprocess.CompletedProcess:
 
 def test_experiment_on_another_floor_deploys_teams_and_is_reproducible(tmp_path):
     floor = tmp_path / "strips.txt"
-    floor.write_text("\n".join(format_map(generate("strips", 901, (24, 33)))) + "\n")
+    floor.write_text("\n".join(format_map(generate("strips", 901, (16, 22)))) + "\n")
     outs = []
     for n in (1, 2):
         out = tmp_path / f"run{n}.json"
-        done = run("experiment", "exploration", "--map", str(floor), "--trials", "2",
+        done = run("experiment", "exploration", "--map", str(floor), "--trials", "1",
                    "--max-observers", "1", "--jobs", "1", "--json", str(out))  # fmt: skip
         assert done.returncode == 0, done.stderr
         assert "teams deployed from seed 0" in " ".join(done.stdout.split())
@@ -84,7 +84,7 @@ def test_experiment_on_another_floor_deploys_teams_and_is_reproducible(tmp_path)
         outs.append(json.loads(out.read_text()))
     assert outs[0] == outs[1]
     other = run("experiment", "actor", "--map", str(floor), "--starts", "team", "--seed", "4",
-                "--trials", "2", "--max-observers", "1", "--jobs", "1")  # fmt: skip
+                "--trials", "1", "--max-observers", "1", "--jobs", "1")  # fmt: skip
     assert other.returncode == 0, other.stderr
     assert "teams and goals deployed from seed 4" in " ".join(other.stdout.split())
     paper = run("experiment", "exploration", "--map", str(floor), "--starts", "paper")

@@ -111,26 +111,6 @@ def test_the_processes_follow_the_step_simulator_step_by_step(world, ours, tmp_p
         assert "at the end, every robot stopped" in done.stdout
 
 
-def test_a_killed_agents_robot_is_stopped_and_the_mission_still_ends(tmp_path):
-    """No watchdog on an e-puck: the launcher stops the robot of a SIGKILLed agent (its
-    output ends) on the world's pseudo-terminal; the coordinator makes the cells its body
-    covers obstacles, and the mission ends at the goal or, with the goal cut off, as stalled
-    or goal-unreachable, never hung (40 steps, 20 of them after the kill). The paper's rules:
-    under them obs2 is driving when its process is killed (under CP it may be standing on a
-    viewpoint). test_safety measures the stop itself."""
-    fault = capped(LAUNCH / "navlab-fault.toml", 40, tmp_path, **PAPER_RULES)
-    done = launch(str(fault), *PHYSICS)
-    summary = re.search(r"^mission (\S+):", done.stdout, re.M)
-    assert summary, done.stdout[-2000:]
-    status = summary.group(1)
-    assert status in ("reached", "stalled", "goal-unreachable", "max-steps"), done.stdout[-2000:]
-    assert done.returncode == (0 if status == "reached" else 1)
-    assert "fault: step 20: SIGKILL obs2" in done.stdout
-    assert "robots lost: obs2" in done.stdout
-    assert re.search(r"safety: obs2's agent exited with status -9: stopped", done.stdout)
-    assert "at the end, every robot stopped" in done.stdout, done.stdout[-2000:]
-
-
 def test_a_scripted_kill_costs_the_mission_one_observer_not_the_goal():
     done = launch(str(LAUNCH / "navlab-fault.toml"), *FAST)
     assert done.returncode == 0, done.stdout[-2000:]

@@ -141,7 +141,7 @@ def test_ros2_tools_see_the_mission_and_a_killed_bridge_comes_back(tmp_path):
         out = tmp_path / "run.json"
         proc = subprocess.Popen(
             [sys.executable, "-m", "seeingeye", "launch", str(LAUNCH / "navlab-paper.toml"),
-             "--world", "grid", "--speed", "20", "--json", str(out),
+             "--world", "grid", "--speed", "40", "--json", str(out),
              "--ros2", f"tcp/127.0.0.1:{port}"],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT,
         )  # fmt: skip

@@ -5,8 +5,10 @@ Each mission is a shipped launch file (`navlab`, `navlab-1`, `navlab-6`, `navlab
 `seeingeye launch` with recording (grid motion at speed 150, but the camera mission at its own
 physics and pace), plus one to three faults drawn from the seed: an observer SIGKILLed, an
 observer trapped, the coordinator SIGKILLed (the launcher restarts it from its checkpoint), the
-recorder SIGKILLed (restarted into a new part), the camera SIGKILLed (camera missions: restarted,
-it takes up its tracks), the router SIGKILLed (router missions: restarted on its endpoint),
+recorder SIGKILLed (restarted into a new part), lossy links (the mission in physics at speed 15,
+every e-puck's link a loaded piconet's, `sim.radio`, and one observer's cut off for 2–20 s of
+world time), the camera SIGKILLed (camera missions: restarted, it takes up its tracks), the
+router SIGKILLed (router missions: restarted on its endpoint),
 garbage on every key for the whole mission, and — where network namespaces can be made (root
 and iproute2, `sim.netns`) — a cut link: the mission runs on three hosts (the world,
 coordinator, recorder and a router whose clients they all are on lab1, half the observers on
@@ -48,7 +50,15 @@ MISSIONS = (
     "navlab-secure.toml",
     "navlab-camera.toml",
 )
-FAULTS = ("kill observer", "trap observer", "kill coordinator", "kill recorder", "garbage")
+FAULTS = (
+    "kill observer",
+    "trap observer",
+    "kill coordinator",
+    "kill recorder",
+    "garbage",
+    "lossy links",
+)
+LOSSY = "lossy links"  # physics (speed 15), every link a loaded piconet's, one cut off a while
 #: the services a mission of its kind may lose, besides FAULTS
 SERVICE_FAULTS = {"navlab-camera.toml": "kill camera", "navlab-secure.toml": "kill router"}
 CUT = "cut link"
@@ -112,6 +122,13 @@ def _faults(
             who = fault.split()[1]
             tables.append(f'[[fault]]\nat_step = {step}\nkill = "{who}"\n')
             names.append(f"kill {who} at {step}")
+        elif fault == LOSSY:
+            seconds = round(rnd.uniform(2.0, 20.0), 1)
+            tables.append(
+                f'[link]\n\n[[fault]]\nat_step = {step}\ncut = "{victims[0]}"\n'
+                f"seconds = {seconds}\n"
+            )
+            names.append(f"lossy links, {victims[0]}'s cut at {step} for {seconds:g} s")
         else:
             names.append("garbage")
     if cut is not None:
@@ -186,6 +203,8 @@ def run_one(
     started = time.monotonic()
     prefix = lab.run(1) if lab is not None and cut is not None else []
     pace = [] if "camera" in mission else ["--world", "grid", "--speed", "30" if prefix else "150"]
+    if any(f.startswith(LOSSY) for f in faults) and "camera" not in mission:
+        pace = ["--world", "physics", "--speed", "15"]  # links matter where wheels turn
     cutter: threading.Thread | None = None
 
     def pull_the_cable(seconds: float, host: int) -> None:
