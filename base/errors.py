@@ -20,3 +20,7 @@ class MapError(InputError):
 
 class ScenarioError(InputError):
     """Robots, goal or parameters that do not fit the map."""
+
+
+#: the exit status of a process that stopped writing because its disk filled (the recorder)
+DISK_FULL = 5

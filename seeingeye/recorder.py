@@ -22,8 +22,10 @@ on SIGTERM; a SIGKILL loses at most the last second.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import json
+import os
 import queue
 import signal
 import sys
@@ -40,6 +42,7 @@ from zenoh import ext
 
 from base import logs
 from base.bus import Bus, history_of, watch_end
+from base.errors import DISK_FULL
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapstream import MapFollower
@@ -74,6 +77,8 @@ from seeingeye.json_view import as_json, json_schema
 from seeingeye.live import Declared, Described, Live, LiveError
 
 FLUSH_EVERY = 1.0
+RESERVE = 2 << 20  # bytes held on the recorder's disk to finish a file when the disk fills
+LOW_WATER = 2 << 20  # bytes free below which recording stops, the file finished whole
 CATCH_UP = (0.5, 2.0)  # seconds after start: the caches asked (the peers met, and again)
 ASK_AGAIN = (0.5, 1.0, 2.0, 4.0)  # seconds between the asks for a publisher's missed samples
 SCENE_EVERY = 50_000_000  # ns: 20 robot scenes a second at most
@@ -137,6 +142,9 @@ class Recorder:
         self, path: Path, namespace: str, roles: dict[str, str], live: Live | None = None
     ) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = path
+        self.reserve = reserve(path.with_name(path.name + ".reserve"))
+        self.stopped = ""  # why recording stopped (a full disk), "" while it goes on
         self.file = path.open("wb")
         self.writer = Writer(self.file, compression=CompressionType.ZSTD)
         self.writer.start(profile=PROFILE, library=f"seeingeye {provenance.version()}")
@@ -190,9 +198,16 @@ class Recorder:
         ns: int,
         sent: int,
     ) -> None:
-        channel = self._channel(topic, encoding, schema, key)
-        self.counts[topic] += 1
-        self.writer.add_message(channel, ns, data, sent, sequence=self.counts[topic])
+        if self.stopped:
+            return
+        try:
+            channel = self._channel(topic, encoding, schema, key)
+            self.counts[topic] += 1
+            self.writer.add_message(channel, ns, data, sent, sequence=self.counts[topic])
+        except OSError as err:  # the disk is full: stop here, with what is written whole
+            self.counts[topic] -= 1
+            self.stopped = err.strerror or str(err)
+            return
         if self.live is not None and encoding != "msgpack":
             self.live.log(topic, encoding, schema, data, ns)
 
@@ -259,16 +274,57 @@ class Recorder:
             self._write(GAPS, "json", schema, gap.key, gap.json(), gap.to_ns, gap.to_ns)
 
     def flush(self) -> None:
+        """What is written so far onto the disk; and, while the disk has less than LOW_WATER
+        free, recording stops (the file is then finished while it can be)."""
         with self.lock:
-            self.writer.flush()
+            if self.stopped:
+                return
+            try:
+                self.writer.flush()
+            except OSError as err:
+                self.stopped = err.strerror or str(err)
+                return
+            free = disk_free(self.path)
+            if free is not None and free < LOW_WATER:
+                self.stopped = f"the disk is nearly full ({free / 1e6:.1f} MB free)"
 
     def finish(self) -> None:
+        """The file finished: its last chunk, its index and summary (with the disk full, into
+        the space the reserve held)."""
         with self.lock:
-            if self.unshown is not None:  # the last map, whatever the rate
+            if self.reserve is not None:
+                self.reserve.unlink(missing_ok=True)
+            if self.unshown is not None and not self.stopped:  # the last map, whatever the rate
                 known, key, ns, sent = self.unshown
                 self._view("/views/map", views.grid(known, ns), key, ns, sent)
-            self.writer.finish()
-            self.file.close()
+            try:
+                self.writer.finish()
+                self.file.close()
+            except OSError as err:  # torn: `record recover` reads what came before
+                self.stopped = self.stopped or err.strerror or str(err)
+                with contextlib.suppress(OSError):
+                    self.file.close()
+
+
+def reserve(path: Path) -> Path | None:
+    """RESERVE bytes of the recorder's disk held in a file of their own, freed to finish the
+    recording when the disk fills; None where they cannot be had."""
+    try:
+        with path.open("wb") as f:
+            os.posix_fallocate(f.fileno(), 0, RESERVE)
+    except (OSError, AttributeError):
+        path.unlink(missing_ok=True)
+        return None
+    return path
+
+
+def disk_free(path: Path) -> int | None:
+    """Bytes free for us on the disk of `path`, if the system says."""
+    try:
+        st = os.statvfs(path.parent)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -311,6 +367,8 @@ def main(argv: list[str] | None = None) -> int:
     # a restarted recorder: the parts before this one, whose end the caches may send again
     before = [p for p in recording_parts(Path(args.out)) if p != Path(args.out)][: _index(args.out)]
     tail = Tail(before, history_of(args.config).seconds)
+    for part in before:  # a killed recorder's reserve: its successor has its own
+        part.with_name(part.name + ".reserve").unlink(missing_ok=True)
     gaps = Gaps()
     written = Written()
     misses: queue.Queue[tuple[str, int]] = queue.Queue()
@@ -399,6 +457,8 @@ def main(argv: list[str] | None = None) -> int:
                 time.sleep(0.5)  # the last messages are still on their way
                 break
             recorder.flush()
+            if recorder.stopped:
+                break
     for source in written.sources():  # holes no miss was said of
         lost(source)
     recorder.finish()
@@ -425,6 +485,14 @@ def main(argv: list[str] | None = None) -> int:
             maps.gaps,
             maps.refused,
         )
+    if recorder.stopped:
+        log.error(
+            "recording stopped: %s; %s holds the %d messages written before",
+            recorder.stopped,
+            args.out,
+            total,
+        )
+        return DISK_FULL
     return 0
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from base.bus import NAMESPACE, Bus, tls_endpoints
-from base.errors import InputError
+from base.errors import DISK_FULL, InputError
 from base.launchfile import (
     ROS2_ROUTER,
     LaunchConfig,
@@ -424,6 +424,7 @@ class Supervisor:
         self.restarts = 0
         self.shown = -1
         self.fatal = ""  # why the mission cannot go on, when a process it needs died
+        self.disk_full = False  # the recorder stopped for a full disk (said once)
         # a `seeingeye.standby` on the world's host (`spare`)
         self.standby: Process | None = None
         self.spare_due = 0.0
@@ -499,6 +500,14 @@ class Supervisor:
                 if code != 0:  # 0: it saw the end
                     self.fatal = f"the world exited with status {code}: the mission cannot go on"
                     return False
+                continue
+            if process.name == "recorder" and code == DISK_FULL:
+                if not self.disk_full:  # its disk is full: a new part could not be written
+                    self.disk_full = True
+                    say(
+                        f"launch: recording stopped: the recorder's disk is full; "
+                        f"{process.output} holds what came before (the mission goes on)"
+                    )
                 continue
             if self.restarts >= MAX_RESTARTS:
                 continue
