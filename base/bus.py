@@ -27,7 +27,16 @@ import zenoh
 from zenoh import ext
 
 from base.logs import logger
-from base.messages import Log, MessageError, WrongKind, check_key, decode, encode, kind_of
+from base.messages import (
+    Log,
+    MessageError,
+    WrongKind,
+    check_key,
+    decode,
+    encode,
+    kind_of,
+    topic_of,
+)
 from base.security import Security, access_rules, from_arg
 
 log = logger("bus")
@@ -45,6 +54,7 @@ def settings(
     mode: str = "peer",
     security: Security | None = None,
     namespace: str = "",
+    team: Iterable[str] = (),
 ) -> dict[str, object]:
     """A peer's (or router's, or client's) Zenoh settings, key path → value: it listens on
     `listen` (a client does not) and connects to `connect`, with no multicast scouting; with
@@ -73,7 +83,31 @@ def settings(
         "period_max_ms": 250,
         "period_increase_factor": 1.5,
     }
+    names = sorted(set(team) | set(security.team if security is not None else ()))
+    if names and namespace:  # a flooding member's messages dropped where they come in
+        out["downsampling"] = [
+            {"flows": ["ingress"], "messages": ["put"], "rules": limits(namespace, names)}
+        ]
     return out
+
+
+#: the most messages a second one member may put on one of its keys: 10 times what a busy
+#: run does (a report 10 a second, a wheel sample every 5 ms); beyond, Zenoh drops them as they
+#: come in, before any of our code sees them (a flooding member costs the team little)
+RATES = {"report": 100.0, "goto": 100.0, "bids": 500.0, "drive": 2000.0, "log": 500.0}
+
+
+def limits(namespace: str, names: Iterable[str]) -> list[dict[str, object]]:
+    """Zenoh's downsampling rules: each member's own keys, at RATES."""
+    from base.security import role_of
+
+    rules: list[dict[str, object]] = []
+    for name in names:
+        rules.append({"key_expr": f"{namespace}/log/{name}", "freq": RATES["log"]})
+        if role_of(name) == "agent":
+            for kind in ("report", "goto", "bids", "drive"):
+                rules.append({"key_expr": f"{namespace}/robot/{name}/{kind}", "freq": RATES[kind]})
+    return rules
 
 
 def config(flat: dict[str, object]) -> zenoh.Config:
@@ -120,6 +154,19 @@ class History:
 
 
 MIN_SAMPLES, MAX_SAMPLES, BIG_SAMPLES = 16, 20_000, 300
+NOISY = 100  # messages dropped on one key that make its sender noisy, said again at each ×10
+
+
+def owner_of(key: str) -> str:
+    """Who puts on a key (relative to the namespace): a robot's agent for `robot/<id>/…`, a
+    process for its own `log/<name>`, else the role the topic table gives it."""
+    parts = key.split("/")
+    if len(parts) >= 2 and parts[0] in ("robot", "log", "alive"):
+        return parts[1]
+    topic = topic_of(key)
+    return topic.says if topic is not None else "?"
+
+
 HEARTBEAT = 0.5  # seconds: how soon a subscriber learns of a publisher's last samples
 
 
@@ -135,6 +182,7 @@ class Bus:
         security: Security | None = None,
         client: bool = False,
         history: History | None = History(),
+        team: Iterable[str] = (),
     ) -> None:
         """With `client`, a client of the router at `connect`: all its traffic through it.
         `history`: what every publisher keeps (None: plain puts, nothing kept)."""
@@ -142,7 +190,9 @@ class Bus:
             raise ValueError(f"bad namespace {namespace!r}")
         self.namespace = namespace.rstrip("/")
         mode = "client" if client else "peer"
-        flat = settings(listen, connect, mode=mode, security=security, namespace=self.namespace)
+        flat = settings(
+            listen, connect, mode=mode, security=security, namespace=self.namespace, team=team
+        )
         self.session = zenoh.open(config(flat))
         self.dropped: Counter[str] = Counter()
         self.closed = False
@@ -155,6 +205,7 @@ class Bus:
         self.history = history if history is not None and history.seconds > 0 else None
         self._publishers: dict[tuple[str, bool], object] = {}  # (key, block): its publisher
         self.sent: Counter[str] = Counter()  # messages put, by key (relative)
+        self._loud = {NOISY * 10**k for k in range(12)}  # drop counts at which noise is said
 
     @classmethod
     def of_process(cls, args: argparse.Namespace, me: str) -> Bus:
@@ -168,6 +219,7 @@ class Bus:
             security=from_arg(args.security, me),
             client=args.client,
             history=history_of(getattr(args, "config", None)),
+            team=team_of(getattr(args, "config", None)),
         )
 
     def __enter__(self) -> Bus:
@@ -245,9 +297,17 @@ class Bus:
             except MessageError as err:
                 with self._lock:
                     self.dropped[key] += 1
-                    first = self.dropped[key] == 1
-                if first:
+                    count = self.dropped[key]
+                if count == 1:
                     log.warning("dropped a message on %s: %s (counting further ones)", key, err)
+                elif count >= NOISY and count in self._loud:  # 100, 1000, 10 000 …
+                    relative = key[len(self.namespace) + 1 :]
+                    log.warning(
+                        "noise: %d messages dropped on %s from %s so far",
+                        count,
+                        relative,
+                        owner_of(relative),
+                    )
                 return
             if (robot := getattr(message, "robot", None)) is not None and not self._addressed(
                 key, robot
@@ -364,6 +424,18 @@ class _BusLog(logging.Handler):
             self.bus.publish(f"log/{self.name}", message, block=False)
         except Exception:  # a log line must never take a process down
             self.handleError(record)
+
+
+def team_of(config: str | None) -> list[str]:
+    """The robots of a run, from its checked config (run.json), whose keys are rate-limited."""
+    if not config:
+        return []
+    from base.launchfile import LaunchConfig
+
+    try:
+        return [r.id for r in LaunchConfig.read_json(config).robots]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
 
 
 def history_of(config: str | None) -> History:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import signal
 import socket
 import subprocess
@@ -52,6 +53,8 @@ def service(name: str) -> str:
 
 
 DIED = 3  # the exit status when a process the mission needs died: not the mission's own failure
+#: a process's line saying a member's malformed messages pile up (base.bus)
+NOISE = re.compile(r"noise: (\d+) messages dropped on (\S+) from (\S+) so far")
 STANDBY = "standby"  # `seeingeye.standby`: imported, waiting to become a restarted process
 SPARE_AFTER = 3.0  # seconds after a standby took over before the next one starts (CPU for it)
 
@@ -94,6 +97,7 @@ class Process:
         self.argv = argv
         self.output = output
         self.on_exit: Callable[[Process], None] | None = None
+        self.on_line: Callable[[str, str], None] | None = None  # each line it says
         self.popen = subprocess.Popen(
             argv,
             stdin=subprocess.PIPE if standby else None,  # a standby waits for its go there
@@ -109,6 +113,8 @@ class Process:
         assert self.popen.stdout is not None
         for line in self.popen.stdout:
             say(f"[{self.name}] {line.rstrip()}")
+            if self.on_line is not None:
+                self.on_line(self.name, line)
         self.popen.wait()  # its output ends when it does
         if self.on_exit is not None:
             self.on_exit(self)
@@ -435,6 +441,24 @@ class Supervisor:
             self.standby_argv = [*head, "seeingeye.standby"]
         for agent in self.agents:
             self.guard(agent)
+        self.noisy: set[str] = set()  # members named as flooding
+        for p in procs:
+            p.on_line = self.on_line
+
+    def on_line(self, name: str, line: str) -> None:
+        """A process's line: a member whose messages it drops by the hundred is named, once."""
+        noise = NOISE.search(line)
+        if noise is None:
+            return
+        count, key, member = noise.groups()
+        with _OUT:
+            if member in self.noisy:
+                return
+            self.noisy.add(member)
+        say(
+            f"launch: {member} floods the bus: {name} dropped {count} of its messages on {key} "
+            "(malformed), and drops what comes"
+        )
 
     def guard(self, agent: Process) -> None:
         """`agent`'s robot stopped as soon as its process ends (while the mission runs)."""
@@ -482,6 +506,7 @@ class Supervisor:
                 self.standby = spare  # it runs on another host: it stays for one of there
             again, how = Process(dead.name, argv, output or dead.output), ""
         self.procs[self.procs.index(dead)] = again
+        again.on_line = self.on_line
         say(
             f"restart: the {dead.name} exited with status {dead.popen.returncode}; started it "
             f"again, pid {again.popen.pid}{how}{what} ({self.restarts} of at most {MAX_RESTARTS})",
