@@ -64,16 +64,21 @@ class Captured:
         return image
 
 
-def grayscale(image: np.ndarray) -> np.ndarray:
-    """A frame as the pipeline takes it: one channel, 8 bits."""
+def grayscale(image: np.ndarray) -> np.ndarray | None:
+    """A frame as the pipeline takes it: one channel, 8 bits; None for what is no picture
+    (not 2-D with 1, 3 or 4 channels, empty, or no numbers): a missing frame."""
     import cv2
 
-    if image.ndim == 3 and image.shape[2] == 1:
-        image = image[:, :, 0]
-    elif image.ndim == 3:
-        image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-    if image.dtype != np.uint8:  # 16-bit sensors: to 8 bits, as the pipeline expects
-        image = cv2.convertScaleAbs(image, alpha=255.0 / max(1.0, float(image.max())))
+    if not isinstance(image, np.ndarray) or image.size == 0 or image.dtype.kind not in "uifb":
+        return None
+    if image.ndim == 3 and image.shape[2] in (1, 3, 4):
+        image = image[:, :, 0] if image.shape[2] == 1 else image.mean(axis=2)
+    if image.ndim != 2:
+        return None
+    if image.dtype != np.uint8:  # 16-bit sensors, floats: to 8 bits, as the pipeline expects
+        values = np.nan_to_num(image.astype(np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+        top = float(values.max())
+        image = cv2.convertScaleAbs(values, alpha=255.0 / max(1.0, top))
     return image
 
 
@@ -101,7 +106,10 @@ class Still:
             raise SystemExit(f"camera: cannot read the image {path!r}")
         if image.dtype.kind not in "ui":  # floats, booleans
             image = np.clip(image.astype(np.float64), 0, 255).astype(np.uint8)
-        self.image = grayscale(image)
+        gray = grayscale(image)
+        if gray is None:
+            raise SystemExit(f"camera: {path!r} is no picture (shape {image.shape})")
+        self.image = gray
 
     def frame(self) -> np.ndarray | None:
         return self.image.copy()

@@ -24,7 +24,6 @@ import bisect
 import hashlib
 import itertools
 import json
-import struct
 import threading
 from collections import Counter, deque
 from collections.abc import Callable
@@ -32,9 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
+
+from seeingeye.broken import BROKEN
 
 LATE = 1_000_000_000  # ns: a sample this late was recovered from its publisher's history
 MARGIN = 2_000_000_000  # ns: beyond the history's seconds, for a sample's way to the recorder
@@ -228,5 +228,5 @@ def _raw(part: Path):
                     keys[record.id] = record.metadata.get("zenoh_key", record.topic[4:])
                 elif isinstance(record, Message) and record.channel_id in keys:
                     yield record.log_time, keys[record.channel_id], record.data
-    except (McapError, OSError, ValueError, EOFError, struct.error):
+    except BROKEN:
         return  # a cut part: what came before the cut

@@ -77,6 +77,7 @@ from seeingeye.json_view import as_json, json_schema
 from seeingeye.live import Declared, Described, Live, LiveError
 
 FLUSH_EVERY = 1.0
+LATEST = 4e9  # seconds since the epoch (the year 2096): a sender's stamp beyond is no time
 RESERVE = 2 << 20  # bytes held on the recorder's disk to finish a file when the disk fills
 LOW_WATER = 2 << 20  # bytes free below which recording stops, the file finished whole
 CATCH_UP = (0.5, 2.0)  # seconds after start: the caches asked (the peers met, and again)
@@ -227,7 +228,7 @@ class Recorder:
                 self.dropped += 1
                 return
             stamp = getattr(message, "stamp", None)
-            sent = int(stamp * 1e9) if isinstance(stamp, float) and stamp > 0 else ns
+            sent = int(stamp * 1e9) if isinstance(stamp, float) and 0 < stamp < LATEST else ns
             text = json.dumps(as_json(message), allow_nan=False).encode()
             self._write(f"/{relative}", "json", _json(kind), key, text, ns, sent)
             self._views(relative, key, message, ns, sent)

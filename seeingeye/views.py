@@ -240,10 +240,11 @@ def camera(frame: Frame, ns: int) -> fm.CompressedImage:
 
 def marks(frame: Frame, ns: int) -> fm.ImageAnnotations:
     """Over a camera frame: each LED spot found (yellow points), each robot's track (a ring,
-    green when seen in this frame, red when its pose is stale) and its id."""
+    green when seen in this frame, red when its pose is stale) and its id (a frame whose lists
+    disagree in length: as many tracks as all three give)."""
     at = stamp(ns)
     circles, texts = [], []
-    for robot, (u, v), seen in zip(frame.robots, frame.centres, frame.seen, strict=True):
+    for robot, (u, v), seen in zip(frame.robots, frame.centres, frame.seen, strict=False):
         rgb = SEEN_COLOUR if seen else STALE_COLOUR
         circles.append(
             fm.CircleAnnotation(

@@ -27,13 +27,13 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
 from base.errors import InputError
 from base.files import write_json
 from base.launchfile import with_settings
+from seeingeye.broken import BROKEN
 from seeingeye.paths import LAUNCH, ROOT
 
 FREEZE = 12.0  # seconds the recorder is stopped
@@ -63,7 +63,7 @@ def recorded_counts(parts: list[Path]) -> Counter[str]:
                         keys[record.id] = record.topic[4:]
                     elif isinstance(record, Message) and record.channel_id in keys:
                         got[keys[record.channel_id]] += 1
-        except (McapError, OSError, ValueError, EOFError):
+        except BROKEN:
             pass
     return got
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import bisect
 import math
-import struct
 import sys
 import time
 from collections import defaultdict
@@ -20,7 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
@@ -38,6 +36,7 @@ from base.messages import (
     decode,
     kind_of,
 )
+from seeingeye.broken import BROKEN
 from seeingeye.picture import Robot, Scene, draw
 
 FPS = 5.0
@@ -107,7 +106,7 @@ def read_recording(path: Path) -> Recording:
                     topics[record.id] = record.topic[len("raw/") :]
                 elif isinstance(record, Message) and record.channel_id in topics:
                     items.append((record.log_time, topics[record.channel_id], record.data))
-    except (McapError, OSError, ValueError, EOFError, struct.error) as err:
+    except BROKEN as err:
         if not topics:
             raise InputError(
                 f"{path}: not a readable MCAP file ({str(err) or type(err).__name__})"

@@ -15,15 +15,14 @@ connection", ws://127.0.0.1:8765), at the same pace.
 from __future__ import annotations
 
 import argparse
-import struct
 import time
 from collections import Counter
 from pathlib import Path
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from base.errors import InputError
+from seeingeye.broken import BROKEN
 
 
 def _messages(paths: list[Path]):
@@ -35,7 +34,7 @@ def _messages(paths: list[Path]):
                 reader = make_reader(f)
                 for schema, channel, message in reader.iter_messages(log_time_order=True):
                     yield message.log_time, channel, schema, message.data
-        except (McapError, OSError, ValueError, struct.error) as err:
+        except BROKEN as err:
             raise InputError(
                 f"{path}: not a readable MCAP file ({err or type(err).__name__}); "
                 f"try `seeingeye record recover`"
@@ -50,7 +49,7 @@ def _declared(paths: list[Path]) -> list:
         try:
             with path.open("rb") as f:
                 summary = make_reader(f).get_summary()
-        except (McapError, OSError, ValueError, struct.error):
+        except BROKEN:
             continue  # _messages says why, in one line
         if summary is None:
             continue

@@ -4,17 +4,16 @@ counts; a cut file rebuilt; the Foxglove layout; one camera frame with its detec
 from __future__ import annotations
 
 import argparse
-import struct
 from collections import Counter
 from datetime import UTC, datetime
 from pathlib import Path
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from base.errors import InputError
+from seeingeye.broken import BROKEN
 
 
 def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Counter[int], bool]:
@@ -29,7 +28,7 @@ def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Coun
                 Counter(summary.statistics.channel_message_counts),
                 True,
             )
-    except (McapError, OSError, ValueError, struct.error):
+    except BROKEN:
         pass
     channels: dict[int, Channel] = {}
     schemas: dict[int, Schema] = {}
@@ -43,7 +42,7 @@ def read_counts(path: Path) -> tuple[dict[int, Channel], dict[int, Schema], Coun
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     counts[record.channel_id] += 1
-    except (McapError, OSError, ValueError, EOFError, struct.error) as err:
+    except BROKEN as err:
         if not channels:
             raise InputError(
                 f"{path}: not a readable MCAP file ({err or type(err).__name__})"
@@ -71,7 +70,7 @@ def describe(path: Path) -> list[str]:
             reader = make_reader(f)
             header, summary = reader.get_header(), reader.get_summary()
             metadata = {m.name: m.metadata for m in reader.iter_metadata()}
-    except (McapError, OSError, ValueError, struct.error):
+    except BROKEN:
         return []
     if summary is None or summary.statistics is None:
         return []
@@ -141,7 +140,7 @@ def gaps_of(path: Path) -> list[str]:
                     channel = record.id
                 elif isinstance(record, Message) and record.channel_id == channel:
                     found.append(json.loads(record.data))
-    except (McapError, OSError, ValueError, EOFError, struct.error):
+    except BROKEN:
         pass
     if not found:
         return []
@@ -273,7 +272,7 @@ def recover(args: argparse.Namespace) -> int:
                             record.sequence,
                         )
                         written += 1
-        except (McapError, ValueError, EOFError, struct.error) as err:
+        except BROKEN as err:
             print(f"{source}: stopped at the cut ({type(err).__name__}); kept what came before")
         writer.finish()
     print(f"wrote {target}: {written} messages on {len(channels)} channels")
@@ -298,7 +297,7 @@ def frame(args: argparse.Namespace) -> int:
             for _, channel, message in make_reader(f).iter_messages():
                 if channel.topic.startswith("raw/") and channel.topic.endswith("camera/frame"):
                     frames.append((message.log_time, message.data))
-    except (McapError, OSError, ValueError, struct.error) as err:
+    except BROKEN as err:
         raise InputError(f"{path}: not a readable MCAP file ({err or type(err).__name__})") from err
     if not frames:
         raise InputError(f"{path}: no camera frames (was the mission run with a camera?)")

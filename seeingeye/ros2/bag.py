@@ -13,13 +13,11 @@ its header's stamp the sender's. A file cut mid-record gives what comes before t
 from __future__ import annotations
 
 import heapq
-import struct
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
@@ -28,6 +26,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 
 from base.errors import InputError
 from base.messages import MessageError, decode, kind_of
+from seeingeye.broken import BROKEN
 from seeingeye.ros2.topics import Ros2View
 from seeingeye.ros2.types import DISTRO, cdr, store
 
@@ -62,7 +61,7 @@ def raw_messages(part: Path, cut: list[str]) -> Iterator[tuple[int, str, int, by
                         message.data,
                     )
                 return
-    except (McapError, OSError, ValueError, struct.error, EOFError):
+    except BROKEN:
         pass
     keys: dict[int, str] = {}
     items = []
@@ -75,7 +74,7 @@ def raw_messages(part: Path, cut: list[str]) -> Iterator[tuple[int, str, int, by
                     items.append(
                         (record.log_time, keys[record.channel_id], record.publish_time, record.data)
                     )
-    except (McapError, OSError, ValueError, EOFError, struct.error) as err:
+    except BROKEN as err:
         if not keys:
             raise InputError(
                 f"{part}: not a readable MCAP file ({str(err) or type(err).__name__})"

@@ -81,7 +81,9 @@ def rihs01(typename: str) -> str:
 
 def time_of(seconds: float) -> Any:
     """builtin_interfaces/Time of a wall-clock time in seconds since the epoch."""
-    ns = max(0, round(seconds * 1e9))
+    # ROS 2's seconds are an int32: a stamp out of its range (or no number) is clamped
+    ns = round(seconds * 1e9) if math.isfinite(seconds) else 0
+    ns = min(max(0, ns), (2**31 - 1) * 1_000_000_000)
     return make("builtin_interfaces/msg/Time", sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
