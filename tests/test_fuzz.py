@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import json
 import random
+from pathlib import Path
 
 import cv2
 import msgpack
