@@ -71,8 +71,13 @@ def grayscale(image: np.ndarray) -> np.ndarray | None:
 
     if not isinstance(image, np.ndarray) or image.size == 0 or image.dtype.kind not in "uifb":
         return None
-    if image.ndim == 3 and image.shape[2] in (1, 3, 4):
-        image = image[:, :, 0] if image.shape[2] == 1 else image.mean(axis=2)
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    elif image.ndim == 3 and image.shape[2] in (3, 4):  # BGR, BGRA: OpenCV's weights
+        if image.dtype not in (np.uint8, np.uint16, np.float32):
+            image = image.astype(np.float32)
+        code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        image = cv2.cvtColor(image, code)
     if image.ndim != 2:
         return None
     if image.dtype != np.uint8:  # 16-bit sensors, floats: to 8 bits, as the pipeline expects

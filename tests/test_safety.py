@@ -32,8 +32,8 @@ def test_a_dead_agents_robot_and_a_hung_agents_robot_are_stopped(tmp_path):
     """obs2's agent SIGKILLed mid-drive: the launcher sees its output end and stops its wheels
     on the world's pseudo-terminal at once. obs3's agent SIGSTOPped mid-drive (hung, holding
     its port): the world sees its robot drive with a silent link and says so, and the
-    launcher stops it. Speed 5, as in the issue's measurement (29.6 cm of drift before)."""
-    trial = stop_trial(5.0, tmp_path)
+    launcher stops it. Speed 10 (the bench runs the issue's speed 5)."""
+    trial = stop_trial(10.0, tmp_path)
     out = trial.out
     assert re.search(r"safety: obs2's agent exited with status -9: stopped obs2's wheels", out), (
         out[-3000:]
