@@ -5,7 +5,8 @@
     history = 15.0                    # wall seconds of what it sent each publisher keeps,
                                       # for a recorder that missed it (0: none)
     goal = [9, 15]                    # ⟨k, j⟩, 1-based; leave out for pure exploration
-    algorithm = "C"                   # C, NC, EB (the paper's) or CP (ours)
+    algorithm = "C"                   # C, NC, EB (the paper's), CP (ours), or a plug-in,
+                                      # "module:attribute" (coordinator/algorithm.py)
     alpha = 30.0
     actor = "MA"                      # MA, NMA (the paper's) or OA (ours)
     escape = true                     # a cycle of C / NC's plan: EB until a new cell (default)
@@ -83,7 +84,7 @@ from base.epuck import CELL
 from base.errors import InputError
 from base.grid import FREE, Cell, cell_label, inside
 from base.mapfile import read_map
-from base.policy import ALGORITHMS, LAUNCHED, POLICIES, Policy
+from base.policy import LAUNCHED, POLICIES, Policy, load_algorithm
 from base.scenario import Scenario
 
 ROLES = ("observer", "actor")
@@ -857,8 +858,14 @@ def _int(where: str, key: str, value: object, low: int) -> int:
 def _typed(where: str, settings: dict) -> dict:
     out: dict[str, object] = {}
     for key, value in settings.items():
-        if key in ("algorithm", "actor", "method"):
-            choices = {"algorithm": ALGORITHMS, "actor": POLICIES}.get(key)
+        if key == "algorithm":
+            try:  # a name of the table, or a plug-in that imports
+                load_algorithm(value if isinstance(value, str) else repr(value))
+            except ValueError as err:
+                raise InputError(f"{where}: {err}") from None
+            out[key] = value
+        elif key in ("actor", "method"):
+            choices = {"actor": POLICIES}.get(key)
             if not isinstance(value, str) or (choices and value not in choices):
                 raise InputError(f"{where}: {key} must be one of {choices}, got {value!r}")
             out[key] = value

@@ -3,12 +3,57 @@ policy and the planner — names every layer agrees on, checked where they are m
 
 from __future__ import annotations
 
+import importlib
 import math
+import re
 from dataclasses import dataclass
 
-#: C (cost–utility with the utility discount), NC (without it), EB (potentials); beyond the
-#: paper, CP (path costs, an optimal assignment to frontier clusters, commitment)
-ALGORITHMS = ("C", "NC", "EB", "CP")
+#: The exploration algorithms, by name: where each one is, "module:attribute" (an object with
+#: `coordinator.algorithm.Exploration`'s methods), imported the first time a step is planned
+#: with it. C (cost–utility with the utility discount), NC (without it), EB (potentials);
+#: beyond the paper, CP (path costs, an optimal assignment to frontier clusters, commitment).
+#: A name of the form "module:attribute" is an algorithm too (a plug-in: every process that
+#: plans imports it), and `register_algorithm` adds a row.
+ALGORITHMS: dict[str, str] = {
+    "C": "coordinator.paper_rules:COLLABORATIVE",
+    "NC": "coordinator.paper_rules:NON_COLLABORATIVE",
+    "EB": "coordinator.paper_rules:BRUTE",
+    "CP": "coordinator.cp_rules:CP",
+}
+PLUGIN = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*")
+
+
+def register_algorithm(name: str, where: str) -> None:
+    """One row more: `name` is the algorithm at `where` ("module:attribute")."""
+    if not PLUGIN.fullmatch(where):
+        raise ValueError(f"an algorithm is found at 'module:attribute', not {where!r}")
+    ALGORITHMS[name] = where
+
+
+def where_algorithm(name: str) -> str:
+    """Where the algorithm `name` is ("module:attribute"); ValueError for no algorithm."""
+    if name in ALGORITHMS:
+        return ALGORITHMS[name]
+    if PLUGIN.fullmatch(name):
+        return name
+    known = ", ".join(ALGORITHMS)
+    raise ValueError(
+        f"algorithm must be one of {known} or a plug-in 'module:attribute', not {name!r}"
+    )
+
+
+def load_algorithm(name: str) -> object:
+    """The algorithm object named `name`, imported; ValueError saying why there is none."""
+    where = where_algorithm(name)
+    module, _, attribute = where.partition(":")
+    try:
+        return getattr(importlib.import_module(module), attribute)
+    except ImportError as err:
+        raise ValueError(f"algorithm {name!r}: cannot import {module}: {err}") from err
+    except AttributeError:
+        raise ValueError(f"algorithm {name!r}: {module} has no {attribute!r}") from None
+
+
 #: the actor's policies: MA (heads for the explored cell nearest the goal), NMA (waits);
 #: beyond the paper, OA (follows an optimistic route, unknown cells taken as free)
 POLICIES = ("MA", "NMA", "OA")
@@ -34,8 +79,7 @@ class Policy:
     escape: bool = False
 
     def __post_init__(self) -> None:
-        if self.algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {ALGORITHMS}, not {self.algorithm!r}")
+        where_algorithm(self.algorithm)  # a name, or a plug-in's place; imported on first use
         if self.actor not in POLICIES:
             raise ValueError(f"actor policy must be one of {POLICIES}, not {self.actor!r}")
         if self.method not in METHODS:

@@ -18,6 +18,7 @@ import numpy as np
 from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, explored_percent, redundancy_percent
 from base.mapfile import format_map
 from base.policy import Policy
+from coordinator.algorithm import exploration
 from coordinator.cp import Commitment
 from coordinator.incremental import INCREMENTAL_CELLS, PlanState
 from coordinator.planning import shortest_path
@@ -148,7 +149,7 @@ class Progress:
         CP's state holds its targets too).
         Not while a lost robot may return; with `policy.escape`, EB's potentials take the
         observers out of the cycle instead."""
-        if policy.algorithm != "EB" and not self.escaping and state in self.recent:
+        if exploration(policy.algorithm).stalls and not self.escaping and state in self.recent:
             if may_return is not None and may_return():
                 self.recent.clear()
             elif policy.escape:
@@ -363,7 +364,8 @@ def run_mission(
             for cell in wrecks:
                 seen[cell] = OBSTACLE
         here = [cells[o] for o in p.team_ids]
-        commitment = p.commitment() if policy.algorithm == "CP" else None
+        commits = exploration(policy.algorithm).commits
+        commitment = p.commitment() if commits else None
         state: tuple = (tuple(here), actor_cell)
         if commitment is not None:
             state += (commitment.targets,)
@@ -389,7 +391,7 @@ def run_mission(
         if p.step >= max_steps:
             break
         p.potential = plan.potential
-        if policy.algorithm == "CP":
+        if commits:
             p.targets = dict(zip(p.team_ids, plan.targets, strict=True))
             p.unknown_then = int(np.count_nonzero(seen == UNKNOWN))
         commands = dict(zip(p.team_ids, plan.observers_next, strict=True))

@@ -40,13 +40,13 @@ import numpy as np
 
 from base.grid import Cell, adjacent, inside
 from base.policy import Policy
+from coordinator.algorithm import Observers, exploration
 from coordinator.cp import (
     Row,
     choose,
     clusters,
     committed,
     first_path,
-    lead,
     path_costs,
     row,
     worths,
@@ -54,7 +54,6 @@ from coordinator.cp import (
 from coordinator.exploration import (
     Auction,
     aim,
-    brute_choice,
     brute_turns,
     crosses,
     ranking,
@@ -69,9 +68,7 @@ from coordinator.step import (
     Team,
     actor_phase,
     actor_route,
-    cp_ground,
     frontier_of,
-    observer_graph,
     tour_choice,
 )
 from coordinator.tours import tour_row
@@ -139,7 +136,12 @@ def frontier_key(frontier: np.ndarray) -> int:
 
 
 def c_targets(
-    exchange: Exchange, team: Team, frontier: Frontier, policy: Policy, me: int | None
+    exchange: Exchange,
+    team: Team,
+    frontier: Frontier,
+    policy: Policy,
+    me: int | None,
+    collaborative: bool = True,
 ) -> tuple[list[Cell | None], list[int]]:
     """C's (NC's) targets and rounds won, from every observer's row of squared distances."""
     n, cells = len(team.observers), frontier.cells
@@ -169,7 +171,7 @@ def c_targets(
         squared,
         team.known.shape,
         alpha=policy.alpha,
-        collaborative=policy.algorithm == "C",
+        collaborative=collaborative,
     )
     return auction.rounds(sorted(bidders))
 
@@ -331,7 +333,7 @@ def peer_plan_step(
 ) -> tuple[StepPlan, list[Cell | None]]:
     """The step's plan as robot `me` (an observer's index; None: the actor) learns and makes its
     part of it, and every observer's target as far as it knows."""
-    known, observers, actor, potential = team.known, team.observers, team.actor, team.potential
+    observers, actor, potential = team.observers, team.actor, team.potential
     frontier = frontier_of(team, policy)
     n = len(observers)
     targets: list[Cell | None] = [None] * n
@@ -343,38 +345,25 @@ def peer_plan_step(
     count = frontier.count
     complete = True  # every bid and claim the step needed is in
     route = actor_route(team, policy)
-    if policy.algorithm == "EB" and potential is None:
-        potential = lasting = np.zeros(known.shape)
-    if planning and policy.algorithm == "EB":
-        assert potential is not None
-        choice, lasting = brute_choice(
-            potential, known, observers, frontier.forbidden, penalty=policy.penalty
-        )
-        moves, complete = eb_moves(exchange, choice, observers, me)
-    elif planning:
-        order = list(range(n))
-        seeing = None  # with tours: the known map, whose unknown cells the first paths see
-        if policy.algorithm == "CP":
-            ground = cp_ground(team, frontier, route)
-            graph, count = ground.moving, ground.frontier
-            chosen, keys = cp_rows(exchange, team, ground, me)
-            seeing = None if ground.tour is None else known
-            targets, order = lead(
-                graph, observers, chosen, keys, method=policy.method, known=seeing
-            )
+    if planning:
+        share = exploration(policy.algorithm).bid(exchange, team, frontier, policy, route, me)
+        if isinstance(share, Observers):  # an algorithm that needs no claims (EB)
+            targets, moves, paths = share.targets, share.moves, share.paths
+            count, lasting, complete = share.count, share.potential, share.complete
         else:
-            graph = observer_graph(team, frontier)
-            targets, won = c_targets(exchange, team, frontier, policy, me)
-        mine = None
-        if me is not None:
-            aim(graph, observers, targets)  # every step, as the coordinator's first paths do
-            target = targets[me]
-            if target is not None:
-                mine = first_path(graph, observers, me, target, method=policy.method, known=seeing)
-            exchange.claim(Claim(target, won[me], list(mine.cells) if mine is not None else []))
-        moves, paths, complete = settle_claims(
-            exchange, team, graph, order, targets, won, mine, me, policy.method
-        )
+            graph, targets, won, count = share.graph, share.targets, share.won, share.count
+            mine = None
+            if me is not None:
+                aim(graph, observers, targets)  # every step, as the coordinator's first paths do
+                target = targets[me]
+                if target is not None:
+                    mine = first_path(
+                        graph, observers, me, target, method=policy.method, known=share.seeing
+                    )
+                exchange.claim(Claim(target, won[me], list(mine.cells) if mine is not None else []))
+            moves, paths, complete = settle_claims(
+                exchange, team, graph, share.order, targets, won, mine, me, policy.method
+            )
     final = list(moves)
     actor_next = destination = actor_path = None
     if complete:

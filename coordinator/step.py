@@ -10,6 +10,7 @@ import numpy as np
 from base.grid import FREE, OBSTACLE, UNKNOWN, Cell, unknown_neighbours
 from base.policy import Policy
 from coordinator.actor import actor_move, optimistic_move, optimistic_route
+from coordinator.algorithm import exploration
 from coordinator.cp import (
     Commitment,
     Row,
@@ -19,7 +20,7 @@ from coordinator.cp import (
     reachable,
     route_weights,
 )
-from coordinator.exploration import brute_moves, frontier_targets, give_way, observer_moves
+from coordinator.exploration import give_way
 from coordinator.incremental import PlanState
 from coordinator.planning import Graph, Path, arc_costs, search
 from coordinator.tours import Tour, tour_ground, tour_row, tour_targets
@@ -103,36 +104,19 @@ def observer_graph(team: Team, frontier: Frontier) -> Graph:
 
 
 def plan_step(team: Team, policy: Policy) -> StepPlan:
-    """Plan one step: observers first (C / NC / EB / CP), the actor last (MA / NMA / OA)."""
-    known, observers, actor, potential = team.known, team.observers, team.actor, team.potential
+    """Plan one step: the observers first, by the policy's algorithm (`coordinator.algorithm`:
+    C, NC, EB, CP or a plug-in), the actor last (MA / NMA / OA)."""
+    observers = team.observers
     frontier = frontier_of(team, policy)
     targets: list[Cell | None] = [None] * len(observers)
     paths: list[Path | None] = [None] * len(observers)
     moves = list(observers)
-    count = frontier.count
+    count, potential = frontier.count, team.potential
     route = actor_route(team, policy)
-    if policy.algorithm == "EB":
-        if potential is None:
-            potential = np.zeros(known.shape)
-        if frontier.count:
-            moves, potential = brute_moves(
-                potential, known, observers, frontier.forbidden, penalty=policy.penalty
-            )
-    elif policy.algorithm == "CP" and frontier.count:
-        targets, moves, paths, count = cp_phase(team, frontier, policy, route)
-    elif frontier.count:
-        targets = frontier_targets(
-            frontier.cells,
-            frontier.counts,
-            observers,
-            known.shape,
-            alpha=policy.alpha,
-            collaborative=policy.algorithm == "C",
-        )
-        others = [actor] if actor is not None else []
-        moves, paths = observer_moves(
-            observer_graph(team, frontier), observers, targets, others, method=policy.method
-        )
+    if frontier.count:
+        planned = exploration(policy.algorithm).plan(team, frontier, policy, route)
+        targets, moves, paths = planned.targets, planned.moves, planned.paths
+        count, potential = planned.count, planned.potential
     moves, actor_next, destination, actor_path = actor_phase(team, policy, moves, paths, route)
     return StepPlan(moves, targets, paths, actor_next, destination, actor_path, count, potential)
 

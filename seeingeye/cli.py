@@ -36,6 +36,17 @@ _NON_NEGATIVE = _number(float, 0)
 _CELL = _number(float, 0.01, 10)
 
 
+def _algorithm(name: str) -> str:
+    """An exploration algorithm's name: the table's, or a plug-in's that imports."""
+    from base.policy import load_algorithm
+
+    try:
+        load_algorithm(name)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return name
+
+
 class _Version(argparse.Action):
     """--version, asking git for the commit only when it is given."""
 
@@ -60,7 +71,13 @@ def _explore_parser(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("--map", required=True, type=map_file, help="map file (# obstacle, . free)")
     ex.add_argument("--cell", type=_CELL, default=0.1, help=_CELL_HELP)
     ex.add_argument("--observers", type=_COUNT, help="number of observers (3, or --starts')")
-    ex.add_argument("--algorithm", choices=ALGORITHMS, default="C")
+    ex.add_argument(
+        "--algorithm",
+        type=_algorithm,
+        default="C",
+        metavar="NAME",
+        help=f"{', '.join(ALGORITHMS)} or a plug-in, module:attribute (C)",
+    )
     ex.add_argument("--alpha", type=_NON_NEGATIVE, default=30.0, help="C's distance weight (30)")
     ex.add_argument("--penalty", type=_NON_NEGATIVE, default=1.0, help="EB's visit penalty (1)")
     ex.add_argument("--actor", choices=POLICIES, help="add the blind actor with this policy")
@@ -110,6 +127,14 @@ def _experiment_parser(sub: argparse._SubParsersAction) -> None:
         "team deployed together on a seeded free cell (the default on any other floor)",
     )
     xp.add_argument("--seed", type=_number(int, 0), default=0, help="--starts team: the draws (0)")
+    xp.add_argument(
+        "--add",
+        type=_algorithm,
+        action="append",
+        default=[],
+        metavar="ALGORITHM",
+        help="rows of this algorithm too (a plug-in, module:attribute); with 'actor', with OA",
+    )
     xp.add_argument("--trials", type=_number(int, 1, 20), default=20, help="per row, 1–20 (20)")
     xp.add_argument(
         "--max-observers", type=_number(int, 1, 7), default=4, help="rows for 1..N observers (4)"

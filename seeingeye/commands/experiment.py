@@ -123,6 +123,12 @@ def experiment(args: argparse.Namespace) -> int:
     team = args.seed if starts == "team" else None
     make_rows = exploration_rows if args.which == "exploration" else actor_rows
     rows = make_rows(args.max_observers, give_way=not args.no_give_way)
+    for name in args.add:  # a plug-in's rows, beside the paper's and ours
+        actor = None if args.which == "exploration" else "OA"
+        rows += [
+            Row(n, name, actor=actor, give_way=not args.no_give_way)
+            for n in range(1, args.max_observers + 1)
+        ]
     results = run_rows(rows, truth, args.map, args.trials, args.max_steps, jobs, console, team)
     if args.which == "exploration":
         summaries = [summarise_exploration(r, t) for r, t in zip(rows, results, strict=True)]
