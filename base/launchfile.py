@@ -83,7 +83,7 @@ from base.camera import DISTORTION_COUNTS, HEIGHT, WIDTH, Camera, calibrated
 from base.epuck import CELL
 from base.errors import InputError
 from base.grid import FREE, Cell, cell_label, inside
-from base.mapfile import read_map
+from base.mapserver import load_map
 from base.policy import LAUNCHED, POLICIES, Policy, load_algorithm
 from base.scenario import Scenario
 
@@ -233,7 +233,7 @@ class LaunchConfig:
         return max(self.control_period / self.speed, 0.005)
 
     def truth(self) -> np.ndarray:
-        return read_map(self.map, self.cell)
+        return load_map(self.map, self.cell)
 
     def write_json(self, path: Path) -> None:
         path.write_text(json.dumps(asdict(self), indent=1), encoding="utf-8")
@@ -514,7 +514,7 @@ def _restarts(where: str, data: dict) -> dict[str, bool]:
 
 def _check_floor(where: str, config: LaunchConfig) -> None:
     """The map, its calibration and the robots' starts, checked against each other."""
-    truth = read_map(config.map, config.cell)  # a MapError names the map file
+    truth = load_map(config.map, config.cell)  # a MapError names the map file
     setup, robots = config.camera_gps, config.robots
     if setup.points:  # a bad calibration is refused now, not when the camera starts
         try:

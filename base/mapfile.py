@@ -1,7 +1,7 @@
 """Map files: one text line per row k, one character per column j.
 
-`#` obstacle, `.` free, `?` unknown. The first line is row k = 1. A `.yaml` file is a
-map_server map (`base.mapserver`), read into cells of `cell` metres.
+`#` obstacle, `.` free, `?` unknown. The first line is row k = 1. (A map_server map, a
+`.yaml`, is read by `base.mapserver.load_map`, which reads ours too.)
 """
 
 from __future__ import annotations
@@ -44,14 +44,10 @@ def parse_map(text: str, source: str = "<map>") -> np.ndarray:
     return grid
 
 
-def read_map(path: str | Path, cell: float | None = None) -> np.ndarray:
-    """Read a map file (or a map_server `.yaml` into cells of `cell` metres, 0.1 by default);
-    a missing or unreadable file is a MapError too."""
+def read_map(path: str | Path) -> np.ndarray:
+    """Read a map file; a missing or unreadable file is a MapError too (a map_server `.yaml`
+    is `base.mapserver.load_map`'s)."""
     path = Path(path)
-    if path.suffix.lower() in (".yaml", ".yml"):
-        from base.mapserver import CELL, import_map_server
-
-        return import_map_server(path, cell or CELL).grid
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:

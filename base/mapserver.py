@@ -221,3 +221,14 @@ def export_map_server(grid: np.ndarray, prefix: str | Path, cell: float = CELL) 
         encoding="utf-8",
     )
     return [meta, image]
+
+
+def load_map(path: str | Path, cell: float | None = None) -> np.ndarray:
+    """Any map a user names: a map_server `.yaml` (into cells of `cell` metres, 0.1 by
+    default) or one of ours; MapError naming the file for what cannot be read."""
+    path = Path(path)
+    if path.suffix.lower() in (".yaml", ".yml"):
+        return import_map_server(path, cell or CELL).grid
+    from base.mapfile import read_map
+
+    return read_map(path)

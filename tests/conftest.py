@@ -136,3 +136,24 @@ def camera_mission(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]
     path.write_text(text)
     done = launch(str(path), "--record", str(out), timeout=400)
     return done, out
+
+
+#: the test modules whose tests start processes (missions, routers, node, the installer) or
+#: sessions; `make check` runs the others (`-m "not processes"`), `make test` all
+PROCESSES = {
+    "test_access", "test_app_ws", "test_auction", "test_bus", "test_camera", "test_cli",
+    "test_deploy", "test_flood", "test_full_disk", "test_hosts", "test_install", "test_lab",
+    "test_live", "test_mapserver", "test_picture", "test_plugins", "test_processes", "test_radio",
+    "test_record_history", "test_replay", "test_restart", "test_ros2_bag", "test_ros2_bridge",
+    "test_router", "test_safety", "test_security", "test_stopping", "test_views", "test_link",
+    "test_calibration", "test_lens", "test_arenas",
+}  # fmt: skip
+#: fixtures that launch a mission
+MISSIONS = {"navlab_recording", "tours_recording", "camera_mission"}
+
+
+def pytest_collection_modifyitems(items) -> None:
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1]
+        if module in PROCESSES or MISSIONS & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.processes)

@@ -28,6 +28,7 @@ from rich.table import Table
 from base.errors import InputError
 from base.files import write_json
 from base.mapfile import read_map
+from base.mapserver import load_map
 from seeingeye.commands.experiment import run_rows
 from seeingeye.paths import MAPS
 from sim.arenas import FAMILIES, generate
@@ -178,7 +179,7 @@ def user_maps(folder: Path, cell: float) -> list[tuple[str, np.ndarray]]:
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".txt", ".yaml", ".yml"))
     if not files:
         raise InputError(f"--maps {folder}: no map files (.txt, or map_server .yaml) in it")
-    return [(p.stem, read_map(p, cell)) for p in files]
+    return [(p.stem, load_map(p, cell)) for p in files]
 
 
 def _fmt(value: float | None) -> str:

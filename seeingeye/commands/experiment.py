@@ -12,7 +12,7 @@ from rich.table import Table
 
 from base.errors import InputError
 from base.files import write_json
-from base.mapfile import read_map
+from base.mapserver import load_map
 from base.scenario import Scenario
 from sim.arenas import SHAPE as NAVLAB_SHAPE
 from sim.experiments import (
@@ -109,7 +109,7 @@ def experiment(args: argparse.Namespace) -> int:
         raise InputError("--plot draws the exploration figures; use it with 'exploration'")
     if args.plot and args.max_observers < 3:
         raise InputError("--plot draws three observers' runs: use --max-observers 3 or more")
-    truth = read_map(args.map, args.cell)
+    truth = load_map(args.map, args.cell)
     jobs = args.jobs or os.cpu_count() or 1
     console = Console()
     # the paper's starts on navlab's shape (a blocked one is then said), teams elsewhere

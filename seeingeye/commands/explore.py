@@ -7,7 +7,7 @@ import argparse
 from base.errors import InputError
 from base.files import write_json
 from base.grid import cell_label, parse_cell, parse_cells
-from base.mapfile import read_map
+from base.mapserver import load_map
 from base.policy import Policy
 from base.scenario import Scenario
 from coordinator.mission import run_json
@@ -16,7 +16,7 @@ from sim.stepsim import REACHED, run
 
 
 def scenario_from(args: argparse.Namespace) -> Scenario:
-    truth = read_map(args.map, args.cell)
+    truth = load_map(args.map, args.cell)
     if args.starts == "team":  # deployed together from a seeded free cell (`sim.deploy`)
         from sim.deploy import team_starts
 

@@ -11,7 +11,8 @@ import numpy as np
 
 from base.errors import InputError
 from base.grid import OBSTACLE
-from base.mapfile import format_map, read_map
+from base.mapfile import format_map
+from base.mapserver import load_map
 from sim.arenas import generate
 
 
@@ -68,7 +69,7 @@ def export_map(args: argparse.Namespace) -> int:
 
     if not args.file or not args.out:
         raise InputError("maps export: name our map file and --out PREFIX")
-    grid = read_map(args.file, args.cell)
+    grid = load_map(args.file, args.cell)
     try:
         written = export_map_server(grid, args.out, args.cell)
     except OSError as err:

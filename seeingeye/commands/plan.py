@@ -7,13 +7,13 @@ import json
 
 from base.errors import InputError
 from base.grid import FREE, cell_label, inside, parse_cell
-from base.mapfile import read_map
+from base.mapserver import load_map
 from coordinator.planning import shortest_path
 from seeingeye.commands.output import draw
 
 
 def plan(args: argparse.Namespace) -> int:
-    known = read_map(args.map, args.cell)
+    known = load_map(args.map, args.cell)
     start, goal = parse_cell(args.start), parse_cell(args.goal)
     for what, cell in (("--from", start), ("--to", goal)):
         if not inside(known.shape, cell):
