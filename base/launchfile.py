@@ -8,17 +8,22 @@
     algorithm = "C"                   # C, NC, EB (the paper's), CP (ours), or a plug-in,
                                       # "module:attribute" (coordinator/algorithm.py)
     alpha = 30.0
+    penalty = 1.0                     # EB's potential added per visit
     actor = "MA"                      # MA, NMA (the paper's) or OA (ours)
+    method = "auto"                   # the path planner (coordinator/planning.py)
+    give_way = true                   # the actor and idle observers step off each other's way
     escape = true                     # a cycle of C / NC's plan: EB until a new cell (default)
     step_time = 6.0                   # T, seconds of world time per step
     speed = 30.0                      # world time runs this many times faster than the wall
     max_steps = 1000
+    report_timeout = 2.0              # wall seconds a step waits for reports beyond 3 T
     control_period = 0.2              # Tc, world seconds
     world = "physics"                 # or "grid": cell hops, no wheels
     pose_noise = 0.002                # metres, ± per axis of the camera's poses
     slip = 0.0                        # share of each wheel step lost
     speed_noise = 0.0                 # relative σ of the wheel speeds
     coordination = "coordinator"      # or "auction": no coordinator, the observers bid
+    auction_faults = 0.0              # tests: the share of auction states each peer drops
     camera = "perfect"                # the world's poses; "rendered" or "real": camera_gps
     [[host]]                          # several computers (leave out: all on this one)
     name = "lab1"
@@ -65,7 +70,8 @@
     kill = "obs1"
 
 The launcher writes the checked config as JSON (`write_json`), and each process reads it back
-with `read_json`, so nothing is parsed twice in two ways.
+with `read_json`, so nothing is parsed twice in two ways. Each key's meaning and default, once:
+`base/launchkeys.py` (`seeingeye launch --keys`).
 """
 
 from __future__ import annotations
@@ -79,6 +85,7 @@ from pathlib import Path
 
 import numpy as np
 
+from base import launchkeys
 from base.camera import DISTORTION_COUNTS, HEIGHT, WIDTH, Camera, calibrated
 from base.epuck import CELL
 from base.errors import InputError
@@ -319,6 +326,7 @@ _SETTINGS = ({f.name for f in fields(LaunchConfig)} - _FILLED - {"name", "map", 
     _POLICY_KEYS
 )
 _TOP = _SETTINGS | {"name", "map", "goal"} | _TABLES
+assert launchkeys.names() == _TOP, sorted(_TOP ^ launchkeys.names())  # one table of keys
 
 
 def load(path: str | Path) -> LaunchConfig:

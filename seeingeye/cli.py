@@ -152,7 +152,10 @@ def _launch_parser(sub: argparse._SubParsersAction) -> None:
     from base import logs
 
     la = sub.add_parser("launch", help="run a mission as processes over Zenoh")
-    la.add_argument("file", type=launch_file, help="launch file (TOML), e.g. launch/navlab.toml")
+    la.add_argument(
+        "file", type=launch_file, nargs="?", help="launch file (TOML), e.g. launch/navlab.toml"
+    )
+    la.add_argument("--keys", action="store_true", help="print the launch file's keys, and exit")
     la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
     la.add_argument("--world", choices=("physics", "grid"), help="override the launch file's world")
     la.add_argument(

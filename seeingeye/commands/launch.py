@@ -326,6 +326,13 @@ class Commands:
 
 
 def launch(args: argparse.Namespace) -> int:
+    if args.keys:  # the key table, as the README shows it
+        from base.launchkeys import table
+
+        say(table())
+        return 0
+    if args.file is None:
+        raise InputError("launch: name a launch file (or --keys for the keys it may hold)")
     config = configured(args)
     namespace, endpoint, names = preflight(args, config)
     say(f"launch {describe(config)}")
