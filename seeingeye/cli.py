@@ -525,9 +525,54 @@ def _runner(args: argparse.Namespace) -> Callable[[argparse.Namespace], int]:
     return getattr(importlib.import_module(module), name)
 
 
+#: the options each benchmark takes (the bench parser holds them all)
+BENCH_OPTIONS = {
+    "planning": {"json", "quick"},
+    "mission": {"json", "kills"},
+    "motion": {"json", "plots", "speed", "steps"},
+    "camera": {"json", "quick", "seed"},
+    "auction": {"json", "quick", "trials"},
+    "tls": {"json", "quick"},
+    "recording": {"json", "against"},
+    "arenas": {
+        "json",
+        "arenas",
+        "cell",
+        "jobs",
+        "maps",
+        "max_observers",
+        "max_steps",
+        "plots",
+        "seed",
+        "trials",
+    },
+    "scale": {"json", "mode", "only", "plots", "quick", "robots", "sides", "steps", "whole"},
+    "safety": {"json", "speed", "trials"},
+    "ros2": {"json", "trials"},
+    "history": {"json", "trials"},
+}
+
+
+def _bench_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """A benchmark given another's option says so, rather than taking it silently."""
+    plain = vars(parser.parse_args(["bench", args.which]))
+    given = sorted(
+        k for k, v in vars(args).items() if k in plain and v != plain[k] and k != "which"
+    )
+    foreign = [k for k in given if k not in BENCH_OPTIONS[args.which]]
+    if foreign:
+        takes = ", ".join(f"--{o.replace('_', '-')}" for o in sorted(BENCH_OPTIONS[args.which]))
+        raise InputError(
+            f"bench {args.which} takes no --{foreign[0].replace('_', '-')} (its options: {takes})"
+        )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     try:
+        if args.command == "bench":
+            _bench_options(parser, args)
         return _runner(args)(args)
     except InputError as err:
         print(f"seeingeye: error: {err}", file=sys.stderr)

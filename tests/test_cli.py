@@ -358,3 +358,21 @@ def test_bench_scale_measures_the_map_on_the_bus_growing_with_what_was_seen(tmp_
     assert main(["bench", "scale", "--sides", "4"]) == 2
     assert "no room to explore" in capsys.readouterr().err
     assert main(["bench", "scale", "--robots", "3,x"]) == 2
+
+
+def test_every_benchmark_refuses_another_ones_option(capsys):
+    from seeingeye.cli import BENCH_OPTIONS
+
+    every = set().union(*BENCH_OPTIONS.values())
+    values = {"against": "HEAD", "arenas": "2", "cell": "0.2", "jobs": "1", "json": "x.json",
+              "kills": "2", "maps": "d", "max_observers": "2", "max_steps": "9", "mode": "auction",
+              "only": "simulator", "plots": "d", "quick": None, "robots": "3", "seed": "2",
+              "sides": "32", "speed": "9", "steps": "3", "trials": "2", "whole": "40"}  # fmt: skip
+    assert set(values) == every
+    for bench, takes in BENCH_OPTIONS.items():
+        for option in sorted(every - takes):
+            flag = ["--" + option.replace("_", "-")]
+            flag += [] if values[option] is None else [values[option]]
+            assert main(["bench", bench, *flag]) == 2
+            err = capsys.readouterr().err
+            assert err.startswith(f"seeingeye: error: bench {bench} takes no {flag[0]}"), err
