@@ -29,7 +29,7 @@ import zenoh
 from agents.drive import Clock, Driver
 from agents.link import EpuckLink, LinkError
 from base import logs
-from base.bus import Bus
+from base.bus import Bus, bus_arguments
 from base.epuck import cell_at
 from base.grid import Cell, sv_states
 from base.launchfile import LaunchConfig
@@ -121,16 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m agents")
     parser.add_argument("--id", required=True)
     parser.add_argument("--role", required=True, choices=("observer", "actor"))
-    parser.add_argument("--config", required=True)
-    parser.add_argument("--namespace", required=True)
-    parser.add_argument("--connect", required=True)
-    parser.add_argument(
-        "--listen",
-        default="tcp/127.0.0.1:0",
-        help="where this process listens (its host's address)",
-    )
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    bus_arguments(parser)
     parser.add_argument("--port", help="the e-puck's serial port (real motion)")
     parser.add_argument("--json", help="auction mode: the run, as `explore --json` writes it")
     parser.add_argument(

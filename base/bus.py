@@ -426,6 +426,28 @@ class _BusLog(logging.Handler):
             self.handleError(record)
 
 
+def bus_arguments(
+    parser: argparse.ArgumentParser, *, world: bool = False, config: bool = True
+) -> None:
+    """A process's bus options, as the launcher gives them (`Bus.of_process` reads them):
+    the run's config and namespace, where it meets the others (`--connect`; the world
+    listens where they meet, `world`), where it listens, its security file, a router's
+    client."""
+    if config:
+        parser.add_argument("--config", required=True, help="the run's checked config (run.json)")
+    parser.add_argument("--namespace", required=True, help="the run's key prefix")
+    if world:
+        parser.add_argument("--listen", required=True, help="where the others meet it")
+        parser.add_argument("--connect", help="a router (or peer) to meet the others at")
+    else:
+        parser.add_argument("--connect", required=True, help="where the others are met")
+        parser.add_argument(
+            "--listen", default="tcp/127.0.0.1:0", help="where this process listens (its host's)"
+        )
+    parser.add_argument("--security", help="the run's security file: TLS and access rules")
+    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+
+
 def team_of(config: str | None) -> list[str]:
     """The robots of a run, from its checked config (run.json), whose keys are rate-limited."""
     if not config:

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from base import logs
-from base.bus import Bus, watch_end
+from base.bus import Bus, bus_arguments, watch_end
 from base.camera import LED_HEIGHT, Camera
 from base.epuck import CELL
 from base.grid import Cell
@@ -83,16 +83,7 @@ def snapshot(
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m camera_gps")
-    parser.add_argument("--config", required=True)
-    parser.add_argument("--namespace", required=True)
-    parser.add_argument("--connect", required=True)
-    parser.add_argument(
-        "--listen",
-        default="tcp/127.0.0.1:0",
-        help="where this process listens (its host's address)",
-    )
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    bus_arguments(parser)
     parser.add_argument(
         "--checkpoint", help="the floor and tracks, for a camera started again (the launcher's)"
     )

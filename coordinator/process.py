@@ -19,7 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from base import logs
-from base.bus import Bus
+from base.bus import Bus, bus_arguments
 from base.grid import Cell
 from base.launchfile import LaunchConfig
 from base.logs import logger
@@ -36,16 +36,7 @@ log = logger("coordinator")
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m coordinator")
-    parser.add_argument("--config", required=True)
-    parser.add_argument("--namespace", required=True)
-    parser.add_argument("--connect", required=True)
-    parser.add_argument(
-        "--listen",
-        default="tcp/127.0.0.1:0",
-        help="where this process listens (its host's address)",
-    )
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    bus_arguments(parser)
     parser.add_argument("--json", help="write the run as `seeingeye explore --json` does")
     parser.add_argument(
         "--checkpoint", help="the loop's state, written before every step; resumed from if there"

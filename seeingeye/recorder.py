@@ -41,7 +41,7 @@ from mcap.writer import CompressionType, Writer
 from zenoh import ext
 
 from base import logs
-from base.bus import Bus, history_of, watch_end
+from base.bus import Bus, bus_arguments, history_of, watch_end
 from base.errors import DISK_FULL
 from base.launchfile import LaunchConfig
 from base.logs import logger
@@ -330,15 +330,7 @@ def disk_free(path: Path) -> int | None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m seeingeye.recorder")
-    parser.add_argument("--namespace", required=True)
-    parser.add_argument("--connect", required=True)
-    parser.add_argument(
-        "--listen",
-        default="tcp/127.0.0.1:0",
-        help="where this process listens (its host's address)",
-    )
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    bus_arguments(parser, config=False)
     parser.add_argument("--out", required=True)
     parser.add_argument("--config", help="the run's checked launch config (run.json)")
     parser.add_argument("--launch-file", default="", help="the launch file, attached")

@@ -27,7 +27,7 @@ from pathlib import Path
 import zenoh
 
 from base import logs
-from base.bus import Bus, watch_end
+from base.bus import Bus, bus_arguments, watch_end
 from base.epuck import centre
 from base.grid import FREE, Cell, inside
 from base.launchfile import LaunchConfig
@@ -124,12 +124,7 @@ class GridWorld:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sim.world")
-    parser.add_argument("--config", required=True)
-    parser.add_argument("--namespace", required=True)
-    parser.add_argument("--listen", required=True)
-    parser.add_argument("--connect", help="a router (or peer) to meet the others at")
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    bus_arguments(parser, world=True)
     parser.add_argument("--links", type=Path, help="folder for the virtual e-pucks' ports")
     logs.add_argument(parser)
     args = parser.parse_args(argv)

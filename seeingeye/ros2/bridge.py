@@ -30,7 +30,7 @@ import zenoh
 from zenoh import ext
 
 from base import logs
-from base.bus import Bus, watch_end
+from base.bus import Bus, bus_arguments, watch_end
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.messages import Drive, Frame, KnownMap, Log, Mission, Plan, Pose, Report
@@ -177,12 +177,7 @@ def ros2_session(connect: str, listen: str) -> zenoh.Session:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m seeingeye.ros2.bridge")
-    parser.add_argument("--config", required=True)
-    parser.add_argument("--namespace", required=True)
-    parser.add_argument("--connect", required=True, help="the mission's bus")
-    parser.add_argument("--listen", default="tcp/127.0.0.1:0", help="where this process listens")
-    parser.add_argument("--security", help="the run's security file: TLS and access rules")
-    parser.add_argument("--client", action="store_true", help="a client of the router at --connect")
+    bus_arguments(parser)
     parser.add_argument("--ros2", default="tcp/127.0.0.1:7447", help="rmw_zenoh's router")
     parser.add_argument("--domain", type=int, default=0, help="ROS_DOMAIN_ID (0)")
     logs.add_argument(parser)
