@@ -30,7 +30,8 @@ from agents.drive import Clock, Driver
 from agents.link import EpuckLink, LinkError
 from base import logs
 from base.bus import Bus, bus_arguments
-from base.epuck import cell_at
+from base.epuck import FRONT_LEDS
+from base.floor import cell_at
 from base.grid import Cell, sv_states
 from base.launchfile import LaunchConfig
 from base.logs import logger
@@ -83,12 +84,12 @@ class Agent:
             self.leds_wanted = message.on
 
     def apply_leds(self, link: EpuckLink | None) -> None:
-        """Light or darken the front LEDs (A, B, C: ring LEDs 0, 1, 7) as the camera asked."""
+        """Light or darken the front LEDs (A, B, C of `FRONT_LEDS`) as the camera asked."""
         wanted = self.leds_wanted
         if link is None or wanted is None or wanted == self.leds_shown:
             return
         try:
-            for n in (0, 1, 7):
+            for n, _ in FRONT_LEDS:
                 link.led(n, int(wanted))
             self.leds_shown = wanted
         except LinkError as err:
@@ -141,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         log.error("%s (%s) is not a robot of %s", args.id, args.role, config.name)
         return 2
     port = args.port or mine[0].port
-    if config.world == "physics" and not port:
+    if config.kind.wheels and not port:
         log.error("%s: real motion needs the robot's serial port (--port)", args.id)
         return 2
     # its replies awaited LINK_TIMEOUT world seconds (the e-puck's tools' half second in the

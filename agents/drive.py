@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 from agents.dfl import Dfl, Gains, Reference, wheel_speeds
 from agents.link import EpuckLink, LinkError
-from base.epuck import cell_at, centre
+from base.floor import cell_at, centre
 from base.grid import Cell
 from base.logs import logger
 from base.messages import Drive, Pose

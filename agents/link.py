@@ -18,11 +18,10 @@ from collections import Counter
 
 import serial
 
-from base.epuck import MAX_WHEEL
+from base.epuck import BAUD, MAX_WHEEL
 from base.logs import logger
 
 log = logger("link")
-BAUD = 115200
 # what a failing port raises: pyserial's own, the OS's, and termios' (not an OSError)
 PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 START_GRACE = 3.0  # seconds: how long a port may be missing at start-up before it is said

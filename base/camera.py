@@ -27,12 +27,11 @@ from functools import cached_property
 
 import numpy as np
 
+from base.epuck import LED_RING
 from base.errors import InputError
 
 WIDTH, HEIGHT = 1280, 960  # pixels, the AVT Marlin F-131B's frame
 CAMERA_HEIGHT = 2.5  # metres above the floor
-LED_HEIGHT = 0.04  # the LEDs above the floor (h)
-LED_RING = 0.034  # the LED ring's radius (R)
 MAX_CALIBRATION_ERROR = 3.0  # pixels: marked points the homography misses by more are a mistake
 DISTORTION_COUNTS = (4, 5, 8, 12)  # OpenCV's models without the sensor tilt (τx, τy)
 #: undistorting pixels: iterate until the ideal pixel, distorted again, is this near (pixels);

@@ -1,16 +1,16 @@
-"""The e-puck's mechanics and the floor's cells: what the robot, the world and the camera share.
-
-Coordinates follow SPEC §2: metres, x along the map's rows, y along its columns, θ from the
-x axis; cell ⟨k, j⟩ (0-based) spans [k, k + 1) × [j, j + 1) tenths of a metre.
+"""The robot model, the e-puck's: its mechanics, its body, its LEDs and its serial link, as
+the agent's controller and link, the world's physics and firmware, and the camera (which
+finds it by three of its LEDs) all take them. The floor's cells are `base.floor`'s.
 """
 
 from __future__ import annotations
 
 import math
 
+from base.floor import CELL, distance_to_cell
 from base.grid import Cell
 
-CELL = 0.10  # metres per cell side
+# --- mechanics ------------------------------------------------------------------------
 WHEEL_DIAMETER = 0.041
 WHEEL_BASE = 0.053  # between the wheels
 STEPS_PER_TURN = 1000
@@ -19,22 +19,16 @@ MAX_WHEEL = 1000  # steps/s, the firmware's clamp
 V_MAX = MAX_WHEEL * STEP_LENGTH  # m/s, about 0.129
 RADIUS = 0.035  # the body's
 
+# --- LEDs -------------------------------------------------------------------------------
+RING_LEDS = 8  # LEDs on the ring, numbered from the front
+LED_RING = 0.034  # the LED ring's radius (R)
+LED_HEIGHT = 0.04  # the LEDs above the floor (h)
+#: the three front LEDs the camera finds a robot by: (ring LED, angle from the heading):
+#: A ahead, B at +45°, C at −45°
+FRONT_LEDS = ((0, 0.0), (1, math.pi / 4), (7, -math.pi / 4))
 
-def centre(cell: Cell) -> tuple[float, float]:
-    """Cell ⟨k, j⟩'s centre."""
-    return (cell[0] + 0.5) * CELL, (cell[1] + 0.5) * CELL
-
-
-def cell_at(x: float, y: float) -> Cell:
-    """The cell a point falls in."""
-    return math.floor(x / CELL), math.floor(y / CELL)
-
-
-def distance_to_cell(x: float, y: float, r: int, c: int) -> float:
-    """Metres from the point (x, y) to cell ⟨r, c⟩'s square (0 inside it)."""
-    dx = max(r * CELL - x, 0.0, x - (r + 1) * CELL)
-    dy = max(c * CELL - y, 0.0, y - (c + 1) * CELL)
-    return math.hypot(dx, dy)
+# --- the serial link (SerCom, shared/notes/epuck-protocol.md) ------------------------------
+BAUD = 115200
 
 
 def footprint(x: float, y: float, radius: float = RADIUS) -> list[Cell]:
@@ -48,8 +42,5 @@ def footprint(x: float, y: float, radius: float = RADIUS) -> list[Cell]:
 
 
 def front_leds(x: float, y: float, theta: float, ring: float) -> list[tuple[float, float]]:
-    """The three front LEDs' floor positions: A ahead, B at +45°, C at −45° on the ring."""
-    return [
-        (x + ring * math.cos(theta + a), y + ring * math.sin(theta + a))
-        for a in (0.0, math.pi / 4, -math.pi / 4)
-    ]
+    """The three front LEDs' floor positions (A, B, C of `FRONT_LEDS`) on the ring."""
+    return [(x + ring * math.cos(theta + a), y + ring * math.sin(theta + a)) for _, a in FRONT_LEDS]

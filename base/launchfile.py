@@ -87,16 +87,16 @@ import numpy as np
 
 from base import launchkeys
 from base.camera import DISTORTION_COUNTS, HEIGHT, WIDTH, Camera, calibrated
-from base.epuck import CELL
 from base.errors import InputError
+from base.floor import CELL
 from base.grid import FREE, Cell, cell_label, inside
 from base.mapserver import load_map
 from base.policy import LAUNCHED, POLICIES, Policy, load_algorithm
 from base.scenario import Scenario
+from base.world_kinds import WORLDS, WorldKind, world_kind
 
 ROLES = ("observer", "actor")
 RESERVED = ("world", "camera", "coordinator", "recorder", "launcher", "router", "bridge")
-WORLDS = ("physics", "grid")
 COORDINATIONS = ("coordinator", "auction")
 CAMERAS = ("perfect", "rendered", "real")
 #: the mission's own processes a [[fault]] may kill, besides the robots' agents
@@ -220,6 +220,21 @@ class LaunchConfig:
     def router_endpoints(self) -> list[str]:
         """The endpoints of routers already running (none when the launcher starts them)."""
         return [] if self.router in ("", "start") else self.router.split(",")
+
+    @property
+    def kind(self) -> WorldKind:
+        """The simulated world's kind (`base.world_kinds`)."""
+        return world_kind(self.world)
+
+    def ports(self, folder: Path) -> dict[str, str]:
+        """Each robot's serial port: a real e-puck's, or for a simulated one of a world with
+        wheels its pseudo-terminal in the run's folder (`<folder>/<id>.tty`); a robot
+        without a link (on the grid) has none."""
+        return {
+            r.id: r.port or str(folder / f"{r.id}.tty")
+            for r in self.robots
+            if r.port or self.kind.wheels
+        }
 
     @property
     def observers(self) -> list[Robot]:
@@ -557,8 +572,12 @@ def check_clock(config: LaunchConfig, where: str) -> None:
     wall = config.control_period / config.speed
     if any(f.blind for f in config.faults) and config.camera != "rendered":
         raise InputError(f'{where}: a blind [[fault]] needs camera = "rendered"')
-    if config.camera == "rendered" and config.world != "physics":
-        raise InputError(f'{where}: camera = "rendered" needs world = "physics"')
+    if config.camera == "rendered" and not config.kind.wheels:
+        wheeled = " or ".join(f'"{k.name}"' for k in WORLDS.values() if k.wheels)
+        raise InputError(
+            f'{where}: camera = "rendered" draws e-pucks, which world = "{config.world}" has '
+            f"not: use world = {wheeled}"
+        )
     if config.auction_faults and config.coordination != "auction":
         raise InputError(f'{where}: auction_faults are faults of coordination = "auction"')
     if config.camera == "real":
@@ -570,12 +589,12 @@ def check_clock(config: LaunchConfig, where: str) -> None:
             )
         if config.camera_gps.source == "":
             raise InputError(f'{where}: camera = "real" needs [camera_gps] source')
-    if config.world == "physics" and config.control_period > MAX_TC:
+    if config.kind.wheels and config.control_period > MAX_TC:
         raise InputError(
             f"{where}: with physics, control_period (Tc) must be at most {MAX_TC:g} s: the "
             f"DFL loop's gains are stable only below that (the lab ran 0.2 s)"
         )
-    if config.world == "physics" and wall < MIN_WALL_TC:
+    if config.kind.wheels and wall < MIN_WALL_TC:
         raise InputError(
             f"{where}: with physics, Tc / speed = {1e3 * wall:.2f} ms of wall time per control "
             f"sample, under the {1e3 * MIN_WALL_TC:g} ms the loop can keep; lower the speed "
@@ -889,8 +908,10 @@ def _typed(where: str, settings: dict) -> dict:
                 raise InputError(f"{where}: port must be 0–65535, got {port}")
             out[key] = port
         elif key == "world":
-            if value not in WORLDS:
-                raise InputError(f"{where}: world must be one of {WORLDS}, got {value!r}")
+            try:  # a kind of the table, or a plug-in's that imports
+                world_kind(value if isinstance(value, str) else repr(value))
+            except ValueError as err:
+                raise InputError(f"{where}: {err}") from None
             out[key] = value
         elif key == "coordination":
             if value not in COORDINATIONS:

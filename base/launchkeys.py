@@ -4,6 +4,11 @@
 
 from __future__ import annotations
 
+from base.world_kinds import WORLDS
+
+#: the world kinds, from their table
+WORLD_MEANING = "; ".join(f'`"{k.name}"`: {k.meaning}' for k in WORLDS.values())
+
 #: (key, meaning, default), as the README shows them
 KEYS: list[tuple[str, str, str]] = [
     ("`name`", "the run's name", "the file's name without `.toml`"),
@@ -53,7 +58,7 @@ KEYS: list[tuple[str, str, str]] = [
     ),
     ("`max_steps`", "the mission ends `max-steps` after this many steps", "1000"),
     ("`report_timeout`", "wall seconds a step waits for reports beyond 3 T of wall time", "2.0"),
-    ("`world`", '`"physics"`: virtual e-pucks, wheels and DFL; `"grid"`: cell hops', '`"physics"`'),
+    ("`world`", WORLD_MEANING, '`"physics"`'),
     (
         "`camera`",
         (

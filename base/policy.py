@@ -3,10 +3,10 @@ policy and the planner — names every layer agrees on, checked where they are m
 
 from __future__ import annotations
 
-import importlib
 import math
-import re
 from dataclasses import dataclass
+
+from base.plugins import is_place, load
 
 #: The exploration algorithms, by name: where each one is, "module:attribute" (an object with
 #: `coordinator.algorithm.Exploration`'s methods), imported the first time a step is planned
@@ -20,12 +20,11 @@ ALGORITHMS: dict[str, str] = {
     "EB": "coordinator.paper_rules:BRUTE",
     "CP": "coordinator.cp_rules:CP",
 }
-PLUGIN = re.compile(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*")
 
 
 def register_algorithm(name: str, where: str) -> None:
     """One row more: `name` is the algorithm at `where` ("module:attribute")."""
-    if not PLUGIN.fullmatch(where):
+    if not is_place(where):
         raise ValueError(f"an algorithm is found at 'module:attribute', not {where!r}")
     ALGORITHMS[name] = where
 
@@ -34,7 +33,7 @@ def where_algorithm(name: str) -> str:
     """Where the algorithm `name` is ("module:attribute"); ValueError for no algorithm."""
     if name in ALGORITHMS:
         return ALGORITHMS[name]
-    if PLUGIN.fullmatch(name):
+    if is_place(name):
         return name
     known = ", ".join(ALGORITHMS)
     raise ValueError(
@@ -44,14 +43,7 @@ def where_algorithm(name: str) -> str:
 
 def load_algorithm(name: str) -> object:
     """The algorithm object named `name`, imported; ValueError saying why there is none."""
-    where = where_algorithm(name)
-    module, _, attribute = where.partition(":")
-    try:
-        return getattr(importlib.import_module(module), attribute)
-    except ImportError as err:
-        raise ValueError(f"algorithm {name!r}: cannot import {module}: {err}") from err
-    except AttributeError:
-        raise ValueError(f"algorithm {name!r}: {module} has no {attribute!r}") from None
+    return load(where_algorithm(name), f"algorithm {name!r}")
 
 
 #: the actor's policies: MA (heads for the explored cell nearest the goal), NMA (waits);

@@ -43,8 +43,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from base.camera import Camera, calibrated, distort, undistort
-from base.epuck import CELL
 from base.errors import InputError
+from base.floor import CELL
 from base.grid import FREE
 from camera_gps.detect import obstacle_grid
 

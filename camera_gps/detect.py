@@ -29,7 +29,8 @@ import cv2
 import numpy as np
 
 from base.assignment import assign
-from base.camera import LED_HEIGHT, LED_RING, Camera, led_spacing
+from base.camera import Camera, led_spacing
+from base.epuck import LED_HEIGHT, LED_RING
 from base.grid import FREE, Cell
 
 Pose2 = tuple[float, float, float]  # x, y, θ
@@ -290,7 +291,7 @@ def obstacle_grid(
     least `share` of the pixels that see its inner 80 % (its edges blur into the neighbours)
     are dark. Every pixel is taken back to the floor, so any calibration works, a rotated or
     tilted camera's too. 0 free, 1 obstacle, as map files."""
-    from base.epuck import CELL
+    from base.floor import CELL
 
     dark = cv2.GaussianBlur(empty, (3, 3), 0) < 0.5 * float(empty.mean())
     v, u = np.mgrid[0 : empty.shape[0], 0 : empty.shape[1]]

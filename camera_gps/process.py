@@ -27,8 +27,9 @@ import numpy as np
 
 from base import logs
 from base.bus import Bus, bus_arguments, watch_end
-from base.camera import LED_HEIGHT, Camera
-from base.epuck import CELL
+from base.camera import Camera
+from base.epuck import LED_HEIGHT
+from base.floor import CELL
 from base.grid import Cell
 from base.launchfile import LaunchConfig
 from base.logs import logger

@@ -41,15 +41,9 @@ def wheels_of(config: LaunchConfig, folder: Path) -> dict[str, Wheels]:
     """Every robot with a serial link: a real e-puck's port, or the world's pseudo-terminal
     for a simulated one (`<run folder>/<id>.tty`) with physics; none on the grid."""
     out = {}
-    for robot in config.robots:
-        if robot.port:
-            port = robot.port
-        elif config.world == "physics":
-            port = str(folder / f"{robot.id}.tty")
-        else:
-            continue
-        host = config.host_of(robot.id)
-        out[robot.id] = Wheels(port, tuple(host.run) if host is not None else ())
+    for robot, port in config.ports(folder).items():
+        host = config.host_of(robot)
+        out[robot] = Wheels(port, tuple(host.run) if host is not None else ())
     return out
 
 

@@ -47,6 +47,17 @@ def _algorithm(name: str) -> str:
     return name
 
 
+def _world(name: str) -> str:
+    """A world kind's name: the table's, or a plug-in's that imports."""
+    from base.world_kinds import world_kind
+
+    try:
+        world_kind(name)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return name
+
+
 class _Version(argparse.Action):
     """--version, asking git for the commit only when it is given."""
 
@@ -157,7 +168,7 @@ def _launch_parser(sub: argparse._SubParsersAction) -> None:
     )
     la.add_argument("--keys", action="store_true", help="print the launch file's keys, and exit")
     la.add_argument("--speed", type=_number(float, 0.01), help="world time per wall time")
-    la.add_argument("--world", choices=("physics", "grid"), help="override the launch file's world")
+    la.add_argument("--world", type=_world, help="override the launch file's world")
     la.add_argument(
         "--coordination",
         choices=("coordinator", "auction"),

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from base.epuck import CELL
+from base.floor import CELL
 from base.grid import OBSTACLE, UNKNOWN, Cell
 from seeingeye import palette
 from seeingeye.palette import Colour

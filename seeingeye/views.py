@@ -23,7 +23,8 @@ import math
 import numpy as np
 from foxglove import messages as fm
 
-from base.epuck import CELL, RADIUS, centre
+from base.epuck import RADIUS
+from base.floor import CELL, centre
 from base.grid import FREE, OBSTACLE, Cell, frontier_mask
 from base.messages import Frame, Log, Plan, Pose
 from seeingeye import palette

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from base.camera import LED_HEIGHT, LED_RING, Camera
-from base.epuck import CELL, RADIUS, front_leds
+from base.camera import Camera
+from base.epuck import LED_HEIGHT, LED_RING, RADIUS, front_leds
+from base.floor import CELL
 from base.grid import FREE
 
 FLOOR = 170.0  # grey levels

@@ -15,6 +15,8 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass, field
 
+from base.epuck import MAX_WHEEL, RING_LEDS
+
 BANNER = (
     b"\f\aWELCOME to the SerCom protocol on e-Puck\r\n"
     b'the EPFL education robot type "H" for help\r\n'
@@ -35,9 +37,7 @@ HELP = (
     b'"S"  Stop e-puck and turn off leds\r\n'
     b'"V"  Version of SerCom\r\n'
 )
-MAX_SPEED = 1000  # steps/s
 MAX_LINE = 64  # the firmware's command buffer; longer lines are cut
-RING = 8
 # binary commands: argument bytes each takes
 _BINARY_ARGS = {"D": 4, "P": 4, "L": 2, "B": 1, "F": 1, "E": 0, "Q": 0, "N": 0, "O": 0, "S": 0}
 
@@ -48,7 +48,7 @@ def wrap16(value: int) -> int:
 
 
 def clamp_speed(value: int) -> int:
-    return max(-MAX_SPEED, min(MAX_SPEED, value))
+    return max(-MAX_WHEEL, min(MAX_WHEEL, value))
 
 
 @dataclass
@@ -58,7 +58,7 @@ class VirtualEpuck:
     left: int = 0  # wheel speeds, steps/s
     right: int = 0
     counts: list[int] = field(default_factory=lambda: [0, 0])  # step counters, unwrapped
-    ring: list[bool] = field(default_factory=lambda: [False] * RING)
+    ring: list[bool] = field(default_factory=lambda: [False] * RING_LEDS)
     body: bool = False
     front: bool = False
     commands: int = 0  # commands carried out, for the world's figures
@@ -207,12 +207,12 @@ class VirtualEpuck:
         return True
 
     def _ring_led(self, n: int, state: int) -> None:
-        for i in range(RING) if n >= RING else [n] if n >= 0 else []:
+        for i in range(RING_LEDS) if n >= RING_LEDS else [n] if n >= 0 else []:
             self.ring[i] = _switch(self.ring[i], state)
 
     def _stop(self) -> None:
         self.left = self.right = 0
-        self.ring = [False] * RING
+        self.ring = [False] * RING_LEDS
         self.body = self.front = False
 
     def _reset(self) -> None:

@@ -42,8 +42,9 @@ from functools import cached_property
 import cv2
 import numpy as np
 
-from base.camera import HEIGHT, LED_HEIGHT, LED_RING, WIDTH
-from base.epuck import CELL, RADIUS, front_leds
+from base.camera import HEIGHT, WIDTH
+from base.epuck import LED_HEIGHT, LED_RING, RADIUS, front_leds
+from base.floor import CELL
 from base.grid import FREE
 from sim.camera import Seen
 

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from base.epuck import CELL, RADIUS, STEP_LENGTH, WHEEL_BASE, distance_to_cell
+from base.epuck import RADIUS, STEP_LENGTH, WHEEL_BASE
+from base.floor import CELL, distance_to_cell
 from base.grid import FREE
 
 MIN_GAP = 0.0005  # metres: closer than this, each piece of a move is checked

@@ -23,7 +23,8 @@ import time
 from pathlib import Path
 
 from base.bus import Bus
-from base.epuck import RADIUS, centre
+from base.epuck import RADIUS
+from base.floor import centre
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.messages import Command, Pose, Unattended
@@ -38,7 +39,27 @@ TOUCH_QUIET = 5.0  # wall seconds after a logged contact in which further ones a
 #: wall seconds a robot may drive with its link silent before it is said unattended (at
 #: least, and at least ten of the controller's samples)
 UNATTENDED = 0.5
+LINGER = 1.0  # wall seconds the links stay up after the mission's end
 RESAY = 1.0  # wall seconds between two reports of the same unattended robot
+
+
+def run_physics(bus: Bus, config: LaunchConfig, links: Path, ended: threading.Event) -> None:
+    """The physics world's work (`world = "physics"`): the virtual e-pucks' links at
+    `links/<id>.tty`, their motion and poses until the mission ends, then the links a while
+    longer for the agents' last stops."""
+    physics = PhysicsWorld(config, links)
+    try:
+        bus.subscribe("robot/*/cmd", Command, lambda _k, m: physics.on_command(m))
+        bus.token("world")
+        log.info(
+            "physics on %s × %s cells: %s",
+            *physics.floor.truth.shape,
+            ", ".join(f"{r} on {p.device}" for r, p in physics.ports.items()) or "no robot",
+        )
+        physics.run(bus, ended)
+        physics.linger(LINGER + config.wall_step)  # the agents wake within a step
+    finally:
+        physics.close()
 
 
 class PhysicsWorld:

@@ -22,22 +22,26 @@ import logging
 import math
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 import zenoh
 
 from base import logs
 from base.bus import Bus, bus_arguments, watch_end
-from base.epuck import centre
+from base.floor import centre
 from base.grid import FREE, Cell, inside
 from base.launchfile import LaunchConfig
 from base.logs import logger
 from base.mapfile import format_map
-from base.messages import Command, Goto, Pose, WorldMap, encode
+from base.messages import Goto, Pose, WorldMap, encode
+from base.plugins import load
 from base.stopping import leave_on
+from base.world_kinds import world_kind
 
 log = logger("world")
-LINGER = 1.0  # wall seconds the links stay up after the mission's end
+WorldRun = Callable[[Bus, LaunchConfig, Path, threading.Event], None]
 HOLD = 1.0  # wall seconds a move onto a robot waits, at most, for that robot's own move
 
 
@@ -131,40 +135,31 @@ def main(argv: list[str] | None = None) -> int:
     logs.setup("world", args.log_level)
     leave_on(lambda: SystemExit(0))
     config = LaunchConfig.read_json(args.config)
-    truth = config.truth()
-    rows = format_map(truth)
-    physics = None
-    if config.world == "physics":
-        from sim.physics_world import PhysicsWorld
+    run = load_world(config.world)
+    with Bus.of_process(args, "world") as bus:
+        logging.getLogger().addHandler(bus.log_handler("world"))
+        rows = format_map(config.truth())
 
-        physics = PhysicsWorld(config, args.links or Path(args.config).parent)
-    try:
-        with Bus.of_process(args, "world") as bus:
-            logging.getLogger().addHandler(bus.log_handler("world"))
+        def serve(query: zenoh.Query) -> None:
+            query.reply(bus.key("world/map"), encode(WorldMap(rows)))
 
-            def serve(query: zenoh.Query) -> None:
-                query.reply(bus.key("world/map"), encode(WorldMap(rows)))
-
-            if config.camera == "perfect":  # else the camera's obstacle grid is the map
-                bus.serve("world/map", serve)
-            ended = threading.Event()
-            if physics is not None:
-                bus.subscribe("robot/*/cmd", Command, lambda _k, m: physics.on_command(m))
-                bus.token("world")
-                log.info(
-                    "physics on %s × %s cells: %s",
-                    *truth.shape,
-                    ", ".join(f"{r} on {p.device}" for r, p in physics.ports.items()) or "no robot",
-                )
-                watch_end(bus, ended)
-                physics.run(bus, ended)
-                physics.linger(LINGER + config.wall_step)  # the agents wake within a step
-            else:
-                grid_loop(bus, GridWorld(config), config.wall_period, ended)
-    finally:
-        if physics is not None:
-            physics.close()
+        if config.camera == "perfect":  # else the camera's obstacle grid is the map
+            bus.serve("world/map", serve)
+        ended = threading.Event()
+        watch_end(bus, ended)
+        run(bus, config, args.links or Path(args.config).parent, ended)
     return 0
+
+
+def load_world(name: str) -> WorldRun:
+    """The function that runs a world of kind `name` (`base.world_kinds`)."""
+    kind = world_kind(name)
+    return cast(WorldRun, load(kind.runs, f"world {name!r}"))
+
+
+def run_grid(bus: Bus, config: LaunchConfig, _links: Path, ended: threading.Event) -> None:
+    """The grid world's work (`world = "grid"`): cell hops until the mission ends."""
+    grid_loop(bus, GridWorld(config), config.wall_period, ended)
 
 
 #: Wall seconds between poses of a grid robot whose pose has not changed.
@@ -175,7 +170,6 @@ def grid_loop(bus: Bus, world: GridWorld, period: float, ended: threading.Event)
     bus.subscribe("robot/*/goto", Goto, lambda _k, m: world.goto(m, time.monotonic()))
     bus.token("world")
     log.info("grid motion on %s × %s cells, %d robots", *world.truth.shape, len(world.cells))
-    watch_end(bus, ended)
     said: dict[str, tuple[tuple[float, float, float, int], float]] = {}  # what, and when
     while not ended.is_set():
         now = time.monotonic()

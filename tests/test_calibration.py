@@ -16,7 +16,7 @@ import pytest
 from conftest import LAUNCH, MAPS, shipped
 
 from base.camera import Camera
-from base.epuck import CELL, centre
+from base.floor import CELL, centre
 from base.grid import FREE
 from base.launchfile import CameraSetup, load
 from base.mapfile import read_map

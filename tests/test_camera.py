@@ -9,9 +9,10 @@ from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from base.camera import LED_HEIGHT, Camera, calibrated, led_spacing
-from base.epuck import CELL, centre, front_leds
+from base.camera import Camera, calibrated, led_spacing
+from base.epuck import LED_HEIGHT, front_leds
 from base.errors import InputError
+from base.floor import CELL, centre
 from base.mapfile import read_map
 from base.messages import Pose
 from camera_gps.detect import associate, find_leds, obstacle_grid, pose_of, poses, triplets

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from base.camera import calibrated
-from base.epuck import CELL, centre
+from base.floor import CELL, centre
 from base.mapfile import read_map
 from camera_gps.detect import find_leds, sightings, spots
 from seeingeye.paths import MAPS

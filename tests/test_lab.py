@@ -17,7 +17,7 @@ import pytest
 from conftest import LAUNCH, ROOT, shipped
 
 from base.camera import Camera
-from base.epuck import CELL
+from base.floor import CELL
 from base.launchfile import CameraSetup, Robot, load
 from seeingeye.cli import main
 from seeingeye.commands.lab import (

@@ -16,8 +16,8 @@ import pytest
 from conftest import MAPS, ROOT
 
 from base.camera import Camera, calibrated, distort, undistort
-from base.epuck import centre
 from base.errors import InputError
+from base.floor import centre
 from base.grid import FREE
 from base.launchfile import LaunchConfig, load
 from base.mapfile import read_map

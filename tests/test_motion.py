@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.dfl import Dfl, Gains, Reference, wheel_speeds
-from base.epuck import CELL, MAX_WHEEL, RADIUS, STEP_LENGTH, centre, footprint
+from base.epuck import MAX_WHEEL, RADIUS, STEP_LENGTH, footprint
+from base.floor import CELL, centre
 from sim.firmware import VirtualEpuck
 from sim.physics import Body, Floor, arc
 

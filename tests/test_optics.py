@@ -14,8 +14,9 @@ import pytest
 from conftest import MAPS, grid
 from scipy.special import erf
 
-from base.camera import LED_HEIGHT, LED_RING, calibrated
-from base.epuck import CELL, centre, front_leds
+from base.camera import calibrated
+from base.epuck import LED_HEIGHT, LED_RING, front_leds
+from base.floor import CELL, centre
 from base.mapfile import read_map
 from sim.camera import Seen
 from sim.optics import (

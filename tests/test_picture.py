@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 from test_processes import LAUNCH
 
-from base.epuck import cell_at, centre
+from base.floor import cell_at, centre
 from base.grid import FREE, OBSTACLE, UNKNOWN
 from base.launchfile import load
 from base.mapfile import parse_map

@@ -1,7 +1,8 @@
 """An exploration algorithm is one module and one row (issue 36, item 1): a toy defined here, in
 a module of the test's own, runs through the step simulator, a coordinator mission, an auction
 mission and `experiment`, named by its place ("module:attribute") or by a row registered for it;
-an unknown name is refused in one line by the launch file and the command line."""
+an unknown name is refused in one line by the launch file and the command line. A world kind
+is one too (item 2): a toy kind here runs a mission by its place, and the table's rows run."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import sys
 import textwrap
 
 import pytest
-from conftest import FAST, LAUNCH, ROOT
+from conftest import FAST, LAUNCH, ROOT, SPEED
 
 from base.launchfile import with_settings
 from base.policy import ALGORITHMS, Policy, register_algorithm
@@ -140,3 +141,62 @@ def test_an_unknown_algorithm_is_refused_in_one_line(tmp_path):
         assert cli.returncode == 2 and said in cli.stderr and "Traceback" not in cli.stderr
         with pytest.raises(ValueError, match="algorithm"):
             Policy(algorithm="ZZ")
+
+
+TOY_WORLD = textwrap.dedent(
+    '''
+    """A toy world kind: the grid world, but a robot is at its next cell as soon as it is
+    told to go (no travel time)."""
+    from base.logs import logger
+    from base.world_kinds import WorldKind
+    from sim.world import GridWorld, grid_loop
+
+
+    def run(bus, config, links, ended):
+        world = GridWorld(config)
+        world.travel = 0.0
+        logger("world").info("teleporting %d robots", len(world.cells))
+        grid_loop(bus, world, config.wall_period, ended)
+
+
+    TELEPORT = WorldKind("teleport", "robots jump", wheels=False, runs="toy_world:run")
+    '''
+)
+
+
+def test_a_toy_world_kind_runs_a_mission_by_its_place(tmp_path):
+    (tmp_path / "toy_world.py").write_text(TOY_WORLD)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    text = with_settings(LAUNCH / "navlab.toml", world="toy_world:TELEPORT", actor="MA")
+    path = tmp_path / "toy.toml"
+    path.write_text(text)
+    done = subprocess.run(
+        [sys.executable, "-m", "seeingeye", "launch", str(path), "--speed", SPEED],
+        capture_output=True, text=True, cwd=ROOT, timeout=240, env=env,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "mission reached" in done.stdout and "robots lost: none" in done.stdout
+    assert "world: teleporting 4 robots" in done.stdout
+
+
+def test_every_world_kind_of_the_table_runs_and_an_unknown_one_is_refused(tmp_path):
+    from base.world_kinds import WORLDS
+    from sim.world import load_world
+
+    assert {"physics", "grid"} <= set(WORLDS)
+    for name in WORLDS:
+        assert callable(load_world(name)), name
+    for name, said in (
+        ("ZZ", "world must be one of physics, grid or a plug-in 'module:attribute'"),
+        ("nowhere_at_all:X", "cannot import nowhere_at_all"),
+        ("json:dumps", "world 'json:dumps' is a function, not a base.world_kinds.WorldKind"),
+    ):
+        path = tmp_path / "bad.toml"
+        path.write_text(with_settings(LAUNCH / "navlab.toml", world=name))
+        for argv in ([str(path)], [str(LAUNCH / "navlab.toml"), "--world", name]):
+            done = subprocess.run(
+                [sys.executable, "-m", "seeingeye", "launch", *argv],
+                capture_output=True, text=True, cwd=ROOT, timeout=60,
+            )  # fmt: skip
+            assert done.returncode == 2 and said in done.stderr, done.stderr
+            assert "Traceback" not in done.stderr

@@ -203,7 +203,7 @@ BAD = [
     ("infinite step", "step_time = inf\n", "step_time must be a number in (0, 3600]"),
     ("Tc above T", "step_time = 1.0\ncontrol_period = 2.0\n", "must not exceed step_time"),
     ("reserved id", "", "robot id 'coordinator' is the name of a process"),
-    ("bad world", "world = 'moon'\n", "world must be one of ('physics', 'grid')"),
+    ("bad world", "world = 'moon'\n", "world must be one of physics, grid or a plug-in"),
     ("physics too fast", "speed = 300.0\n", "lower the speed (at most 50)"),
     ("Tc too long", "control_period = 1.0\n", "Tc) must be at most 0.5 s"),
     ("bad noise", "pose_noise = -1\n", "pose_noise must be a number in [0, 0.02]"),

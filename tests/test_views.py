@@ -23,7 +23,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 from test_processes import LAUNCH, cli
 
-from base.epuck import CELL
+from base.floor import CELL
 from base.launchfile import load
 from base.mapfile import parse_map
 from base.mapstream import MapStream

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from base.camera import Camera, calibrated
-from base.epuck import CELL, centre
 from base.files import write_json
+from base.floor import CELL, centre
 from base.mapfile import read_map
 from camera_gps.detect import sightings, spots
 from camera_gps.lens import LensFit, calibrate_lens

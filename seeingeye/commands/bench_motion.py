@@ -23,8 +23,8 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from base.epuck import cell_at, centre
 from base.files import write_json
+from base.floor import cell_at, centre
 from base.messages import Command, Drive, MessageError, Pose, decode, kind_of
 from seeingeye.paths import ROOT
 

@@ -46,8 +46,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from base.camera import Camera
-from base.epuck import CELL
 from base.errors import InputError
+from base.floor import CELL
 from base.grid import cell_label
 from base.launchfile import CameraSetup, LaunchConfig, camera_setup, lens_keys, load
 from base.mapfile import read_map

@@ -50,8 +50,8 @@ import numpy as np
 from agents.link import EpuckLink, LinkError
 from base.bus import Bus
 from base.camera import Camera, calibrated
-from base.epuck import cell_at
 from base.errors import InputError
+from base.floor import cell_at
 from base.grid import Cell, cell_label
 from base.launchfile import LaunchConfig, Robot, load
 from base.stopping import leave_on
@@ -123,17 +123,7 @@ def simulation(config: LaunchConfig) -> LaunchConfig:
 
 def needs_world(config: LaunchConfig) -> bool:
     simulated = any(not r.port for r in config.robots)
-    return config.world == "physics" and (simulated or config.camera == "rendered")
-
-
-def devices(config: LaunchConfig, folder: Path) -> dict[str, str]:
-    """Each robot's serial port, as the launcher gives its agent: a real e-puck's, or the
-    world's pseudo-terminal for a simulated one (none with `world = "grid"`)."""
-    return {
-        r.id: r.port or str(folder / f"{r.id}.tty")
-        for r in config.robots
-        if r.port or config.world == "physics"
-    }
+    return config.kind.wheels and (simulated or config.camera == "rendered")
 
 
 @contextmanager
@@ -191,7 +181,7 @@ def run_checks(config: LaunchConfig, say: Callable[[str], None]) -> list[Result]
         folder = Path(tmp)
         with setting(config, folder, say) as bus:
             try:
-                ports = devices(config, folder)
+                ports = config.ports(folder)
                 for robot in config.robots:
                     if robot.id not in ports:
                         note(Result(robot.id, None, 'simulated, world = "grid": no serial link'))

@@ -289,9 +289,8 @@ class Commands:
         ]
 
     def agent(self, robot: Robot) -> list[str]:
-        # a real e-puck's port, or the world's pseudo-terminal for a simulated one
-        port = robot.port or str(self.folder / f"{robot.id}.tty")
-        serial = ["--port", port] if self.config.world == "physics" else []
+        port = self.config.ports(self.folder).get(robot.id)
+        serial = ["--port", port] if port else []
         if self.config.coordination == "auction" and self.args.json:
             serial += ["--json", self.args.json]  # whichever peer speaks last writes it
         return [

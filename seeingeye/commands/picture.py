@@ -22,8 +22,8 @@ import numpy as np
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
-from base.epuck import cell_at
 from base.errors import InputError
+from base.floor import cell_at
 from base.grid import Cell, frontier_mask
 from base.mapstream import MapFollower
 from base.messages import (

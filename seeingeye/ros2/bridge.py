@@ -67,7 +67,7 @@ def topics_of(config: LaunchConfig) -> list[Topic]:
     for robot in config.robots:
         names.append(f"/{robot.id}/pose")
         names += [f"/{robot.id}/true_pose"] if truth else []
-        names += [f"/{robot.id}/cmd_vel"] if config.world == "physics" or robot.port else []
+        names += [f"/{robot.id}/cmd_vel"] if config.kind.wheels or robot.port else []
         if robot.role == "observer":
             names += [f"/{robot.id}/plan", f"/{robot.id}/target"]
     return [topic(n) for n in names]

@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from base.camera import CAMERA_HEIGHT
-from base.epuck import CELL, RADIUS, STEP_LENGTH, WHEEL_BASE, centre
+from base.epuck import RADIUS, STEP_LENGTH, WHEEL_BASE
+from base.floor import CELL, centre
 from base.grid import OBSTACLE, frontier_mask
 from base.mapstream import MapFollower
 from base.messages import Drive, Frame, KnownMap, Log, Mission, Plan, Pose, Report
